@@ -1,0 +1,1 @@
+"""Simulated four-wheel Swedish omni robot: pure cores and the robot node."""

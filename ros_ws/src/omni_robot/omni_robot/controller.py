@@ -1,0 +1,175 @@
+"""PID tracking control law of eq. 17 for the omni robot.
+
+``v = T(theta) (-K_P e - K_I int(e) - K_D de/dt + s_r_dot)`` with ``e = s - s_r``
+(heading error wrapped) and diagonal positive gains. The wheel angular speeds
+``omega = v / r`` are limited by scaling all four wheels by the same factor, so
+the direction of motion is kept when a wheel saturates. Anti-windup is
+conditional integration: on a step whose output saturates, the integral is not
+advanced.
+
+Pure core (numpy only); states broadcast over a leading batch shape (the GA
+simulates a population with one controller of batch shape ``(n,)``).
+"""
+
+from dataclasses import dataclass
+import math
+
+import numpy as np
+
+from omni_robot.kinematics import OmniGeometry, wheel_speeds_from_velocity, wrap_angle
+from omni_robot.plant import check_time_step
+
+
+class GainError(ValueError):
+    """Raised for gains that are not finite, negative, or of the wrong shape."""
+
+
+@dataclass(frozen=True)
+class ControlOutput:
+    """One step of the control law.
+
+    Attributes
+    ----------
+    velocity : numpy.ndarray, shape (..., 3)
+        Commanded world-frame velocity ``u(k)`` after the wheel limit.
+    wheel_speeds : numpy.ndarray, shape (..., 4)
+        Commanded wheel angular speeds in rad/s after the wheel limit.
+    saturated : numpy.ndarray of bool, shape (...)
+        Whether the wheel limit scaled the command down.
+    error : numpy.ndarray, shape (..., 3)
+        Tracking error ``e = s - s_r`` with the heading wrapped.
+    valid : bool
+        False when an input was non-finite; the command is then zero and the
+        controller state is unchanged.
+    """
+
+    velocity: np.ndarray
+    wheel_speeds: np.ndarray
+    saturated: np.ndarray
+    error: np.ndarray
+    valid: bool = True
+
+
+def validate_gains(kp, ki, kd):
+    """Check gains of eq. 17 and return them as float arrays.
+
+    Parameters
+    ----------
+    kp, ki, kd : array_like, shape (..., 3)
+        Diagonals of ``K_P`` (must be > 0), ``K_I`` and ``K_D`` (>= 0), axis order x, y, theta.
+
+    Returns
+    -------
+    tuple of numpy.ndarray
+
+    Raises
+    ------
+    GainError
+        If a gain is non-finite, out of sign, or not of trailing length 3.
+    """
+    arrays = []
+    for name, value in (('kp', kp), ('ki', ki), ('kd', kd)):
+        array = np.array(value, dtype=float)
+        if array.shape[-1:] != (3,):
+            raise GainError(f'{name} must have 3 values (x, y, theta), got shape {array.shape}')
+        if not np.all(np.isfinite(array)):
+            raise GainError(f'{name} must be finite, got {array.tolist()!r}')
+        arrays.append(array)
+    if not np.all(arrays[0] > 0.0):
+        raise GainError(f'kp must be > 0, got {arrays[0].tolist()!r}')
+    for name, array in (('ki', arrays[1]), ('kd', arrays[2])):
+        if not np.all(array >= 0.0):
+            raise GainError(f'{name} must be >= 0, got {array.tolist()!r}')
+    return tuple(arrays)
+
+
+class PidTrackingController:
+    """Discrete eq. 17 controller with wheel-speed limit and anti-windup.
+
+    Parameters
+    ----------
+    kp, ki, kd : array_like, shape (..., 3)
+        Gains, see :func:`validate_gains`.
+    geometry : OmniGeometry
+        Nominal geometry used to map velocity to wheel speeds.
+    max_wheel_speed : float
+        Wheel angular speed limit in rad/s.
+    batch_shape : tuple
+        Leading shape of the states (``()`` for one robot).
+    """
+
+    def __init__(self, kp, ki, kd, geometry=OmniGeometry(), max_wheel_speed=30.0,
+                 batch_shape=()):
+        if not (math.isfinite(max_wheel_speed) and max_wheel_speed > 0.0):
+            raise GainError(f'max_wheel_speed must be finite and > 0, got {max_wheel_speed!r}')
+        self.geometry = geometry
+        self.max_wheel_speed = float(max_wheel_speed)
+        self.batch_shape = tuple(batch_shape)
+        self.set_gains(kp, ki, kd)
+        self.reset()
+
+    def set_gains(self, kp, ki, kd):
+        """Replace the gains (validated; on error the old gains stay)."""
+        self.kp, self.ki, self.kd = validate_gains(kp, ki, kd)
+
+    def reset(self):
+        """Forget the integral and the previous error (e.g. after a hold)."""
+        self.integral = np.zeros(self.batch_shape + (3,))
+        self.previous_error = np.zeros(self.batch_shape + (3,))
+        self.has_previous = False
+
+    def _command(self, error, integral, derivative, reference_velocity, heading):
+        velocity = (-self.kp * error - self.ki * integral - self.kd * derivative
+                    + reference_velocity)
+        wheels = wheel_speeds_from_velocity(heading, velocity, self.geometry)
+        peak = np.max(np.abs(wheels), axis=-1)
+        scale = np.minimum(1.0, self.max_wheel_speed / np.maximum(peak, 1e-300))
+        return velocity * scale[..., None], wheels * scale[..., None], scale < 1.0
+
+    def step(self, pose, reference_pose, reference_velocity, dt):
+        """Compute one control step.
+
+        Parameters
+        ----------
+        pose : array_like, shape (..., 3)
+            Current (estimated) pose ``s``.
+        reference_pose : array_like, shape (..., 3)
+            Desired pose ``s_r``.
+        reference_velocity : array_like, shape (..., 3)
+            Feedforward ``s_r_dot`` (world frame).
+        dt : float
+            Time since the previous step in s.
+
+        Returns
+        -------
+        ControlOutput
+        """
+        check_time_step(dt)
+        pose = np.asarray(pose, dtype=float)
+        reference_pose = np.asarray(reference_pose, dtype=float)
+        reference_velocity = np.asarray(reference_velocity, dtype=float)
+        shape = np.broadcast_shapes(pose.shape, reference_pose.shape, reference_velocity.shape)
+        if not all(np.all(np.isfinite(a)) for a in (pose, reference_pose, reference_velocity)):
+            zeros = np.zeros(shape)
+            return ControlOutput(zeros, np.zeros(shape[:-1] + (4,)),
+                                 np.zeros(shape[:-1], dtype=bool), zeros, valid=False)
+        error = pose - reference_pose
+        error[..., 2] = wrap_angle(error[..., 2])
+        if self.has_previous:
+            derivative = (error - self.previous_error) / dt
+            derivative[..., 2] = wrap_angle(error[..., 2] - self.previous_error[..., 2]) / dt
+        else:
+            derivative = np.zeros_like(error)
+        candidate = self.integral + error * dt
+        velocity, wheels, saturated = self._command(
+            error, candidate, derivative, reference_velocity, pose[..., 2])
+        if np.any(saturated):
+            held = np.where(saturated[..., None], self.integral, candidate)
+            velocity, wheels, saturated_held = self._command(
+                error, held, derivative, reference_velocity, pose[..., 2])
+            saturated = saturated | saturated_held
+            candidate = held
+        self.integral = candidate
+        self.previous_error = error
+        self.has_previous = True
+        return ControlOutput(velocity, wheels, saturated, error)

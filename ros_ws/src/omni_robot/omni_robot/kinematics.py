@@ -1,0 +1,148 @@
+"""Kinematics of the four-wheel Swedish omnidirectional robot (paper eq. 12-14).
+
+Pure core: numpy only. Every function broadcasts over leading batch dimensions,
+so the same code serves one robot (``theta`` a scalar) and a whole GA
+population (``theta`` of shape ``(n,)``).
+
+Wheel order and signs are the paper's: row ``i`` of ``T(theta)`` belongs to
+wheel ``i`` (``wheel_1`` .. ``wheel_4``).
+"""
+
+from dataclasses import dataclass
+import math
+
+import numpy as np
+
+
+class GeometryError(ValueError):
+    """Raised when robot geometry parameters are not physical."""
+
+
+@dataclass(frozen=True)
+class OmniGeometry:
+    """Geometry of the omni robot.
+
+    Parameters
+    ----------
+    wheel_radius : float
+        Swedish wheel radius ``r`` in m (paper: 0.0508 m).
+    half_length : float
+        Distance ``L`` from a wheel centre to the robot's centre in m (paper: 0.25 m).
+    delta : float
+        Wheel mounting angle ``delta`` in rad (paper: pi/4).
+    """
+
+    wheel_radius: float = 0.0508
+    half_length: float = 0.25
+    delta: float = math.pi / 4.0
+
+    def __post_init__(self):
+        for name in ('wheel_radius', 'half_length'):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0.0):
+                raise GeometryError(f'{name} must be finite and > 0, got {value!r}')
+        if not math.isfinite(self.delta):
+            raise GeometryError(f'delta must be finite, got {self.delta!r}')
+
+
+def wrap_angle(angle):
+    """Wrap angles to the interval (-pi, pi].
+
+    Parameters
+    ----------
+    angle : float or array_like
+        Angle(s) in rad.
+
+    Returns
+    -------
+    numpy.ndarray or float
+        The same angle(s) wrapped to (-pi, pi].
+    """
+    wrapped = np.pi - np.mod(np.pi - np.asarray(angle, dtype=float), 2.0 * np.pi)
+    return wrapped if wrapped.ndim else float(wrapped)
+
+
+def wheel_matrix(theta, geometry=OmniGeometry()):
+    """Return ``T(theta)`` of eq. 12, mapping world velocity to wheel linear speeds.
+
+    Rows are ``(-sin(d+th), cos(d+th), L)``, ``(-cos(d+th), -sin(d+th), L)``,
+    ``(sin(d+th), -cos(d+th), L)``, ``(cos(d+th), sin(d+th), L)``.
+
+    Parameters
+    ----------
+    theta : float or array_like, shape (...)
+        Robot heading(s) in rad.
+    geometry : OmniGeometry
+        Robot geometry (``delta`` and ``L`` are used).
+
+    Returns
+    -------
+    numpy.ndarray, shape (..., 4, 3)
+    """
+    angle = geometry.delta + np.asarray(theta, dtype=float)
+    s, c = np.sin(angle), np.cos(angle)
+    length = np.full_like(s, geometry.half_length)
+    rows = [(-s, c, length), (-c, -s, length), (s, -c, length), (c, s, length)]
+    return np.stack([np.stack(row, axis=-1) for row in rows], axis=-2)
+
+
+def wheel_matrix_pinv(theta, geometry=OmniGeometry()):
+    """Return the left pseudo-inverse ``T#(theta)`` of eq. 13 (``T# T = I``).
+
+    Parameters
+    ----------
+    theta : float or array_like, shape (...)
+        Robot heading(s) in rad.
+    geometry : OmniGeometry
+        Robot geometry.
+
+    Returns
+    -------
+    numpy.ndarray, shape (..., 3, 4)
+    """
+    angle = geometry.delta + np.asarray(theta, dtype=float)
+    s, c = np.sin(angle) / 2.0, np.cos(angle) / 2.0
+    quarter = np.full_like(s, 1.0 / (4.0 * geometry.half_length))
+    rows = [(-s, -c, s, c), (c, -s, -c, s), (quarter, quarter, quarter, quarter)]
+    return np.stack([np.stack(row, axis=-1) for row in rows], axis=-2)
+
+
+def wheel_speeds_from_velocity(theta, velocity, geometry=OmniGeometry()):
+    """Wheel angular speeds ``omega = T(theta) s_dot / r`` (eq. 12).
+
+    Parameters
+    ----------
+    theta : float or array_like, shape (...)
+        Heading(s) in rad.
+    velocity : array_like, shape (..., 3)
+        World-frame velocity ``(x_dot, y_dot, theta_dot)`` in m/s and rad/s.
+    geometry : OmniGeometry
+
+    Returns
+    -------
+    numpy.ndarray, shape (..., 4)
+        Wheel angular speeds in rad/s, paper's wheel order.
+    """
+    matrix = wheel_matrix(theta, geometry)
+    linear = np.einsum('...ij,...j->...i', matrix, np.asarray(velocity, dtype=float))
+    return linear / geometry.wheel_radius
+
+
+def velocity_from_wheel_speeds(theta, wheel_speeds, geometry=OmniGeometry()):
+    """World-frame velocity ``s_dot = T#(theta) r omega`` (eq. 14).
+
+    Parameters
+    ----------
+    theta : float or array_like, shape (...)
+        Heading(s) in rad.
+    wheel_speeds : array_like, shape (..., 4)
+        Wheel angular speeds in rad/s.
+    geometry : OmniGeometry
+
+    Returns
+    -------
+    numpy.ndarray, shape (..., 3)
+    """
+    pinv = wheel_matrix_pinv(theta, geometry)
+    linear = geometry.wheel_radius * np.asarray(wheel_speeds, dtype=float)
+    return np.einsum('...ij,...j->...i', pinv, linear)

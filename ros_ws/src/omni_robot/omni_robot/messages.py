@@ -1,0 +1,179 @@
+"""Conversions between core arrays and ROS messages, with input validation.
+
+Thin layer: imports message types but never rclpy's node machinery, so it is
+tested without ``rclpy.init``. Every incoming message goes through a
+``*_from_*`` function that raises :class:`MessageRejected` with a short reason
+instead of returning a value that could reach a robot.
+"""
+
+import math
+
+import numpy as np
+from geometry_msgs.msg import TwistStamped
+from nav_msgs.msg import Odometry
+from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+
+from omni_robot.kinematics import wrap_angle
+
+WORLD_FRAME = 'world'
+GAIN_LABELS = ('kxp', 'kyp', 'kthp', 'kxi', 'kyi', 'kthi', 'kxd', 'kyd', 'kthd')
+
+
+class MessageRejected(ValueError):
+    """An incoming message failed validation; ``reason`` is a short category name."""
+
+    def __init__(self, reason, detail):
+        super().__init__(f'{reason}: {detail}')
+        self.reason = reason
+
+
+def yaw_to_quaternion(yaw):
+    """Quaternion ``(x, y, z, w)`` of a rotation by ``yaw`` about z."""
+    half = 0.5 * yaw
+    return 0.0, 0.0, math.sin(half), math.cos(half)
+
+
+def quaternion_to_yaw(x, y, z, w):
+    """Yaw (rotation about z) of the quaternion ``(x, y, z, w)``, wrapped to (-pi, pi]."""
+    return wrap_angle(math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z)))
+
+
+def stamp_to_seconds(stamp):
+    """``builtin_interfaces/Time`` as float seconds."""
+    return stamp.sec + 1e-9 * stamp.nanosec
+
+
+def fill_odometry(msg, stamp, child_frame_id, pose, velocity, covariance=None):
+    """Fill an Odometry message with a planar pose and world-frame velocity.
+
+    Parameters
+    ----------
+    msg : nav_msgs.msg.Odometry
+    stamp : builtin_interfaces.msg.Time
+    child_frame_id : str
+    pose : array_like, shape (3,)
+        ``(x, y, theta)``.
+    velocity : array_like, shape (3,)
+        World-frame ``(x_dot, y_dot, theta_dot)``.
+    covariance : array_like, shape (3, 3), optional
+        Pose covariance of ``(x, y, theta)``, written to the (x, y, yaw) entries
+        of the 6x6 row-major covariance.
+
+    Returns
+    -------
+    nav_msgs.msg.Odometry
+        ``msg`` itself.
+    """
+    msg.header.stamp = stamp
+    msg.header.frame_id = WORLD_FRAME
+    msg.child_frame_id = child_frame_id
+    msg.pose.pose.position.x = float(pose[0])
+    msg.pose.pose.position.y = float(pose[1])
+    msg.pose.pose.position.z = 0.0
+    qx, qy, qz, qw = yaw_to_quaternion(float(pose[2]))
+    orientation = msg.pose.pose.orientation
+    orientation.x, orientation.y, orientation.z, orientation.w = qx, qy, qz, qw
+    msg.twist.twist.linear.x = float(velocity[0])
+    msg.twist.twist.linear.y = float(velocity[1])
+    msg.twist.twist.linear.z = 0.0
+    msg.twist.twist.angular.z = float(velocity[2])
+    if covariance is not None:
+        full = np.zeros((6, 6))
+        index = [0, 1, 5]
+        full[np.ix_(index, index)] = covariance
+        msg.pose.covariance = full.ravel().tolist()
+    return msg
+
+
+def make_odometry(stamp, child_frame_id, pose, velocity, covariance=None):
+    """New Odometry message, see :func:`fill_odometry`."""
+    return fill_odometry(Odometry(), stamp, child_frame_id, pose, velocity, covariance)
+
+
+def pose_velocity_from_odometry(msg, position_limit=1e3, speed_limit=1e2, rate_limit=1e2):
+    """Validated planar pose and world-frame velocity from an Odometry message.
+
+    Parameters
+    ----------
+    msg : nav_msgs.msg.Odometry
+    position_limit : float
+        Largest accepted ``|x|``, ``|y|`` in m.
+    speed_limit : float
+        Largest accepted linear speed in m/s.
+    rate_limit : float
+        Largest accepted ``|theta_dot|`` in rad/s.
+
+    Returns
+    -------
+    tuple of numpy.ndarray
+        ``(pose, velocity)``, each shape (3,).
+
+    Raises
+    ------
+    MessageRejected
+        ``wrong_frame``, ``non_finite``, ``bad_quaternion`` or ``out_of_range``.
+    """
+    if msg.header.frame_id != WORLD_FRAME:
+        raise MessageRejected('wrong_frame',
+                              f'frame_id {msg.header.frame_id!r} is not {WORLD_FRAME!r}')
+    p = msg.pose.pose.position
+    q = msg.pose.pose.orientation
+    t = msg.twist.twist
+    values = (p.x, p.y, q.x, q.y, q.z, q.w, t.linear.x, t.linear.y, t.angular.z)
+    if not all(math.isfinite(v) for v in values):
+        raise MessageRejected('non_finite', 'pose or twist has a NaN or infinity')
+    norm = math.sqrt(q.x * q.x + q.y * q.y + q.z * q.z + q.w * q.w)
+    if abs(norm - 1.0) > 1e-3:
+        raise MessageRejected('bad_quaternion', f'orientation norm {norm:.6g} is not 1')
+    if max(abs(p.x), abs(p.y)) > position_limit:
+        raise MessageRejected('out_of_range', f'position ({p.x:.6g}, {p.y:.6g}) beyond '
+                              f'{position_limit:g} m')
+    speed = math.hypot(t.linear.x, t.linear.y)
+    if speed > speed_limit or abs(t.angular.z) > rate_limit:
+        raise MessageRejected('out_of_range', f'velocity ({speed:.6g} m/s, '
+                              f'{t.angular.z:.6g} rad/s) beyond limits')
+    pose = np.array([p.x, p.y, quaternion_to_yaw(q.x, q.y, q.z, q.w)])
+    velocity = np.array([t.linear.x, t.linear.y, t.angular.z])
+    return pose, velocity
+
+
+def make_gains_message(kp, ki, kd):
+    """Float64MultiArray of the 9 gains ``[kxp kyp kthp kxi kyi kthi kxd kyd kthd]``."""
+    msg = Float64MultiArray()
+    msg.layout.dim = [MultiArrayDimension(label='gain', size=3, stride=9),
+                      MultiArrayDimension(label='axis', size=3, stride=3)]
+    msg.data = [float(v) for v in np.concatenate([kp, ki, kd])]
+    return msg
+
+
+def gains_from_message(msg, max_gain):
+    """Validated ``(kp, ki, kd)`` from a gains message.
+
+    Raises
+    ------
+    MessageRejected
+        ``bad_length``, ``non_finite`` or ``out_of_range`` (kp <= 0, ki or kd < 0,
+        or any gain above ``max_gain``).
+    """
+    data = np.asarray(msg.data, dtype=float)
+    if data.shape != (9,):
+        raise MessageRejected('bad_length', f'expected 9 gains, got {data.size}')
+    if not np.all(np.isfinite(data)):
+        raise MessageRejected('non_finite', 'a gain is NaN or infinite')
+    kp, ki, kd = data[:3], data[3:6], data[6:]
+    if np.any(kp <= 0.0) or np.any(ki < 0.0) or np.any(kd < 0.0):
+        raise MessageRejected('out_of_range', f'gains must be kp > 0, ki, kd >= 0: {data.tolist()}')
+    if np.any(data > max_gain):
+        raise MessageRejected('out_of_range', f'a gain exceeds max_gain {max_gain:g}')
+    return kp, ki, kd
+
+
+def make_twist_stamped(stamp, velocity):
+    """TwistStamped in the world frame from ``(x_dot, y_dot, theta_dot)``."""
+    msg = TwistStamped()
+    msg.header.stamp = stamp
+    msg.header.frame_id = WORLD_FRAME
+    msg.twist.linear.x = float(velocity[0])
+    msg.twist.linear.y = float(velocity[1])
+    msg.twist.angular.z = float(velocity[2])
+    return msg

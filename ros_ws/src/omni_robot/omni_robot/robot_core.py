@@ -1,0 +1,154 @@
+"""One simulated robot: plant, sensor, pose Kalman filter and eq. 17 controller in one step.
+
+Pure core (numpy only). The ROS node, the offline simulator and the GA fitness
+all advance a robot with :meth:`RobotCore.step`, so the order of operations is
+defined once:
+
+1. control ``u(k)`` from the pose estimate ``x_hat(k)`` (or the raw measurement);
+2. the plant applies the wheel speeds for ``dt`` (limits, lag, process noise);
+3. the sensor measures the new true pose, ``z(k+1)``;
+4. the filter predicts with ``u(k)`` and corrects with ``z(k+1)``.
+"""
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from omni_robot.controller import PidTrackingController
+from omni_robot.kinematics import OmniGeometry
+from omni_robot.plant import OmniPlant, PlantConfig
+from omni_robot.pose_filter import PoseKalmanFilter
+from omni_robot.sensor import PoseSensor
+
+#: Default gains (x, y, theta) of eq. 17; see docs/ALGORITHMS.md for how they were chosen.
+DEFAULT_KP = (4.0, 4.0, 4.0)
+DEFAULT_KI = (0.5, 0.5, 0.5)
+DEFAULT_KD = (0.05, 0.05, 0.05)
+
+
+class RobotConfigError(ValueError):
+    """Raised for an invalid robot configuration."""
+
+
+@dataclass(frozen=True)
+class RobotConfig:
+    """Everything that defines one simulated robot.
+
+    Parameters
+    ----------
+    nominal_geometry : OmniGeometry
+        Geometry the controller assumes (the robot's datasheet).
+    plant : PlantConfig
+        The true plant (its geometry may differ from the nominal one).
+    sensor : PoseSensor
+        Measurement noise actually applied.
+    kf_process_noise_density, kf_measurement_variance, kf_initial_variance : tuple
+        Diagonals of the filter's Q, R and P0 (the filter's model, not the truth).
+    kp, ki, kd : tuple
+        Default gains of eq. 17.
+    control_on : str
+        ``'estimate'`` (control on the Kalman estimate) or ``'measurement'``.
+    """
+
+    nominal_geometry: OmniGeometry = field(default_factory=OmniGeometry)
+    plant: PlantConfig = field(default_factory=PlantConfig)
+    sensor: PoseSensor = field(default_factory=PoseSensor)
+    kf_process_noise_density: tuple = (1e-3, 1e-3, 1e-3)
+    kf_measurement_variance: tuple = (1e-4, 1e-4, 1e-4)
+    kf_initial_variance: tuple = (1e-2, 1e-2, 1e-2)
+    kp: tuple = DEFAULT_KP
+    ki: tuple = DEFAULT_KI
+    kd: tuple = DEFAULT_KD
+    control_on: str = 'estimate'
+
+    def __post_init__(self):
+        if self.control_on not in ('estimate', 'measurement'):
+            raise RobotConfigError(
+                f"control_on must be 'estimate' or 'measurement', got {self.control_on!r}")
+
+
+@dataclass(frozen=True)
+class StepResult:
+    """What one robot step produced (everything a node publishes)."""
+
+    velocity_command: np.ndarray
+    wheel_command: np.ndarray
+    applied_wheel_speeds: np.ndarray
+    true_pose: np.ndarray
+    true_velocity: np.ndarray
+    measurement: np.ndarray
+    estimate: np.ndarray
+    covariance: np.ndarray
+    error: np.ndarray
+    saturated: np.ndarray
+    holding: bool
+
+
+class RobotCore:
+    """Plant + sensor + pose KF + controller of one robot (or a batch).
+
+    Parameters
+    ----------
+    config : RobotConfig
+    initial_pose : array_like, shape (..., 3)
+        True start pose; the filter starts from its first measurement.
+    rng : numpy.random.Generator
+        Source of process and measurement noise.
+    """
+
+    def __init__(self, config, initial_pose, rng):
+        self.config = config
+        self.rng = rng
+        self.plant = OmniPlant(config.plant, initial_pose, rng)
+        self.measurement = config.sensor.measure(self.plant.pose, rng)
+        self.filter = PoseKalmanFilter(
+            self.measurement, config.kf_process_noise_density,
+            config.kf_measurement_variance, config.kf_initial_variance)
+        self.controller = PidTrackingController(
+            config.kp, config.ki, config.kd, config.nominal_geometry,
+            config.plant.max_wheel_speed, batch_shape=self.plant.pose.shape[:-1])
+
+    @property
+    def feedback_pose(self):
+        """Pose the controller acts on: the KF estimate or the raw measurement."""
+        if self.config.control_on == 'measurement':
+            return self.measurement
+        return self.filter.state
+
+    def step(self, reference_pose, reference_velocity, dt):
+        """Advance the robot by ``dt``.
+
+        Parameters
+        ----------
+        reference_pose, reference_velocity : array_like, shape (..., 3) or None
+            Desired pose and feedforward velocity. ``None`` means *hold*: zero
+            wheel speeds and a reset controller.
+        dt : float
+            Step in s.
+
+        Returns
+        -------
+        StepResult
+        """
+        holding = reference_pose is None
+        batch = self.plant.pose.shape[:-1]
+        if holding:
+            self.controller.reset()
+            velocity = np.zeros(batch + (3,))
+            wheels = np.zeros(batch + (4,))
+            error = np.zeros(batch + (3,))
+            saturated = np.zeros(batch, dtype=bool)
+        else:
+            output = self.controller.step(self.feedback_pose, reference_pose,
+                                          reference_velocity, dt)
+            holding = not output.valid
+            velocity, wheels = output.velocity, output.wheel_speeds
+            error, saturated = output.error, output.saturated
+        applied = self.plant.step(wheels, dt)
+        self.measurement = self.config.sensor.measure(self.plant.pose, self.rng)
+        self.filter.predict(velocity, dt)
+        self.filter.update(self.measurement)
+        return StepResult(velocity, wheels, applied, self.plant.pose.copy(),
+                          self.plant.velocity.copy(), self.measurement.copy(),
+                          self.filter.state.copy(), self.filter.covariance.copy(),
+                          error, saturated, holding)

@@ -1,0 +1,230 @@
+"""ROS 2 node of one simulated omni robot (thin wrapper around :class:`RobotCore`).
+
+``ros2 run omni_robot robot --ros-args -p name:=leader``
+
+Subscribes ``/<name>/reference`` (nav_msgs/Odometry: desired pose + feedforward
+world velocity) and ``/<name>/gains`` (std_msgs/Float64MultiArray, 9 gains).
+Publishes ``/formation/odom`` (its Kalman estimate and covariance),
+``/<name>/cmd``, ``/<name>/wheel_speeds`` and ``/<name>/ground_truth``.
+"""
+
+from collections import Counter
+import sys
+
+import numpy as np
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from rcl_interfaces.msg import SetParametersResult
+from geometry_msgs.msg import TwistStamped
+from nav_msgs.msg import Odometry
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+
+from omni_robot.controller import GainError, validate_gains
+from omni_robot.kinematics import OmniGeometry
+from omni_robot.messages import (MessageRejected, gains_from_message, make_odometry,
+                                 make_twist_stamped, pose_velocity_from_odometry)
+from omni_robot.node_runner import run_node
+from omni_robot.plant import PlantConfig
+from omni_robot.robot_core import (DEFAULT_KD, DEFAULT_KI, DEFAULT_KP, RobotConfig,
+                                   RobotCore)
+from omni_robot.ros_params import ParamSpec, declare_all
+from omni_robot.sensor import PoseSensor
+
+BROADCAST_TOPIC = '/formation/odom'
+WHEEL_NAMES = ['wheel_1', 'wheel_2', 'wheel_3', 'wheel_4']
+RELIABLE_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+#: Longest step the simulation integrates at once (s); a longer gap is counted and clipped.
+MAX_STEP_S = 0.25
+
+PARAMETERS = [
+    ParamSpec('name', 'leader', 'Robot name: topic prefix and child_frame_id', read_only=True),
+    ParamSpec('initial_pose', [0.0, 0.0, 0.0], 'True start pose [x m, y m, theta rad]',
+              read_only=True),
+    ParamSpec('rate_hz', 50.0, 'Control and publish rate', (1.0, 1000.0), read_only=True),
+    ParamSpec('wheel_radius', 0.0508, 'Nominal wheel radius r (m)', (1e-3, 1.0), read_only=True),
+    ParamSpec('half_length', 0.25, 'Wheel-to-centre distance L (m)', (1e-3, 10.0),
+              read_only=True),
+    ParamSpec('plant_wheel_radius_scale', 1.0, 'True wheel radius / nominal (plant mismatch)',
+              (0.1, 10.0), read_only=True),
+    ParamSpec('max_wheel_speed', 30.0, 'Wheel angular speed limit (rad/s)', (0.1, 1000.0),
+              read_only=True),
+    ParamSpec('motor_time_constant', 0.0, 'First-order motor lag (s), 0 = none', (0.0, 10.0),
+              read_only=True),
+    ParamSpec('slip', 0.0, 'Fraction of rim speed lost to slip', (0.0, 0.99), read_only=True),
+    ParamSpec('wheel_speed_noise_std', 0.0, 'Process noise on applied wheel speeds (rad/s)',
+              (0.0, 100.0), read_only=True),
+    ParamSpec('sensor_sigma_xy', 0.0, 'Pose measurement noise std, position (m)', (0.0, 10.0),
+              read_only=True),
+    ParamSpec('sensor_sigma_theta', 0.0, 'Pose measurement noise std, heading (rad)',
+              (0.0, 10.0), read_only=True),
+    ParamSpec('kf_process_noise', [1e-3, 1e-3, 1e-3], 'KF Q diagonal (m^2/s, m^2/s, rad^2/s)',
+              read_only=True),
+    ParamSpec('kf_measurement_variance', [1e-4, 1e-4, 1e-4], 'KF R diagonal (m^2, m^2, rad^2)',
+              read_only=True),
+    ParamSpec('control_on', 'estimate', "Feedback: 'estimate' (KF) or 'measurement' (raw)",
+              read_only=True),
+    ParamSpec('kp', list(DEFAULT_KP), 'Default K_P diagonal (x, y, theta)'),
+    ParamSpec('ki', list(DEFAULT_KI), 'Default K_I diagonal (x, y, theta)'),
+    ParamSpec('kd', list(DEFAULT_KD), 'Default K_D diagonal (x, y, theta)'),
+    ParamSpec('max_gain', 1000.0, 'Largest gain accepted on /<name>/gains', (0.0, 1e6)),
+    ParamSpec('reference_timeout', 0.5, 'Hold still when the reference is older than this (s)',
+              (0.01, 60.0)),
+    ParamSpec('position_limit', 100.0, 'Largest |x|, |y| accepted in a reference (m)',
+              (0.0, 1e6)),
+    ParamSpec('speed_limit', 5.0, 'Largest reference speed accepted (m/s)', (0.0, 1e3)),
+    ParamSpec('rate_limit', 10.0, 'Largest reference turn rate accepted (rad/s)', (0.0, 1e3)),
+    ParamSpec('seed', 0, 'Seed of the noise generator', (0, 2**31 - 1), read_only=True),
+]
+
+
+def robot_config_from_parameters(values):
+    """Build a :class:`RobotConfig` from the node's parameter values (validated by the cores)."""
+    nominal = OmniGeometry(wheel_radius=values['wheel_radius'],
+                           half_length=values['half_length'])
+    true_geometry = OmniGeometry(
+        wheel_radius=values['wheel_radius'] * values['plant_wheel_radius_scale'],
+        half_length=values['half_length'])
+    plant = PlantConfig(geometry=true_geometry, max_wheel_speed=values['max_wheel_speed'],
+                        motor_time_constant=values['motor_time_constant'],
+                        wheel_speed_noise_std=values['wheel_speed_noise_std'],
+                        slip=values['slip'])
+    kp, ki, kd = validate_gains(values['kp'], values['ki'], values['kd'])
+    return RobotConfig(
+        nominal_geometry=nominal, plant=plant,
+        sensor=PoseSensor(values['sensor_sigma_xy'], values['sensor_sigma_theta']),
+        kf_process_noise_density=tuple(values['kf_process_noise']),
+        kf_measurement_variance=tuple(values['kf_measurement_variance']),
+        kp=tuple(kp), ki=tuple(ki), kd=tuple(kd), control_on=values['control_on'])
+
+
+class RobotNode(Node):
+    """One simulated robot; see the module docstring for its topics."""
+
+    def __init__(self, node_name='robot', **kwargs):
+        super().__init__(node_name, **kwargs)
+        self.params = declare_all(self, PARAMETERS)
+        self.robot_name = self.params['name']
+        config = robot_config_from_parameters(self.params)
+        initial_pose = np.asarray(self.params['initial_pose'], dtype=float)
+        self.core = RobotCore(config, initial_pose, np.random.default_rng(self.params['seed']))
+        self.period = 1.0 / self.params['rate_hz']
+        self.reference = None
+        self.reference_received_at = None
+        self.was_holding = True
+        self.rejected = Counter()
+        self.ticks = 0
+        self.missed_ticks = 0
+        self.last_tick_time = None
+        self.wheel_angles = np.zeros(4)
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+
+        prefix = f'/{self.robot_name}'
+        self.odom_pub = self.create_publisher(Odometry, BROADCAST_TOPIC, qos_profile_sensor_data)
+        self.cmd_pub = self.create_publisher(TwistStamped, f'{prefix}/cmd', qos_profile_sensor_data)
+        self.wheel_pub = self.create_publisher(JointState, f'{prefix}/wheel_speeds',
+                                               qos_profile_sensor_data)
+        self.truth_pub = self.create_publisher(Odometry, f'{prefix}/ground_truth',
+                                               qos_profile_sensor_data)
+        self.create_subscription(Odometry, f'{prefix}/reference', self._on_reference,
+                                 qos_profile_sensor_data)
+        self.create_subscription(Float64MultiArray, f'{prefix}/gains', self._on_gains,
+                                 RELIABLE_QOS)
+        self.timer = self.create_timer(self.period, self._on_tick)
+        self.get_logger().info(
+            f'robot {self.robot_name!r} at {initial_pose.tolist()} running at '
+            f'{self.params["rate_hz"]:g} Hz; holding until a reference arrives on '
+            f'{prefix}/reference')
+
+    def _reject(self, topic, error):
+        self.rejected[error.reason] += 1
+        self.get_logger().warning(
+            f'rejected {topic} message ({error}); {sum(self.rejected.values())} rejected so far, '
+            'last good value kept', throttle_duration_sec=2.0)
+
+    def _on_reference(self, msg):
+        try:
+            pose, velocity = pose_velocity_from_odometry(
+                msg, self.params['position_limit'], self.params['speed_limit'],
+                self.params['rate_limit'])
+        except MessageRejected as error:
+            self._reject('reference', error)
+            return
+        self.reference = (pose, velocity)
+        self.reference_received_at = self.get_clock().now()
+
+    def _on_gains(self, msg):
+        try:
+            gains = gains_from_message(msg, self.params['max_gain'])
+        except MessageRejected as error:
+            self._reject('gains', error)
+            return
+        self.core.controller.set_gains(*gains)
+
+    def _on_set_parameters(self, parameters):
+        updates = {p.name: p.value for p in parameters}
+        if {'kp', 'ki', 'kd'} & updates.keys():
+            merged = {k: updates.get(k, self.params[k]) for k in ('kp', 'ki', 'kd')}
+            try:
+                gains = validate_gains(merged['kp'], merged['ki'], merged['kd'])
+            except GainError as error:
+                return SetParametersResult(successful=False, reason=str(error))
+            self.core.controller.set_gains(*gains)
+        self.params.update(updates)
+        return SetParametersResult(successful=True)
+
+    def reference_is_fresh(self, now):
+        """Whether a reference arrived less than ``reference_timeout`` ago (receive time)."""
+        if self.reference_received_at is None:
+            return False
+        age = (now - self.reference_received_at).nanoseconds * 1e-9
+        return age <= self.params['reference_timeout']
+
+    def _step_length(self, now):
+        """Time since the last tick, clipped to ``MAX_STEP_S``; counts missed ticks."""
+        if self.last_tick_time is None:
+            elapsed = self.period
+        else:
+            elapsed = (now - self.last_tick_time).nanoseconds * 1e-9
+        self.last_tick_time = now
+        if elapsed > 1.5 * self.period:
+            self.missed_ticks += int(round(elapsed / self.period)) - 1
+        return min(max(elapsed, 0.0), MAX_STEP_S)
+
+    def _on_tick(self):
+        now = self.get_clock().now()
+        dt = self._step_length(now)
+        self.ticks += 1
+        if dt <= 0.0:
+            return
+        fresh = self.reference_is_fresh(now)
+        if fresh != (not self.was_holding):
+            self.get_logger().info('reference received: tracking' if fresh else
+                                   'no fresh reference: holding still')
+        reference = self.reference if fresh else (None, None)
+        result = self.core.step(reference[0], reference[1], dt)
+        self.was_holding = result.holding
+        self._publish(now.to_msg(), result, dt)
+
+    def _publish(self, stamp, result, dt):
+        self.odom_pub.publish(make_odometry(stamp, self.robot_name, result.estimate,
+                                            result.velocity_command, result.covariance))
+        self.cmd_pub.publish(make_twist_stamped(stamp, result.velocity_command))
+        self.truth_pub.publish(make_odometry(stamp, self.robot_name, result.true_pose,
+                                             result.true_velocity))
+        self.wheel_angles += dt * result.applied_wheel_speeds
+        wheels = JointState()
+        wheels.header.stamp = stamp
+        wheels.name = WHEEL_NAMES
+        wheels.position = self.wheel_angles.tolist()
+        wheels.velocity = result.applied_wheel_speeds.tolist()
+        self.wheel_pub.publish(wheels)
+
+
+def main(args=None):
+    """Entry point of ``ros2 run omni_robot robot``."""
+    return run_node(RobotNode, 'robot', args)
+
+
+if __name__ == '__main__':
+    sys.exit(main())

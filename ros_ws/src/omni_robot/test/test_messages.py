@@ -1,0 +1,70 @@
+import math
+
+import numpy as np
+import pytest
+from nav_msgs.msg import Odometry
+from std_msgs.msg import Float64MultiArray
+
+from omni_robot.messages import (MessageRejected, gains_from_message, make_gains_message,
+                                 make_odometry, pose_velocity_from_odometry, quaternion_to_yaw,
+                                 yaw_to_quaternion)
+
+
+def test_yaw_quaternion_round_trip():
+    for yaw in np.linspace(-3.1, 3.1, 21):
+        assert quaternion_to_yaw(*yaw_to_quaternion(yaw)) == pytest.approx(yaw)
+
+
+def test_odometry_round_trip_and_covariance_layout():
+    cov = np.array([[1.0, 0.1, 0.2], [0.1, 2.0, 0.3], [0.2, 0.3, 3.0]])
+    msg = make_odometry(Odometry().header.stamp, 'leader', (1.0, 2.0, 0.5), (0.1, 0.2, 0.3), cov)
+    assert msg.header.frame_id == 'world' and msg.child_frame_id == 'leader'
+    full = np.array(msg.pose.covariance).reshape(6, 6)
+    assert full[0, 0] == 1.0 and full[1, 5] == 0.3 and full[5, 5] == 3.0 and full[2, 2] == 0.0
+    pose, velocity = pose_velocity_from_odometry(msg)
+    np.testing.assert_allclose(pose, (1.0, 2.0, 0.5))
+    np.testing.assert_allclose(velocity, (0.1, 0.2, 0.3))
+
+
+def odom(**changes):
+    msg = make_odometry(Odometry().header.stamp, 'leader', (1.0, 2.0, 0.5), (0.1, 0.2, 0.3))
+    for path, value in changes.items():
+        target = msg
+        parts = path.split('__')
+        for part in parts[:-1]:
+            target = getattr(target, part)
+        setattr(target, parts[-1], value)
+    return msg
+
+
+@pytest.mark.parametrize('changes, reason', [
+    ({'header__frame_id': 'map'}, 'wrong_frame'),
+    ({'pose__pose__position__x': math.nan}, 'non_finite'),
+    ({'twist__twist__angular__z': math.inf}, 'non_finite'),
+    ({'pose__pose__orientation__w': 0.5}, 'bad_quaternion'),
+    ({'pose__pose__position__y': 5000.0}, 'out_of_range'),
+    ({'twist__twist__linear__x': 500.0}, 'out_of_range'),
+])
+def test_bad_odometry_is_rejected_with_its_reason(changes, reason):
+    with pytest.raises(MessageRejected) as info:
+        pose_velocity_from_odometry(odom(**changes))
+    assert info.value.reason == reason
+
+
+def test_gains_message_round_trip():
+    msg = make_gains_message((1, 2, 3), (4, 5, 6), (7, 8, 9))
+    assert [d.label for d in msg.layout.dim] == ['gain', 'axis']
+    kp, ki, kd = gains_from_message(msg, max_gain=100.0)
+    np.testing.assert_array_equal(np.concatenate([kp, ki, kd]), np.arange(1, 10))
+
+
+@pytest.mark.parametrize('data, message', [
+    ([1.0] * 8, 'bad_length: expected 9 gains, got 8'),
+    ([1.0] * 8 + [math.nan], 'non_finite'),
+    ([0.0] + [1.0] * 8, 'out_of_range: gains must be kp > 0'),
+    ([1.0] * 3 + [-1.0] + [1.0] * 5, 'out_of_range'),
+    ([1.0] * 8 + [1e9], 'out_of_range: a gain exceeds max_gain 100'),
+])
+def test_bad_gains_are_rejected(data, message):
+    with pytest.raises(MessageRejected, match=message):
+        gains_from_message(Float64MultiArray(data=data), max_gain=100.0)

@@ -1,0 +1,133 @@
+"""Executor tests of the robot node: private Context, bounded spin loops, teardown in finally."""
+
+import math
+import time
+
+import numpy as np
+import pytest
+from nav_msgs.msg import Odometry
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import qos_profile_sensor_data
+from std_msgs.msg import Float64MultiArray
+
+from omni_robot.messages import make_odometry
+from omni_robot.robot_node import BROADCAST_TOPIC, RobotNode
+
+pytestmark = pytest.mark.ros
+
+
+class Harness:
+    """A robot node plus a test node that publishes references and records ground truth."""
+
+    def __init__(self, context, initial_pose=(0.5, 0.0, 0.0)):
+        self.robot = RobotNode(context=context, parameter_overrides=[
+            Parameter('name', value='r1'),
+            Parameter('initial_pose', value=list(initial_pose))])
+        self.peer = Node('test_peer', context=context)
+        self.reference_pub = self.peer.create_publisher(Odometry, '/r1/reference',
+                                                        qos_profile_sensor_data)
+        self.gains_pub = self.peer.create_publisher(Float64MultiArray, '/r1/gains', 10)
+        self.truth = []
+        self.broadcast = []
+        self.peer.create_subscription(Odometry, '/r1/ground_truth', self.truth.append,
+                                      qos_profile_sensor_data)
+        self.peer.create_subscription(Odometry, BROADCAST_TOPIC, self.broadcast.append,
+                                      qos_profile_sensor_data)
+        self.reference = None
+        self.peer.create_timer(0.02, self._publish_reference)
+        self.executor = SingleThreadedExecutor(context=context)
+        self.executor.add_node(self.robot)
+        self.executor.add_node(self.peer)
+
+    def _publish_reference(self):
+        if self.reference is not None:
+            stamp = self.peer.get_clock().now().to_msg()
+            self.reference_pub.publish(make_odometry(stamp, 'r1', self.reference, (0, 0, 0)))
+
+    def spin_for(self, seconds):
+        deadline = time.monotonic() + seconds
+        while time.monotonic() < deadline:
+            self.executor.spin_once(timeout_sec=0.01)
+
+    def true_position(self):
+        p = self.truth[-1].pose.pose.position
+        return np.array([p.x, p.y])
+
+    def true_speed(self):
+        t = self.truth[-1].twist.twist
+        return math.hypot(t.linear.x, t.linear.y)
+
+    def close(self):
+        self.executor.shutdown()
+        self.robot.destroy_node()
+        self.peer.destroy_node()
+
+
+@pytest.fixture
+def harness(ros_context):
+    h = Harness(ros_context)
+    try:
+        yield h
+    finally:
+        h.close()
+
+
+def test_holds_still_until_a_reference_arrives(harness, spin):
+    assert spin(harness.executor, lambda: len(harness.truth) >= 20, 5.0)
+    np.testing.assert_allclose(harness.true_position(), (0.5, 0.0))
+    assert harness.true_speed() == 0.0
+    assert harness.broadcast[-1].child_frame_id == 'r1'
+
+
+def test_reaches_a_fixed_reference(harness, spin):
+    harness.reference = (0.0, 0.3, 0.2)
+    assert spin(harness.executor, lambda: len(harness.truth) > 0 and
+                np.linalg.norm(harness.true_position() - (0.0, 0.3)) < 0.005, 8.0)
+    yaw = 2 * math.atan2(harness.truth[-1].pose.pose.orientation.z,
+                         harness.truth[-1].pose.pose.orientation.w)
+    assert yaw == pytest.approx(0.2, abs=0.01)
+
+
+def test_holds_on_a_stale_reference_and_resumes(harness, spin):
+    harness.reference = (5.0, 0.0, 0.0)
+    assert spin(harness.executor, lambda: len(harness.truth) > 0 and harness.true_speed() > 0.5,
+                5.0)
+    harness.reference = None
+    stopped_at = time.monotonic()
+    assert spin(harness.executor, lambda: harness.true_speed() == 0.0, 2.0)
+    assert time.monotonic() - stopped_at < 0.5 + 0.15
+    held = harness.true_position()
+    harness.spin_for(0.3)
+    np.testing.assert_array_equal(harness.true_position(), held)
+    harness.reference = (5.0, 0.0, 0.0)
+    assert spin(harness.executor, lambda: harness.true_speed() > 0.5, 2.0)
+
+
+def test_rejects_a_nan_reference_and_keeps_the_last_good_one(harness, spin):
+    harness.reference = (1.0, 1.0, 0.0)
+    assert spin(harness.executor, lambda: len(harness.truth) > 10, 5.0)
+    harness.reference = (math.nan, 1.0, 0.0)
+    assert spin(harness.executor, lambda: harness.robot.rejected['non_finite'] >= 5, 3.0)
+    for msg in harness.truth:
+        assert math.isfinite(msg.pose.pose.position.x)
+    np.testing.assert_array_equal(harness.robot.reference[0], (1.0, 1.0, 0.0))
+
+
+def test_rejects_bad_gains_and_applies_good_ones(harness, spin):
+    harness.gains_pub.publish(Float64MultiArray(data=[1.0] * 8))
+    assert spin(harness.executor, lambda: harness.robot.rejected['bad_length'] == 1, 3.0)
+    np.testing.assert_array_equal(harness.robot.core.controller.kp, (4.0, 4.0, 4.0))
+    harness.gains_pub.publish(Float64MultiArray(data=[2.0] * 3 + [0.1] * 3 + [0.0] * 3))
+    assert spin(harness.executor,
+                lambda: harness.robot.core.controller.kp.tolist() == [2.0, 2.0, 2.0], 3.0)
+
+
+def test_gain_parameters_are_validated_at_runtime(harness):
+    result = harness.robot.set_parameters([Parameter('kp', value=[1.0, -2.0, 1.0])])[0]
+    assert not result.successful
+    assert result.reason == 'kp must be > 0, got [1.0, -2.0, 1.0]'
+    result = harness.robot.set_parameters([Parameter('kp', value=[3.0, 3.0, 3.0])])[0]
+    assert result.successful
+    np.testing.assert_array_equal(harness.robot.core.controller.kp, (3.0, 3.0, 3.0))
