@@ -146,3 +146,23 @@ def velocity_from_wheel_speeds(theta, wheel_speeds, geometry=OmniGeometry()):
     pinv = wheel_matrix_pinv(theta, geometry)
     linear = geometry.wheel_radius * np.asarray(wheel_speeds, dtype=float)
     return np.einsum('...ij,...j->...i', pinv, linear)
+
+
+def predict_pose(pose, velocity, horizon):
+    """Constant-velocity prediction ``s + s_dot * horizon`` with the heading wrapped.
+
+    Parameters
+    ----------
+    pose, velocity : array_like, shape (..., 3)
+        Pose and world-frame velocity.
+    horizon : float or array_like
+        Prediction time in s.
+
+    Returns
+    -------
+    numpy.ndarray, shape (..., 3)
+    """
+    predicted = np.asarray(pose, dtype=float) + np.asarray(horizon)[..., None] * np.asarray(
+        velocity, dtype=float)
+    predicted[..., 2] = wrap_angle(predicted[..., 2])
+    return predicted

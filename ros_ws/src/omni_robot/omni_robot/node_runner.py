@@ -1,10 +1,15 @@
 """The Jazzy ``main()`` pattern shared by every node of the project.
 
 ``rclpy.init()`` / ``try: spin`` / ``except (KeyboardInterrupt,
-ExternalShutdownException)`` / ``finally: rclpy.try_shutdown()``, plus one
-rule: a bad parameter or file (``ValueError`` from a core validator, or
-rclpy's ``ParameterException``) prints a message naming it and exits 2 before
-anything is published.
+ExternalShutdownException)`` / ``finally: rclpy.try_shutdown()``, plus two
+rules:
+
+* SIGINT and SIGTERM only set a flag that the spin loop checks. A
+  ``KeyboardInterrupt`` raised while rclpy converts a message in C++ turns into
+  a ``RuntimeError`` and a non-zero exit; a flag never interrupts a callback.
+* A bad parameter or file (``ValueError`` from a core validator, or rclpy's
+  ``ParameterException``) prints a message naming it and exits 2 before
+  anything is published.
 """
 
 import signal
@@ -12,11 +17,18 @@ import sys
 
 import rclpy
 from rclpy.exceptions import ParameterException
-from rclpy.executors import ExternalShutdownException
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.signals import SignalHandlerOptions
 
 
-def _raise_keyboard_interrupt(signum, frame):
-    raise KeyboardInterrupt
+class StopFlag:
+    """Set by SIGINT/SIGTERM; read by the spin loop."""
+
+    def __init__(self):
+        self.requested = False
+
+    def __call__(self, signum, frame):
+        self.requested = True
 
 
 def run_node(node_factory, program, args=None):
@@ -25,7 +37,7 @@ def run_node(node_factory, program, args=None):
     Parameters
     ----------
     node_factory : callable
-        Returns the node; may raise ``ValueError`` or ``ParameterException`` for bad
+        Returns the node (whose optional ``on_shutdown()`` runs after spinning); may raise ``ValueError`` or ``ParameterException`` for bad
         configuration.
     program : str
         Name used in the error message.
@@ -37,13 +49,17 @@ def run_node(node_factory, program, args=None):
     int
         Process exit code: 0 on a clean stop, 2 on a configuration error.
     """
-    rclpy.init(args=args)
-    # SIGTERM stops the node like Ctrl-C, so supervisors get exit code 0 and a closed file.
-    signal.signal(signal.SIGTERM, _raise_keyboard_interrupt)
+    stop = StopFlag()
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    signal.signal(signal.SIGINT, stop)
+    signal.signal(signal.SIGTERM, stop)
     node = None
     try:
         node = node_factory()
-        rclpy.spin(node)
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        while not stop.requested and rclpy.ok():
+            executor.spin_once(timeout_sec=0.1)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except (ValueError, ParameterException) as error:
@@ -51,6 +67,8 @@ def run_node(node_factory, program, args=None):
         return 2
     finally:
         if node is not None:
+            if hasattr(node, 'on_shutdown'):
+                node.on_shutdown()
             node.destroy_node()
         rclpy.try_shutdown()
     return 0

@@ -12,6 +12,7 @@ from collections import Counter
 import sys
 
 import numpy as np
+from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from rcl_interfaces.msg import SetParametersResult
@@ -22,8 +23,10 @@ from std_msgs.msg import Float64MultiArray
 
 from omni_robot.controller import GainError, validate_gains
 from omni_robot.kinematics import OmniGeometry
+from omni_robot.kinematics import predict_pose
 from omni_robot.messages import (MessageRejected, gains_from_message, make_odometry,
-                                 make_twist_stamped, pose_velocity_from_odometry)
+                                 make_twist_stamped, pose_velocity_from_odometry,
+                                 stamp_to_seconds)
 from omni_robot.node_runner import run_node
 from omni_robot.plant import PlantConfig
 from omni_robot.robot_core import (DEFAULT_KD, DEFAULT_KI, DEFAULT_KP, RobotConfig,
@@ -150,7 +153,7 @@ class RobotNode(Node):
         except MessageRejected as error:
             self._reject('reference', error)
             return
-        self.reference = (pose, velocity)
+        self.reference = (pose, velocity, stamp_to_seconds(msg.header.stamp))
         self.reference_received_at = self.get_clock().now()
 
     def _on_gains(self, msg):
@@ -180,6 +183,19 @@ class RobotNode(Node):
         age = (now - self.reference_received_at).nanoseconds * 1e-9
         return age <= self.params['reference_timeout']
 
+    def current_reference(self, now):
+        """The latest reference moved forward to ``now`` along its feedforward velocity.
+
+        The reference is stamped when it was computed; extrapolating by its age
+        (clipped to ``[0, reference_timeout]``) removes the up-to-one-period lag
+        between the reference's tick and this robot's tick (backwards too, for a
+        reference stamped after ``now``).
+        """
+        pose, velocity, stamp = self.reference
+        limit = self.params['reference_timeout']
+        age = min(max(now.nanoseconds * 1e-9 - stamp, -limit), limit)
+        return predict_pose(pose, velocity, age), velocity
+
     def _step_length(self, now):
         """Time since the last tick, clipped to ``MAX_STEP_S``; counts missed ticks."""
         if self.last_tick_time is None:
@@ -193,6 +209,10 @@ class RobotNode(Node):
 
     def _on_tick(self):
         now = self.get_clock().now()
+        # The simulated state still stands for the previous tick; the step below moves it
+        # over [previous tick, now], so the control compares it with the reference of then.
+        state_time = now - Duration(seconds=self.period) if self.last_tick_time is None \
+            else self.last_tick_time
         dt = self._step_length(now)
         self.ticks += 1
         if dt <= 0.0:
@@ -201,8 +221,9 @@ class RobotNode(Node):
         if fresh != (not self.was_holding):
             self.get_logger().info('reference received: tracking' if fresh else
                                    'no fresh reference: holding still')
-        reference = self.reference if fresh else (None, None)
-        result = self.core.step(reference[0], reference[1], dt)
+        reference_pose, reference_velocity = (self.current_reference(state_time) if fresh
+                                              else (None, None))
+        result = self.core.step(reference_pose, reference_velocity, dt)
         self.was_holding = result.holding
         self._publish(now.to_msg(), result, dt)
 

@@ -1,0 +1,25 @@
+# The paper's first experiment (§4, Fig. 9-12): leader on the circle, two followers in a triangle.
+scenario: circle
+duration_s: 40.0
+rate_hz: 50.0
+steady_from_s: 10.0          # RMS and max errors are taken over t >= this
+leader_timeout: 0.5
+trajectory:
+  type: circle
+  radius: 1.75               # m
+  omega: 0.35                # rad/s
+  heading: 0.7853981633974483  # pi/4 rad
+  center: [0.0, 0.0]
+formation:
+  shape: triangle            # isosceles: 1.0 m behind the leader, 0.6 m to each side
+  frame: leader              # offsets rotate with the leader's heading
+  spacing: 1.0
+initial_poses:               # start off the trajectory, as in the paper's Fig. 9
+  leader: [1.25, -0.5, 0.0]
+  follower_1: [0.3, 0.2, 0.0]
+  follower_2: [1.0, -1.6, 0.0]
+noise_enabled: false
+noise:                       # used with --noise on
+  sensor_sigma_xy: 0.01      # m
+  sensor_sigma_theta: 0.01   # rad
+  wheel_speed_noise_std: 0.2 # rad/s on each wheel

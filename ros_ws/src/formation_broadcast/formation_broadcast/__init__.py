@@ -1,0 +1,1 @@
+"""Leader trajectories, broadcast leader-follower formation, run tooling."""

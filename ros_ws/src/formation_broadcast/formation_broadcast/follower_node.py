@@ -1,0 +1,178 @@
+"""ROS 2 node computing one follower's reference from the shared broadcast.
+
+``ros2 run formation_broadcast formation_follower --ros-args -p name:=follower_1``
+
+One process per follower (so a crash takes one robot's logic, never the
+formation's). Subscribes ``/formation/odom`` and keys robots by
+``child_frame_id``; publishes ``/<name>/reference`` (leader pose (+) offset,
+with the leader moved forward to now along its broadcast twist) and
+``/<name>/formation_error`` (``[ex, ey, etheta, |e_xy|]`` of the broadcast
+estimates). When the leader's latest broadcast is older than
+``leader_timeout`` (by its stamp), the follower holds where it is.
+"""
+
+from collections import Counter
+import math
+import sys
+
+import numpy as np
+from nav_msgs.msg import Odometry
+from rcl_interfaces.msg import SetParametersResult
+from rclpy.node import Node
+from rclpy.qos import qos_profile_sensor_data
+from std_msgs.msg import Float64MultiArray
+
+from formation_broadcast.formation import (FRAMES, FormationConfigError, follower_reference,
+                                           formation_error, offset_from_list)
+from omni_robot.kinematics import predict_pose
+from omni_robot.messages import (MessageRejected, fill_odometry, pose_velocity_from_odometry,
+                                 stamp_to_seconds)
+from omni_robot.node_runner import run_node
+from omni_robot.robot_node import BROADCAST_TOPIC
+from omni_robot.ros_params import ParamSpec, declare_all
+
+PARAMETERS = [
+    ParamSpec('name', 'follower_1', 'Follower robot name', read_only=True),
+    ParamSpec('leader_name', 'leader', 'Robot followed (changeable at runtime)'),
+    ParamSpec('robots', [''], 'Robot names accepted from the broadcast ([""] = any)'),
+    ParamSpec('offset', [-1.0, 0.6, 0.0], 'Offset [dx m, dy m, dtheta rad] from the leader'),
+    ParamSpec('offset_frame', 'leader', "Frame of the offset: 'leader' or 'world'"),
+    ParamSpec('leader_timeout', 0.5, 'Hold when the leader broadcast is older than this (s)',
+              (0.01, 60.0)),
+    ParamSpec('predict_leader', True, 'Move the leader pose forward to now with its twist'),
+    ParamSpec('rate_hz', 50.0, 'Reference publish rate', (0.1, 1000.0), read_only=True),
+]
+
+
+class FollowerNode(Node):
+    """Broadcast leader-follower logic of one follower."""
+
+    def __init__(self, node_name='formation_follower', **kwargs):
+        super().__init__(node_name, **kwargs)
+        self.params = declare_all(self, PARAMETERS)
+        self.robot_name = self.params['name']
+        self.offset = self._validated_offset(self.params['offset'], self.params['offset_frame'])
+        self.latest = {}
+        self.rejected = Counter()
+        self.holding = False
+        self.hold_pose = None
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+        self.reference_pub = self.create_publisher(
+            Odometry, f'/{self.robot_name}/reference', qos_profile_sensor_data)
+        self.error_pub = self.create_publisher(
+            Float64MultiArray, f'/{self.robot_name}/formation_error', qos_profile_sensor_data)
+        self.create_subscription(Odometry, BROADCAST_TOPIC, self._on_broadcast,
+                                 qos_profile_sensor_data)
+        self.reference_msg = Odometry()
+        self.timer = self.create_timer(1.0 / self.params['rate_hz'], self._on_tick)
+        self.get_logger().info(
+            f'{self.robot_name} follows {self.params["leader_name"]!r} at offset '
+            f'{self.params["offset"]} ({self.params["offset_frame"]} frame)')
+
+    @staticmethod
+    def _validated_offset(values, frame):
+        if frame not in FRAMES:
+            raise FormationConfigError(f'offset_frame must be one of {FRAMES}, got {frame!r}')
+        return offset_from_list(values, frame)
+
+    def _allowed(self, name):
+        allowed = [n for n in self.params['robots'] if n]
+        return not allowed or name in allowed
+
+    def _on_set_parameters(self, parameters):
+        updates = {p.name: p.value for p in parameters}
+        merged = dict(self.params, **updates)
+        try:
+            offset = self._validated_offset(merged['offset'], merged['offset_frame'])
+        except FormationConfigError as error:
+            return SetParametersResult(successful=False, reason=str(error))
+        leader = merged['leader_name']
+        if not leader or leader == self.robot_name:
+            return SetParametersResult(successful=False,
+                                       reason=f'leader_name {leader!r} must name another robot')
+        allowed = [n for n in merged['robots'] if n]
+        if allowed and leader not in allowed:
+            return SetParametersResult(
+                successful=False, reason=f'leader_name {leader!r} is not in robots {allowed}')
+        if leader != self.params['leader_name'] or offset != self.offset:
+            self.get_logger().info(f'now following {leader!r} at {list(merged["offset"])} '
+                                   f'({offset.frame} frame)')
+        self.offset = offset
+        self.params.update(updates)
+        return SetParametersResult(successful=True)
+
+    def _on_broadcast(self, msg):
+        name = msg.child_frame_id
+        if not self._allowed(name):
+            self.rejected['unknown_robot'] += 1
+            self.get_logger().warning(f'ignoring broadcast from unknown robot {name!r}',
+                                      throttle_duration_sec=5.0)
+            return
+        try:
+            pose, velocity = pose_velocity_from_odometry(msg)
+        except MessageRejected as error:
+            self.rejected[error.reason] += 1
+            self.get_logger().warning(f'rejected broadcast from {name!r}: {error}',
+                                      throttle_duration_sec=2.0)
+            return
+        self.latest[name] = (pose, velocity, stamp_to_seconds(msg.header.stamp))
+
+    def leader_age(self, now_s):
+        """Age (s) of the leader's latest broadcast by its stamp, or None if never heard."""
+        leader = self.latest.get(self.params['leader_name'])
+        return None if leader is None else now_s - leader[2]
+
+    def _predicted(self, name, now_s):
+        pose, velocity, stamp = self.latest[name]
+        if not self.params['predict_leader']:
+            return pose, velocity
+        horizon = min(max(now_s - stamp, 0.0), self.params['leader_timeout'])
+        return predict_pose(pose, velocity, horizon), velocity
+
+    def _on_tick(self):
+        now = self.get_clock().now()
+        now_s = now.nanoseconds * 1e-9
+        age = self.leader_age(now_s)
+        if age is not None and age <= self.params['leader_timeout']:
+            self._follow(now, now_s)
+        else:
+            self._hold(now, age)
+
+    def _follow(self, now, now_s):
+        if self.holding:
+            self.get_logger().info(f'leader {self.params["leader_name"]!r} is back: '
+                                   'resuming formation')
+            self.holding = False
+        leader_pose, leader_velocity = self._predicted(self.params['leader_name'], now_s)
+        pose, velocity = follower_reference(leader_pose, leader_velocity, self.offset)
+        self._publish_reference(now, pose, velocity)
+        if self.robot_name in self.latest:
+            own_pose, _ = self._predicted(self.robot_name, now_s)
+            error = formation_error(own_pose, pose)
+            self.error_pub.publish(Float64MultiArray(
+                data=[*error.tolist(), math.hypot(error[0], error[1])]))
+
+    def _hold(self, now, age):
+        own = self.latest.get(self.robot_name)
+        if own is None:
+            return
+        if not self.holding:
+            self.hold_pose = own[0].copy()
+            self.holding = True
+            reason = 'never heard' if age is None else f'silent for {age:.2f} s'
+            self.get_logger().warning(f'leader {self.params["leader_name"]!r} {reason}: holding '
+                                      f'at {np.round(self.hold_pose, 3).tolist()}')
+        self._publish_reference(now, self.hold_pose, np.zeros(3))
+
+    def _publish_reference(self, now, pose, velocity):
+        fill_odometry(self.reference_msg, now.to_msg(), self.robot_name, pose, velocity)
+        self.reference_pub.publish(self.reference_msg)
+
+
+def main(args=None):
+    """Entry point of ``ros2 run formation_broadcast formation_follower``."""
+    return run_node(FollowerNode, 'formation_follower', args)
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,98 @@
+"""ROS 2 node publishing the leader's reference from a trajectory core.
+
+``ros2 run formation_broadcast leader_trajectory --ros-args -p scenario_file:=FILE``
+
+Publishes ``/<robot>/reference`` (nav_msgs/Odometry: pose ``s_r(t)`` and
+feedforward world velocity ``s_r_dot(t)``) at ``rate_hz``. Time ``t`` counts
+from the node's first tick, or from ``time_origin`` (clock seconds) when set.
+"""
+
+import os
+import sys
+
+import yaml
+from ament_index_python.packages import get_package_share_directory
+from nav_msgs.msg import Odometry
+from rclpy.node import Node
+from rclpy.qos import qos_profile_sensor_data
+
+from formation_broadcast.trajectories import TrajectoryConfigError, trajectory_from_config
+from omni_robot.messages import fill_odometry
+from omni_robot.node_runner import run_node
+from omni_robot.ros_params import ParamSpec, declare_all
+
+
+def default_scenario_file():
+    """The installed circle scenario."""
+    share = get_package_share_directory('formation_broadcast')
+    return os.path.join(share, 'config', 'scenarios', 'circle.yaml')
+
+
+PARAMETERS = [
+    ParamSpec('scenario_file', '', 'Scenario YAML whose `trajectory` is followed '
+              '(default: the installed circle)', read_only=True),
+    ParamSpec('trajectory', '', 'Trajectory as an inline YAML mapping; overrides scenario_file',
+              read_only=True),
+    ParamSpec('robot', 'leader', 'Robot whose reference is published', read_only=True),
+    ParamSpec('rate_hz', 50.0, 'Publish rate', (0.1, 1000.0), read_only=True),
+    ParamSpec('time_origin', 0.0, 'Clock time (s) of trajectory time 0; 0 = first tick',
+              (0.0, 1e10), read_only=True),
+    ParamSpec('time_offset', 0.0, 'Trajectory time at the origin (s)', (-1e6, 1e6),
+              read_only=True),
+]
+
+
+def load_trajectory_config(scenario_file, inline):
+    """Trajectory mapping from an inline YAML string or a scenario file's ``trajectory``."""
+    if inline:
+        try:
+            return yaml.safe_load(inline)
+        except yaml.YAMLError as error:
+            raise TrajectoryConfigError(f'parameter trajectory is not YAML: {error}') from None
+    path = scenario_file or default_scenario_file()
+    try:
+        with open(path, encoding='utf-8') as stream:
+            data = yaml.safe_load(stream)
+    except OSError as error:
+        raise TrajectoryConfigError(f'cannot read scenario_file {path}: {error.strerror}') from None
+    if not isinstance(data, dict) or 'trajectory' not in data:
+        raise TrajectoryConfigError(f'scenario_file {path} has no trajectory field')
+    return data['trajectory']
+
+
+class LeaderTrajectoryNode(Node):
+    """Publishes ``s_r(t)`` and ``s_r_dot(t)`` for one robot."""
+
+    def __init__(self, node_name='leader_trajectory', **kwargs):
+        super().__init__(node_name, **kwargs)
+        self.params = declare_all(self, PARAMETERS)
+        config = load_trajectory_config(self.params['scenario_file'], self.params['trajectory'])
+        self.trajectory = trajectory_from_config(config)
+        self.origin = self.params['time_origin'] or None
+        self.message = Odometry()
+        topic = f'/{self.params["robot"]}/reference'
+        self.publisher = self.create_publisher(Odometry, topic, qos_profile_sensor_data)
+        self.timer = self.create_timer(1.0 / self.params['rate_hz'], self._on_tick)
+        self.get_logger().info(f'publishing {config.get("type")} trajectory on {topic} at '
+                               f'{self.params["rate_hz"]:g} Hz')
+
+    def trajectory_time(self, now_s):
+        """Trajectory time at clock time ``now_s`` (the first call fixes the origin if unset)."""
+        if self.origin is None:
+            self.origin = now_s
+        return now_s - self.origin + self.params['time_offset']
+
+    def _on_tick(self):
+        now = self.get_clock().now()
+        pose, velocity = self.trajectory.sample(self.trajectory_time(now.nanoseconds * 1e-9))
+        fill_odometry(self.message, now.to_msg(), self.params['robot'], pose, velocity)
+        self.publisher.publish(self.message)
+
+
+def main(args=None):
+    """Entry point of ``ros2 run formation_broadcast leader_trajectory``."""
+    return run_node(LeaderTrajectoryNode, 'leader_trajectory', args)
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,117 @@
+"""ROS 2 node that evaluates a run from ground truth and writes ``metrics.json`` at shutdown.
+
+``ros2 run formation_broadcast formation_monitor --ros-args -p output:=DIR/metrics.json``
+
+Subscribes ``/<robot>/ground_truth`` of every robot and ``/leader/reference``;
+never used for control.
+"""
+
+import json
+import os
+import sys
+
+from nav_msgs.msg import Odometry
+from rclpy.node import Node
+from rclpy.qos import qos_profile_sensor_data
+
+from formation_broadcast.formation import Offset
+from formation_broadcast.run_metrics import RunMetrics
+from formation_broadcast.scenario import LEADER
+from omni_robot.messages import (MessageRejected, pose_velocity_from_odometry,
+                                 stamp_to_seconds)
+from omni_robot.node_runner import run_node
+from omni_robot.ros_params import ParamSpec, declare_all
+
+PARAMETERS = [
+    ParamSpec('scenario_name', 'circle', 'Scenario name written to the metrics', read_only=True),
+    ParamSpec('scenario_file', '', 'Scenario file (for the record)', read_only=True),
+    ParamSpec('followers', ['follower_1', 'follower_2'], 'Follower names', read_only=True),
+    ParamSpec('offsets', [-1.0, 0.6, 0.0, -1.0, -0.6, 0.0],
+              'Offsets [dx, dy, dtheta] of the followers, concatenated', read_only=True),
+    ParamSpec('offset_frames', ['leader', 'leader'], 'Offset frame per follower',
+              read_only=True),
+    ParamSpec('rate_hz', 50.0, 'Nominal robot rate (expected ticks)', (0.1, 1000.0),
+              read_only=True),
+    ParamSpec('steady_from_s', 10.0, 'RMS/max window start (s)', (0.0, 1e6), read_only=True),
+    ParamSpec('noise', False, 'Whether the run has noise (for the record)', read_only=True),
+    ParamSpec('output', 'metrics.json', 'Where to write the metrics at shutdown', read_only=True),
+]
+
+
+def offsets_from_parameters(followers, flat, frames):
+    """``{name: Offset}`` from the monitor's flat parameter lists (validated)."""
+    followers = [f for f in followers if f]
+    if len(flat) != 3 * len(followers) or len(frames) != len(followers):
+        raise ValueError(f'offsets needs 3 values and offset_frames 1 value per follower '
+                         f'({len(followers)} followers), got {len(flat)} and {len(frames)}')
+    return {name: Offset(*flat[3 * i:3 * i + 3], frame=frames[i])
+            for i, name in enumerate(followers)}
+
+
+class MonitorNode(Node):
+    """Collects ground truth; :meth:`write_metrics` computes and saves the metrics."""
+
+    def __init__(self, node_name='formation_monitor', **kwargs):
+        super().__init__(node_name, **kwargs)
+        self.params = declare_all(self, PARAMETERS)
+        offsets = offsets_from_parameters(self.params['followers'], self.params['offsets'],
+                                          self.params['offset_frames'])
+        self.metrics = RunMetrics(LEADER, offsets, self.params['rate_hz'],
+                                  self.params['steady_from_s'])
+        self.rejected = 0
+        self.start_s = None
+        self.last_reference_s = None
+        for robot in [LEADER] + list(offsets):
+            self.create_subscription(Odometry, f'/{robot}/ground_truth',
+                                     lambda msg, r=robot: self._on_truth(r, msg),
+                                     qos_profile_sensor_data)
+        self.create_subscription(Odometry, f'/{LEADER}/reference', self._on_reference,
+                                 qos_profile_sensor_data)
+        self.get_logger().info(f'monitoring {[LEADER] + list(offsets)}; metrics go to '
+                               f'{self.params["output"]}')
+
+    def _parse(self, msg):
+        try:
+            pose, velocity = pose_velocity_from_odometry(msg)
+        except MessageRejected:
+            self.rejected += 1
+            return None
+        return stamp_to_seconds(msg.header.stamp), pose, velocity
+
+    def _on_truth(self, robot, msg):
+        sample = self._parse(msg)
+        if sample is not None:
+            self.metrics.add_ground_truth(robot, *sample)
+
+    def _on_reference(self, msg):
+        sample = self._parse(msg)
+        if sample is not None:
+            if self.start_s is None:
+                self.start_s = sample[0]
+            self.metrics.add_reference(*sample)
+            self.last_reference_s = sample[0]
+
+    def compute(self):
+        """The metrics dictionary of what was received so far."""
+        duration = 0.0 if self.start_s is None else self.last_reference_s - self.start_s
+        result = self.metrics.compute(self.params['scenario_name'], duration,
+                                      self.params['noise'])
+        result['rejected_messages'] = self.rejected
+        return result
+
+    def on_shutdown(self):
+        """Write ``output`` (called by the runner when the node stops)."""
+        output = self.params['output']
+        os.makedirs(os.path.dirname(os.path.abspath(output)), exist_ok=True)
+        with open(output, 'w', encoding='utf-8') as stream:
+            json.dump(self.compute(), stream, indent=2)
+        self.get_logger().info(f'wrote {output}')
+
+
+def main(args=None):
+    """Entry point of ``ros2 run formation_broadcast formation_monitor``."""
+    return run_node(MonitorNode, 'formation_monitor', args)
+
+
+if __name__ == '__main__':
+    sys.exit(main())

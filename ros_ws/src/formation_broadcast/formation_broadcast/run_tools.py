@@ -1,0 +1,90 @@
+"""Helpers of ``scripts/run_formation.sh``: plan a run, summarise its metrics.
+
+``python -m formation_broadcast.run_tools plan --scenario circle --out DIR [--duration S] [--noise on|off]``
+writes ``DIR/params/<node>.yaml`` and ``DIR/nodes.tsv`` (node, package, executable,
+params file) and prints the duration; ``... summary DIR/metrics.json`` prints a table.
+"""
+
+import argparse
+import json
+import os
+import sys
+
+from formation_broadcast.scenario import ScenarioError, load_scenario, node_plan, write_parameter_file
+
+
+def scenario_path(name_or_path):
+    """A scenario file path from a path or the name of an installed scenario."""
+    if os.path.isfile(name_or_path):
+        return name_or_path
+    from ament_index_python.packages import get_package_share_directory
+    share = get_package_share_directory('formation_broadcast')
+    path = os.path.join(share, 'config', 'scenarios', f'{name_or_path}.yaml')
+    if not os.path.isfile(path):
+        names = sorted(f[:-5] for f in os.listdir(os.path.dirname(path)) if f.endswith('.yaml'))
+        raise ScenarioError(f'no scenario {name_or_path!r}: give a file or one of {names}')
+    return path
+
+
+def plan(args):
+    """Write parameter files and the node table of a run; print its duration."""
+    noise = None if args.noise is None else args.noise == 'on'
+    scenario = load_scenario(scenario_path(args.scenario), noise=noise, duration=args.duration)
+    params_dir = os.path.join(args.out, 'params')
+    os.makedirs(params_dir, exist_ok=True)
+    rows = []
+    for spec in node_plan(scenario, args.out, seed=args.seed):
+        path = os.path.join(params_dir, f'{spec.node_name}.yaml')
+        write_parameter_file(spec, path)
+        rows.append('\t'.join([spec.node_name, spec.package, spec.executable, path]))
+    with open(os.path.join(args.out, 'nodes.tsv'), 'w', encoding='utf-8') as stream:
+        stream.write('\n'.join(rows) + '\n')
+    print(f'{scenario.duration_s:g}')
+
+
+def _fmt(value, unit='', scale=1.0):
+    return 'never' if value is None else f'{value * scale:.3g}{unit}'
+
+
+def summary(args):
+    """Print the metrics file as a short table."""
+    with open(args.metrics, encoding='utf-8') as stream:
+        metrics = json.load(stream)
+    print(f"scenario {metrics['scenario']}, {metrics['duration_s']:.1f} s, "
+          f"noise {'on' if metrics['noise'] else 'off'}")
+    print(f"{'robot':<12} {'settling':>9} {'rms error':>10} {'max error':>10} {'missed ticks':>13}")
+    rows = [('leader', metrics['leader']['settling_time_s'], metrics['leader']['rms_error_m'],
+             metrics['leader']['max_error_m'])]
+    rows += [(name, f['settling_time_s'], f['rms_formation_error_m'], f['max_formation_error_m'])
+             for name, f in metrics['followers'].items()]
+    for name, settle, rms, peak in rows:
+        ticks = metrics['ticks'].get(name, {'expected': 0, 'missed': 0})
+        print(f"{name:<12} {_fmt(settle, ' s'):>9} {_fmt(rms, ' mm', 1e3):>10} "
+              f"{_fmt(peak, ' mm', 1e3):>10} {ticks['missed']:>6}/{ticks['expected']}")
+
+
+def main(argv=None):
+    """Command-line entry point."""
+    parser = argparse.ArgumentParser(prog='run_tools', description=__doc__.split('\n')[0])
+    sub = parser.add_subparsers(dest='command', required=True)
+    p = sub.add_parser('plan', help='write the parameter files and node table of a run')
+    p.add_argument('--scenario', required=True, help='scenario name or YAML file')
+    p.add_argument('--out', required=True, help='run folder')
+    p.add_argument('--duration', type=float, help='override the scenario duration (s)')
+    p.add_argument('--noise', choices=['on', 'off'], help="override the scenario's noise")
+    p.add_argument('--seed', type=int, default=0, help='base noise seed')
+    p.set_defaults(handler=plan)
+    s = sub.add_parser('summary', help='print a metrics.json as a table')
+    s.add_argument('metrics')
+    s.set_defaults(handler=summary)
+    args = parser.parse_args(argv)
+    try:
+        args.handler(args)
+    except (ScenarioError, OSError) as error:
+        print(f'run_tools: {error}', file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

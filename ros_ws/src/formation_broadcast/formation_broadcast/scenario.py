@@ -1,0 +1,230 @@
+"""Scenario files: robots, start poses, trajectory, formation, noise, duration.
+
+Pure core (PyYAML + numpy). :func:`load_scenario` validates a scenario YAML
+and names the offending field; :func:`node_plan` turns it into the list of
+processes the run script starts, each with its ROS parameter file.
+"""
+
+from dataclasses import dataclass, field
+import math
+import os
+
+import yaml
+
+from formation_broadcast.formation import (FRAMES, FormationConfigError, Offset,
+                                           follower_names, offset_from_list, shape_offsets)
+from formation_broadcast.trajectories import TrajectoryConfigError, trajectory_from_config
+
+LEADER = 'leader'
+#: Noise applied when a run asks for ``--noise on`` and the scenario gives none (documented).
+DEFAULT_NOISE = {'sensor_sigma_xy': 0.01, 'sensor_sigma_theta': 0.01,
+                 'wheel_speed_noise_std': 0.2}
+NOISE_KEYS = tuple(DEFAULT_NOISE)
+#: How far from its slot a follower without a given start pose starts (m).
+DEFAULT_START_DISPLACEMENT = (-0.3, 0.2)
+
+
+class ScenarioError(ValueError):
+    """A scenario file is missing a field or has a bad value; the message names both."""
+
+
+@dataclass
+class Scenario:
+    """A validated scenario."""
+
+    name: str
+    source: str
+    duration_s: float
+    rate_hz: float
+    steady_from_s: float
+    trajectory_config: dict
+    offsets: dict
+    initial_poses: dict
+    noise: dict
+    robot_parameters: dict = field(default_factory=dict)
+    leader_timeout: float = 0.5
+
+    @property
+    def robots(self):
+        """All robot names, the leader first."""
+        return [LEADER] + list(self.offsets)
+
+
+def _number(data, key, where, default=None, low=None):
+    value = data.get(key, default)
+    if not isinstance(value, (int, float)) or isinstance(value, bool) or not math.isfinite(value):
+        raise ScenarioError(f'{where}: {key} must be a finite number, got {value!r}')
+    if low is not None and value <= low:
+        raise ScenarioError(f'{where}: {key} must be > {low}, got {value!r}')
+    return float(value)
+
+
+def _pose(value, where):
+    if (not isinstance(value, (list, tuple)) or len(value) != 3
+            or not all(isinstance(v, (int, float)) and math.isfinite(v) for v in value)):
+        raise ScenarioError(f'{where} must be [x, y, theta] finite numbers, got {value!r}')
+    return [float(v) for v in value]
+
+
+def _offsets(formation, where):
+    frame = formation.get('frame', 'leader')
+    if frame not in FRAMES:
+        raise ScenarioError(f'{where}.frame must be one of {FRAMES}, got {frame!r}')
+    shape = formation.get('shape', 'triangle')
+    try:
+        if shape == 'explicit':
+            raw = formation.get('offsets')
+            if not isinstance(raw, dict) or not raw:
+                raise ScenarioError(f'{where}.offsets must map follower names to [dx, dy, dtheta]')
+            offsets = {str(name): offset_from_list(v, frame) for name, v in raw.items()}
+        else:
+            count = formation.get('followers', 2)
+            spacing = _number(formation, 'spacing', where, 1.0, low=0.0)
+            offsets = {name: Offset(o.dx, o.dy, o.dtheta, frame)
+                       for name, o in shape_offsets(shape, count, spacing).items()}
+    except FormationConfigError as error:
+        raise ScenarioError(f'{where}: {error}') from None
+    if LEADER in offsets:
+        raise ScenarioError(f'{where}: {LEADER!r} cannot be a follower')
+    return offsets
+
+
+def load_scenario(path, noise=None, duration=None):
+    """Load and validate a scenario file.
+
+    Parameters
+    ----------
+    path : str
+        Scenario YAML.
+    noise : bool, optional
+        Override the file's ``noise_enabled``.
+    duration : float, optional
+        Override the file's ``duration_s``.
+
+    Returns
+    -------
+    Scenario
+
+    Raises
+    ------
+    ScenarioError
+        With the file and field in the message.
+    """
+    where = os.path.basename(path)
+    try:
+        with open(path, encoding='utf-8') as stream:
+            data = yaml.safe_load(stream)
+    except OSError as error:
+        raise ScenarioError(f'cannot read scenario {path}: {error.strerror}') from None
+    except yaml.YAMLError as error:
+        raise ScenarioError(f'{where}: not valid YAML: {error}') from None
+    if not isinstance(data, dict):
+        raise ScenarioError(f'{where}: a scenario is a YAML mapping')
+    if duration is not None:
+        data['duration_s'] = duration
+    try:
+        trajectory_from_config(data.get('trajectory'))
+    except TrajectoryConfigError as error:
+        raise ScenarioError(f'{where}: {error}') from None
+    offsets = _offsets(data.get('formation', {}) or {}, f'{where}: formation')
+    poses = data.get('initial_poses', {}) or {}
+    unknown = set(poses) - {LEADER} - set(offsets)
+    if unknown:
+        raise ScenarioError(f'{where}: initial_poses names unknown robots {sorted(unknown)}')
+    if LEADER not in poses:
+        raise ScenarioError(f'{where}: initial_poses.leader is required')
+    noise_enabled = data.get('noise_enabled', False) if noise is None else noise
+    noise_values = dict(DEFAULT_NOISE, **(data.get('noise') or {}))
+    for key in noise_values:
+        if key not in NOISE_KEYS:
+            raise ScenarioError(f'{where}: noise.{key} is not one of {NOISE_KEYS}')
+        _number(noise_values, key, f'{where}: noise')
+    robot_parameters = data.get('robot_parameters', {}) or {}
+    if not isinstance(robot_parameters, dict):
+        raise ScenarioError(f'{where}: robot_parameters must be a mapping')
+    scenario = Scenario(
+        name=str(data.get('scenario', os.path.splitext(where)[0])),
+        source=os.path.abspath(path),
+        duration_s=_number(data, 'duration_s', where, 40.0, low=0.0),
+        rate_hz=_number(data, 'rate_hz', where, 50.0, low=0.0),
+        steady_from_s=_number(data, 'steady_from_s', where, 10.0),
+        trajectory_config=data['trajectory'],
+        offsets=offsets,
+        initial_poses={LEADER: _pose(poses[LEADER], f'{where}: initial_poses.leader')},
+        noise=noise_values if noise_enabled else {k: 0.0 for k in NOISE_KEYS},
+        robot_parameters=robot_parameters,
+        leader_timeout=_number(data, 'leader_timeout', where, 0.5, low=0.0),
+    )
+    _fill_initial_poses(scenario, poses, where)
+    return scenario
+
+
+def _fill_initial_poses(scenario, poses, where):
+    from formation_broadcast.formation import follower_reference
+    trajectory = trajectory_from_config(scenario.trajectory_config)
+    start_pose, start_velocity = trajectory.sample(0.0)
+    for name, offset in scenario.offsets.items():
+        if name in poses:
+            scenario.initial_poses[name] = _pose(poses[name], f'{where}: initial_poses.{name}')
+        else:
+            slot, _ = follower_reference(start_pose, start_velocity, offset)
+            scenario.initial_poses[name] = [slot[0] + DEFAULT_START_DISPLACEMENT[0],
+                                            slot[1] + DEFAULT_START_DISPLACEMENT[1],
+                                            float(slot[2])]
+
+
+@dataclass(frozen=True)
+class NodeSpec:
+    """One process of a run: ``ros2 run <package> <executable>`` with a node name and parameters."""
+
+    node_name: str
+    package: str
+    executable: str
+    parameters: dict
+
+
+def node_plan(scenario, output_dir, seed=0):
+    """Processes of a formation run, in start order.
+
+    Parameters
+    ----------
+    scenario : Scenario
+    output_dir : str
+        Run folder (the monitor writes ``metrics.json`` there).
+    seed : int
+        Base seed; robot ``i`` uses ``seed + i``.
+
+    Returns
+    -------
+    list of NodeSpec
+    """
+    robots = scenario.robots
+    specs = []
+    for index, name in enumerate(robots):
+        params = {'name': name, 'initial_pose': scenario.initial_poses[name],
+                  'rate_hz': scenario.rate_hz, 'seed': seed + index}
+        params.update(scenario.noise)
+        params.update(scenario.robot_parameters)
+        specs.append(NodeSpec(name, 'omni_robot', 'robot', params))
+    specs.append(NodeSpec('leader_trajectory', 'formation_broadcast', 'leader_trajectory', {
+        'scenario_file': scenario.source, 'rate_hz': scenario.rate_hz, 'robot': LEADER}))
+    for name, offset in scenario.offsets.items():
+        specs.append(NodeSpec(f'{name}_formation', 'formation_broadcast', 'formation_follower', {
+            'name': name, 'leader_name': LEADER, 'robots': robots,
+            'offset': [offset.dx, offset.dy, offset.dtheta], 'offset_frame': offset.frame,
+            'leader_timeout': scenario.leader_timeout, 'rate_hz': scenario.rate_hz}))
+    specs.append(NodeSpec('formation_monitor', 'formation_broadcast', 'formation_monitor', {
+        'scenario_file': scenario.source, 'scenario_name': scenario.name,
+        'followers': list(scenario.offsets),
+        'offsets': [v for o in scenario.offsets.values() for v in (o.dx, o.dy, o.dtheta)],
+        'offset_frames': [o.frame for o in scenario.offsets.values()],
+        'rate_hz': scenario.rate_hz, 'steady_from_s': scenario.steady_from_s,
+        'noise': any(v > 0 for v in scenario.noise.values()),
+        'output': os.path.join(output_dir, 'metrics.json')}))
+    return specs
+
+
+def write_parameter_file(spec, path):
+    """Write ``spec.parameters`` as a ROS 2 ``--params-file`` YAML for any node name."""
+    with open(path, 'w', encoding='utf-8') as stream:
+        yaml.safe_dump({'/**': {'ros__parameters': spec.parameters}}, stream, sort_keys=False)

@@ -1,0 +1,99 @@
+#!/usr/bin/env bash
+# Run a formation scenario: every node its own process, started with `ros2 run`.
+#
+#   scripts/run_formation.sh --scenario circle|daisy|line|figure_eight|waypoints|FILE.yaml
+#                            [--duration S] [--noise on|off] [--out DIR] [--seed N]
+#
+# Writes DIR/logs/<node>.log, DIR/params/, DIR/metrics.json and prints a summary.
+# Stops every child with SIGINT at the end or on Ctrl-C and waits for it; exits
+# non-zero if any node failed. ROS_DOMAIN_ID comes from the environment (default 0).
+set -euo pipefail
+
+ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+usage() { sed -n '2,10p' "$0" | sed 's/^# \{0,1\}//'; }
+
+scenario="circle"; duration=""; noise=""; out=""; seed=0
+while [[ $# -gt 0 ]]; do
+    case "$1" in
+        --scenario) scenario="${2:?--scenario needs a value}"; shift 2 ;;
+        --duration) duration="${2:?--duration needs a value}"; shift 2 ;;
+        --noise) noise="${2:?--noise needs on or off}"; shift 2 ;;
+        --out) out="${2:?--out needs a folder}"; shift 2 ;;
+        --seed) seed="${2:?--seed needs a number}"; shift 2 ;;
+        -h|--help) usage; exit 0 ;;
+        *) echo "run_formation: unknown argument '$1'" >&2; usage >&2; exit 2 ;;
+    esac
+done
+[[ -z "$noise" || "$noise" == on || "$noise" == off ]] || { echo "run_formation: --noise must be on or off" >&2; exit 2; }
+out="${out:-$ROOT/runs/$(date +%Y%m%d-%H%M%S)-$scenario}"
+
+if [[ ! -f "$ROOT/ros_ws/install/setup.bash" ]]; then "$ROOT/scripts/setup.sh"; fi
+# shellcheck disable=SC1091
+source "$ROOT/scripts/env.sh"
+export ROS_DOMAIN_ID="${ROS_DOMAIN_ID:-0}"
+
+mkdir -p "$out/logs"
+plan_args=(plan --scenario "$scenario" --out "$out" --seed "$seed")
+[[ -n "$duration" ]] && plan_args+=(--duration "$duration")
+[[ -n "$noise" ]] && plan_args+=(--noise "$noise")
+run_seconds="$(python -m formation_broadcast.run_tools "${plan_args[@]}")"
+
+# `ros2 run PKG EXE` where ros2 exists; otherwise the same installed executable it would run.
+start_node() {
+    local pkg="$1" exe="$2"; shift 2
+    if command -v ros2 >/dev/null 2>&1; then
+        exec ros2 run "$pkg" "$exe" "$@"
+    else
+        exec "$ROOT/ros_ws/install/$pkg/lib/$pkg/$exe" "$@"
+    fi
+}
+
+# Job control: background nodes get their own process group and do not ignore SIGINT
+# (non-interactive bash starts background jobs with SIGINT ignored).
+set -m
+pids=(); names=()
+stop_all() {
+    local pid
+    for pid in "${pids[@]}"; do kill -INT "$pid" 2>/dev/null || true; done
+}
+on_signal() { echo "[run] interrupted: stopping nodes"; interrupted=1; }
+interrupted=0
+trap on_signal INT TERM
+
+echo "[run] scenario $scenario for $run_seconds s, ROS_DOMAIN_ID=$ROS_DOMAIN_ID, output $out"
+while IFS=$'\t' read -r node pkg exe params; do
+    start_node "$pkg" "$exe" --ros-args -r "__node:=$node" --params-file "$params" \
+        > "$out/logs/$node.log" 2>&1 &
+    pids+=($!); names+=("$node")
+done < "$out/nodes.tsv"
+
+# Wait for the run time, a signal, or a node that dies early.
+deadline=$(( $(date +%s%N) + ${run_seconds%.*} * 1000000000 + 1000000000 ))
+early_exit=""
+while [[ $interrupted -eq 0 && $(date +%s%N) -lt $deadline ]]; do
+    for i in "${!pids[@]}"; do
+        if ! kill -0 "${pids[$i]}" 2>/dev/null; then early_exit="${names[$i]}"; break 2; fi
+    done
+    sleep 0.2
+done
+[[ -n "$early_exit" ]] && echo "[run] node $early_exit exited early: stopping the others" >&2
+
+stop_all
+failed=()
+for i in "${!pids[@]}"; do
+    # A node that ignores SIGINT for 10 s is killed and counts as failed.
+    for _ in $(seq 100); do kill -0 "${pids[$i]}" 2>/dev/null || break; sleep 0.1; done
+    if kill -0 "${pids[$i]}" 2>/dev/null; then kill -KILL "${pids[$i]}" 2>/dev/null || true; fi
+    status=0; wait "${pids[$i]}" || status=$?
+    [[ $status -eq 0 ]] || failed+=("${names[$i]} (exit $status)")
+done
+
+if [[ -f "$out/metrics.json" ]]; then
+    python -m formation_broadcast.run_tools summary "$out/metrics.json"
+fi
+echo "[run] results in $out (metrics.json, logs/)"
+if [[ ${#failed[@]} -gt 0 ]]; then
+    echo "[run] FAILED nodes: ${failed[*]} (see $out/logs/)" >&2
+    exit 1
+fi
+[[ $interrupted -eq 0 && -z "$early_exit" ]] || exit 1
