@@ -4,7 +4,8 @@
 #   scripts/run_formation.sh --scenario circle|daisy|line|figure_eight|waypoints|FILE.yaml
 #                            [--duration S] [--noise on|off] [--out DIR] [--seed N]
 #
-# Writes DIR/logs/<node>.log, DIR/params/, DIR/metrics.json and prints a summary.
+# Writes DIR/logs/<node>.log, DIR/params/, DIR/pids.tsv, DIR/metrics.json,
+# DIR/ground_truth.npz and prints a summary.
 # Stops every child with SIGINT at the end or on Ctrl-C and waits for it; exits
 # non-zero if any node failed. ROS_DOMAIN_ID comes from the environment (default 0).
 set -euo pipefail
@@ -32,7 +33,7 @@ if [[ ! -f "$ROOT/ros_ws/install/setup.bash" ]]; then "$ROOT/scripts/setup.sh"; 
 source "$ROOT/scripts/env.sh"
 export ROS_DOMAIN_ID="${ROS_DOMAIN_ID:-0}"
 
-mkdir -p "$out/logs"
+mkdir -p "$out/logs"; : > "$out/pids.tsv"
 plan_args=(plan --scenario "$scenario" --out "$out" --seed "$seed")
 [[ -n "$duration" ]] && plan_args+=(--duration "$duration")
 [[ -n "$noise" ]] && plan_args+=(--noise "$noise")
@@ -65,18 +66,21 @@ while IFS=$'\t' read -r node pkg exe params; do
     start_node "$pkg" "$exe" --ros-args -r "__node:=$node" --params-file "$params" \
         > "$out/logs/$node.log" 2>&1 &
     pids+=($!); names+=("$node")
+    printf '%s\t%s\n' "$node" "$!" >> "$out/pids.tsv"
 done < "$out/nodes.tsv"
 
-# Wait for the run time, a signal, or a node that dies early.
+# Wait for the run time or a signal. A node that dies early is reported; the others run on
+# (the formation must survive it) and the run exits non-zero.
 deadline=$(( $(date +%s%N) + ${run_seconds%.*} * 1000000000 + 1000000000 ))
-early_exit=""
+declare -A reported=()
 while [[ $interrupted -eq 0 && $(date +%s%N) -lt $deadline ]]; do
     for i in "${!pids[@]}"; do
-        if ! kill -0 "${pids[$i]}" 2>/dev/null; then early_exit="${names[$i]}"; break 2; fi
+        if [[ -z "${reported[$i]:-}" ]] && ! kill -0 "${pids[$i]}" 2>/dev/null; then
+            echo "[run] node ${names[$i]} exited early" >&2; reported[$i]=1
+        fi
     done
     sleep 0.2
 done
-[[ -n "$early_exit" ]] && echo "[run] node $early_exit exited early: stopping the others" >&2
 
 stop_all
 failed=()
@@ -96,4 +100,4 @@ if [[ ${#failed[@]} -gt 0 ]]; then
     echo "[run] FAILED nodes: ${failed[*]} (see $out/logs/)" >&2
     exit 1
 fi
-[[ $interrupted -eq 0 && -z "$early_exit" ]] || exit 1
+[[ $interrupted -eq 0 ]] || exit 1

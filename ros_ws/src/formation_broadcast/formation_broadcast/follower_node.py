@@ -123,6 +123,7 @@ class FollowerNode(Node):
         return None if leader is None else now_s - leader[2]
 
     def _predicted(self, name, now_s):
+        """Latest broadcast pose of ``name`` moved forward to ``now_s`` (if predict_leader)."""
         pose, velocity, stamp = self.latest[name]
         if not self.params['predict_leader']:
             return pose, velocity
@@ -153,11 +154,12 @@ class FollowerNode(Node):
                 data=[*error.tolist(), math.hypot(error[0], error[1])]))
 
     def _hold(self, now, age):
-        own = self.latest.get(self.robot_name)
-        if own is None:
+        if self.robot_name not in self.latest:
             return
         if not self.holding:
-            self.hold_pose = own[0].copy()
+            # Where the robot is now (its last broadcast moved forward), so it brakes in place
+            # instead of backing up to where it was a tick ago.
+            self.hold_pose, _ = self._predicted(self.robot_name, now.nanoseconds * 1e-9)
             self.holding = True
             reason = 'never heard' if age is None else f'silent for {age:.2f} s'
             self.get_logger().warning(f'leader {self.params["leader_name"]!r} {reason}: holding '

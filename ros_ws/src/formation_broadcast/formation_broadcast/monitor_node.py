@@ -35,6 +35,8 @@ PARAMETERS = [
     ParamSpec('steady_from_s', 10.0, 'RMS/max window start (s)', (0.0, 1e6), read_only=True),
     ParamSpec('noise', False, 'Whether the run has noise (for the record)', read_only=True),
     ParamSpec('output', 'metrics.json', 'Where to write the metrics at shutdown', read_only=True),
+    ParamSpec('timeseries_output', '', 'Where to write the ground-truth series (.npz); '
+              "'' = not written", read_only=True),
 ]
 
 
@@ -106,6 +108,9 @@ class MonitorNode(Node):
         with open(output, 'w', encoding='utf-8') as stream:
             json.dump(self.compute(), stream, indent=2)
         self.get_logger().info(f'wrote {output}')
+        if self.params['timeseries_output']:
+            self.metrics.save_timeseries(self.params['timeseries_output'])
+            self.get_logger().info(f'wrote {self.params["timeseries_output"]}')
 
 
 def main(args=None):

@@ -108,6 +108,15 @@ class RunMetrics:
         expected = int(round((t[-1] - t[0]) * self.rate_hz)) + 1
         return {'expected': expected, 'missed': max(0, expected - int(t.size))}
 
+    def save_timeseries(self, path):
+        """Save every series to an ``.npz``: ``<robot>_t``, ``<robot>_pose``, ``<robot>_velocity``
+        for each robot, and ``reference_*`` for the leader's reference."""
+        arrays = {}
+        for name, series in list(self.truth.items()) + [('reference', self.reference)]:
+            t, pose, velocity = series.arrays()
+            arrays.update({f'{name}_t': t, f'{name}_pose': pose, f'{name}_velocity': velocity})
+        np.savez_compressed(path, **arrays)
+
     def compute(self, scenario, duration_s, noise):
         """The run's metrics dictionary (the ``metrics.json`` layout of the run script)."""
         time, error = self.leader_error()

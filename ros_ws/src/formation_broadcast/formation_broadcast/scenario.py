@@ -220,7 +220,8 @@ def node_plan(scenario, output_dir, seed=0):
         'offset_frames': [o.frame for o in scenario.offsets.values()],
         'rate_hz': scenario.rate_hz, 'steady_from_s': scenario.steady_from_s,
         'noise': any(v > 0 for v in scenario.noise.values()),
-        'output': os.path.join(output_dir, 'metrics.json')}))
+        'output': os.path.join(output_dir, 'metrics.json'),
+        'timeseries_output': os.path.join(output_dir, 'ground_truth.npz')}))
     return specs
 
 

@@ -1,0 +1,70 @@
+import os
+
+import pytest
+import yaml
+
+from formation_broadcast.formation import Offset
+from formation_broadcast.scenario import (ScenarioError, load_scenario, node_plan,
+                                          write_parameter_file)
+
+CONFIG = os.path.join(os.path.dirname(__file__), '..', 'config', 'scenarios')
+
+
+@pytest.mark.parametrize('name', ['circle', 'daisy', 'line', 'figure_eight', 'waypoints'])
+def test_shipped_scenarios_load(name):
+    scenario = load_scenario(os.path.join(CONFIG, f'{name}.yaml'))
+    assert scenario.robots[0] == 'leader'
+    assert set(scenario.initial_poses) == set(scenario.robots)
+
+
+def test_circle_scenario_and_overrides():
+    scenario = load_scenario(os.path.join(CONFIG, 'circle.yaml'), noise=True, duration=12.0)
+    assert scenario.duration_s == 12.0
+    assert scenario.offsets == {'follower_1': Offset(-1.0, 0.6), 'follower_2': Offset(-1.0, -0.6)}
+    assert scenario.noise == {'sensor_sigma_xy': 0.01, 'sensor_sigma_theta': 0.01,
+                              'wheel_speed_noise_std': 0.2}
+    assert load_scenario(os.path.join(CONFIG, 'circle.yaml')).noise['sensor_sigma_xy'] == 0.0
+
+
+def test_node_plan_and_parameter_files(tmp_path):
+    scenario = load_scenario(os.path.join(CONFIG, 'circle.yaml'))
+    plan = node_plan(scenario, str(tmp_path), seed=5)
+    assert [s.executable for s in plan] == ['robot'] * 3 + [
+        'leader_trajectory', 'formation_follower', 'formation_follower', 'formation_monitor']
+    assert [s.parameters.get('seed') for s in plan[:3]] == [5, 6, 7]
+    write_parameter_file(plan[4], tmp_path / 'f1.yaml')
+    data = yaml.safe_load((tmp_path / 'f1.yaml').read_text())
+    assert data['/**']['ros__parameters']['offset'] == [-1.0, 0.6, 0.0]
+
+
+def write(tmp_path, text):
+    path = tmp_path / 'bad.yaml'
+    path.write_text(text)
+    return str(path)
+
+
+BASE = ('trajectory: {type: circle}\nformation: {shape: triangle}\n'
+        'initial_poses: {leader: [0, 0, 0]}\n')
+
+
+@pytest.mark.parametrize('text, message', [
+    ('- a list', 'bad.yaml: a scenario is a YAML mapping'),
+    ('trajectory: {type: circle', 'bad.yaml: not valid YAML'),
+    ('formation: {shape: triangle}\ninitial_poses: {leader: [0, 0, 0]}\n',
+     "bad.yaml: trajectory must be a mapping with a 'type' field"),
+    (BASE + 'duration_s: -1\n', 'bad.yaml: duration_s must be > 0.0, got -1'),
+    (BASE.replace('[0, 0, 0]', '[0, 0]'),
+     r'bad.yaml: initial_poses.leader must be \[x, y, theta\] finite numbers'),
+    (BASE + 'noise: {sigma: 1}\n', r'bad.yaml: noise.sigma is not one of'),
+    (BASE.replace('triangle', 'triangle, frame: body'), r'bad.yaml: formation.frame must be'),
+    (BASE.replace('leader: [0, 0, 0]', 'leader: [0, 0, 0], robot_7: [0, 0, 0]'),
+     r"initial_poses names unknown robots \['robot_7'\]"),
+])
+def test_bad_scenarios_name_the_field(tmp_path, text, message):
+    with pytest.raises(ScenarioError, match=message):
+        load_scenario(write(tmp_path, text))
+
+
+def test_missing_file_is_a_clear_error():
+    with pytest.raises(ScenarioError, match='cannot read scenario /nonexistent.yaml'):
+        load_scenario('/nonexistent.yaml')
