@@ -131,3 +131,37 @@ def test_gain_parameters_are_validated_at_runtime(harness):
     result = harness.robot.set_parameters([Parameter('kp', value=[3.0, 3.0, 3.0])])[0]
     assert result.successful
     np.testing.assert_array_equal(harness.robot.core.controller.kp, (3.0, 3.0, 3.0))
+
+
+def test_published_wheel_speeds_integrated_with_pinv_reproduce_ground_truth(harness, spin):
+    from sensor_msgs.msg import JointState
+    from omni_robot.kinematics import wheel_matrix_pinv
+    from omni_robot.messages import quaternion_to_yaw
+    wheels = []
+    harness.peer.create_subscription(JointState, '/r1/wheel_speeds', wheels.append,
+                                     qos_profile_sensor_data)
+    harness.reference = (0.0, 1.0, 1.0)
+    assert spin(harness.executor, lambda: len(wheels) > 100, 10.0)
+    def nanoseconds(msg):  # exact integer stamps: float seconds since 1970 lose ~0.2 us
+        return msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
+
+    truth = {nanoseconds(m): m for m in harness.truth}
+    speeds = {nanoseconds(m): np.array(m.velocity) for m in wheels}
+    stamps = sorted(set(truth) & set(speeds))
+    assert len(stamps) > 90 and wheels[0].name == ['wheel_1', 'wheel_2', 'wheel_3', 'wheel_4']
+
+    def pose_of(msg):
+        p, q = msg.pose.pose.position, msg.pose.pose.orientation
+        return np.array([p.x, p.y, quaternion_to_yaw(q.x, q.y, q.z, q.w)])
+
+    pose = pose_of(truth[stamps[0]])
+    moved = 0.0
+    for previous, stamp in zip(stamps, stamps[1:]):
+        if stamp - previous > 30_000_000:  # a sample lost on the way: start again from truth
+            pose = pose_of(truth[stamp])
+            continue
+        step = (stamp - previous) * 1e-9 * wheel_matrix_pinv(pose[2]) @ (0.0508 * speeds[stamp])
+        pose = pose + step
+        moved += np.linalg.norm(step[:2])
+        np.testing.assert_allclose(pose, pose_of(truth[stamp]), atol=1e-9)
+    assert moved > 0.3

@@ -1,0 +1,109 @@
+"""Executor tests of the follower node: hold on a stale leader, resume, reject bad broadcasts."""
+
+import math
+
+import numpy as np
+import pytest
+from nav_msgs.msg import Odometry
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import qos_profile_sensor_data
+
+from formation_broadcast.follower_node import FollowerNode
+from omni_robot.messages import make_odometry, pose_velocity_from_odometry
+
+pytestmark = pytest.mark.ros
+
+
+class Harness:
+    def __init__(self, context):
+        self.follower = FollowerNode(context=context, parameter_overrides=[
+            Parameter('name', value='f1'), Parameter('robots', value=['leader', 'f1']),
+            Parameter('offset', value=[-1.0, 0.5, 0.0]), Parameter('leader_timeout', value=0.3)])
+        self.peer = Node('peer', context=context)
+        self.broadcast = self.peer.create_publisher(Odometry, '/formation/odom',
+                                                    qos_profile_sensor_data)
+        self.references = []
+        self.peer.create_subscription(Odometry, '/f1/reference', self.references.append,
+                                      qos_profile_sensor_data)
+        self.leader_pose = (2.0, 1.0, math.pi / 2)
+        self.leader_alive = True
+        self.peer.create_timer(0.02, self._tick)
+        self.executor = SingleThreadedExecutor(context=context)
+        self.executor.add_node(self.follower)
+        self.executor.add_node(self.peer)
+
+    def send(self, name, pose, velocity=(0.0, 0.0, 0.0)):
+        stamp = self.peer.get_clock().now().to_msg()
+        self.broadcast.publish(make_odometry(stamp, name, pose, velocity))
+
+    def _tick(self):
+        if self.leader_alive:
+            self.send('leader', self.leader_pose)
+        self.send('f1', (0.0, 0.0, 0.0))
+
+    def last_reference(self):
+        return pose_velocity_from_odometry(self.references[-1])
+
+    def close(self):
+        self.executor.shutdown()
+        self.follower.destroy_node()
+        self.peer.destroy_node()
+
+
+@pytest.fixture
+def harness(ros_context):
+    h = Harness(ros_context)
+    try:
+        yield h
+    finally:
+        h.close()
+
+
+def slot_is(harness, expected):
+    if not harness.references:
+        return False
+    return np.allclose(harness.last_reference()[0], expected, atol=1e-6)
+
+
+def test_reference_is_leader_pose_plus_rotated_offset(harness, spin):
+    # Leader at (2, 1) heading +90 deg: the leader-frame offset (-1, 0.5) is (-0.5, -1) in world.
+    assert spin(harness.executor, lambda: slot_is(harness, (1.5, 0.0, math.pi / 2)), 3.0)
+    np.testing.assert_allclose(harness.last_reference()[1], 0.0)
+
+
+def test_holds_on_a_stale_leader_and_resumes(harness, spin):
+    assert spin(harness.executor, lambda: slot_is(harness, (1.5, 0.0, math.pi / 2)), 3.0)
+    harness.leader_alive = False
+    assert spin(harness.executor, lambda: slot_is(harness, (0.0, 0.0, 0.0)), 1.0)
+    assert harness.follower.holding
+    np.testing.assert_allclose(harness.last_reference()[1], 0.0)
+    harness.leader_alive = True
+    assert spin(harness.executor, lambda: slot_is(harness, (1.5, 0.0, math.pi / 2)), 1.0)
+    assert not harness.follower.holding
+
+
+def test_bad_and_unknown_broadcasts_are_rejected_and_counted(harness, spin):
+    assert spin(harness.executor, lambda: len(harness.references) > 3, 3.0)
+    harness.send('leader', (math.nan, 0.0, 0.0))
+    harness.send('intruder', (9.0, 9.0, 0.0))
+    assert spin(harness.executor, lambda: harness.follower.rejected['non_finite'] == 1 and
+                harness.follower.rejected['unknown_robot'] == 1, 2.0)
+    assert 'intruder' not in harness.follower.latest
+    harness.executor.spin_once(timeout_sec=0.05)
+    assert np.all(np.isfinite(harness.last_reference()[0]))
+
+
+def test_runtime_parameter_changes_are_validated(harness, spin):
+    follower = harness.follower
+    result = follower.set_parameters([Parameter('offset', value=[1.0, math.inf, 0.0])])[0]
+    assert not result.successful
+    assert result.reason == 'offset dy must be a finite number, got inf'
+    result = follower.set_parameters([Parameter('leader_name', value='f1')])[0]
+    assert result.reason == "leader_name 'f1' must name another robot"
+    result = follower.set_parameters([Parameter('leader_name', value='ghost')])[0]
+    assert result.reason == "leader_name 'ghost' is not in robots ['leader', 'f1']"
+    result = follower.set_parameters([Parameter('offset_frame', value='world')])[0]
+    assert result.successful
+    assert spin(harness.executor, lambda: slot_is(harness, (1.0, 1.5, math.pi / 2)), 2.0)

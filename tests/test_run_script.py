@@ -1,0 +1,84 @@
+"""The run script itself: a short run writes its metrics and leaves no process behind."""
+
+import json
+import os
+import signal
+import subprocess
+import time
+
+import pytest
+
+pytestmark = [pytest.mark.ros, pytest.mark.slow]
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+SCRIPT = os.path.join(ROOT, 'scripts', 'run_formation.sh')
+
+
+def pids_of(out):
+    with open(os.path.join(out, 'pids.tsv'), encoding='utf-8') as stream:
+        return {node: int(pid) for node, pid in (line.split() for line in stream)}
+
+
+def alive(pid):
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    return True
+
+
+def test_short_run_writes_metrics_and_leaves_no_process(tmp_path):
+    out = str(tmp_path / 'run')
+    done = subprocess.run([SCRIPT, '--scenario', 'circle', '--duration', '8', '--out', out],
+                          capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    assert 'leader' in done.stdout and 'follower_2' in done.stdout
+    with open(os.path.join(out, 'metrics.json'), encoding='utf-8') as stream:
+        metrics = json.load(stream)
+    assert set(metrics) >= {'scenario', 'duration_s', 'noise', 'leader', 'followers', 'ticks'}
+    assert metrics['scenario'] == 'circle' and metrics['noise'] is False
+    assert metrics['leader']['settling_time_s'] < 4.0
+    assert set(metrics['followers']) == {'follower_1', 'follower_2'}
+    assert set(metrics['ticks']) == {'leader', 'follower_1', 'follower_2'}
+    pids = pids_of(out)
+    assert len(pids) == 7
+    assert not [node for node, pid in pids.items() if alive(pid)]
+    assert os.path.getsize(os.path.join(out, 'logs', 'leader.log')) > 0
+
+
+def test_sigint_stops_every_node(tmp_path):
+    out = str(tmp_path / 'run')
+    run = subprocess.Popen([SCRIPT, '--scenario', 'daisy', '--duration', '60', '--out', out],
+                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline:
+            if os.path.exists(os.path.join(out, 'pids.tsv')) and len(pids_of(out)) == 7:
+                break
+            run.wait(timeout=0.2) if run.poll() is not None else time.sleep(0.2)
+        pids = pids_of(out)
+        time.sleep(2.0)  # let the nodes come up before the interrupt
+        run.send_signal(signal.SIGINT)
+        run.communicate(timeout=30)
+    finally:
+        if run.poll() is None:
+            run.kill()
+    assert run.returncode == 1  # interrupted runs say so
+    assert not [node for node, pid in pids.items() if alive(pid)]
+    assert os.path.exists(os.path.join(out, 'metrics.json'))
+
+
+def test_bad_scenario_fails_before_starting_anything(tmp_path):
+    bad = tmp_path / 'bad.yaml'
+    bad.write_text('trajectory: {type: spiral}\ninitial_poses: {leader: [0, 0, 0]}\n')
+    done = subprocess.run([SCRIPT, '--scenario', str(bad), '--out', str(tmp_path / 'run')],
+                          capture_output=True, text=True, timeout=60)
+    assert done.returncode == 2
+    assert "bad.yaml: trajectory.type 'spiral' is not one of" in done.stderr
+    assert not os.path.exists(tmp_path / 'run' / 'nodes.tsv')
+
+
+def test_unknown_argument_is_rejected():
+    done = subprocess.run([SCRIPT, '--speed', '2'], capture_output=True, text=True, timeout=30)
+    assert done.returncode == 2
+    assert "unknown argument '--speed'" in done.stderr
