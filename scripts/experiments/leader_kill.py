@@ -4,10 +4,9 @@
     scripts/experiments/leader_kill.py [--kill-at 15] [--duration 25] [--out DIR] [--json FILE]
 
 Runs ``scripts/run_formation.sh`` in the background, sends SIGKILL to the
-leader robot at ``--kill-at`` seconds after the run's first reference, then
-reads the run's ``ground_truth.npz`` and reports, per follower, the time from
-the kill to the first ground-truth sample after which its speed stays below
-``--stop-speed`` (default 0.01 m/s).
+leader robot at ``--kill-at`` seconds after the start, then reads the run's ``ground_truth.npz`` and reports, per
+follower, the time from the kill to the first ground-truth sample after which
+its speed stays below 0.03 m/s (5 % of the circle's 0.61 m/s) and below 0.01 m/s.
 """
 
 import argparse
@@ -47,7 +46,6 @@ def main():
     parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
     parser.add_argument('--kill-at', type=float, default=15.0)
     parser.add_argument('--duration', type=float, default=25.0)
-    parser.add_argument('--stop-speed', type=float, default=0.01)
     parser.add_argument('--out', default=os.path.join(ROOT, 'runs', 'leader_kill'))
     parser.add_argument('--json', help='write the result here too')
     args = parser.parse_args()
@@ -68,14 +66,14 @@ def main():
     output, _ = run.communicate(timeout=args.duration + 60.0)
     print(output, end='')
     series = np.load(os.path.join(args.out, 'ground_truth.npz'))
-    result = {'kill_after_s': kill_time - started, 'stop_speed_m_s': args.stop_speed,
-              'followers': {}}
+    result = {'kill_after_s': kill_time - started, 'followers': {}}
     for name in ('follower_1', 'follower_2'):
         t, v = series[f'{name}_t'], series[f'{name}_velocity']
         speed = np.hypot(v[:, 0], v[:, 1])
         before = speed[(t > kill_time - 1.0) & (t <= kill_time)]
         result['followers'][name] = {
-            'stop_after_kill_s': stop_time(t, speed, kill_time, args.stop_speed),
+            'below_0.03_m_s_after_kill_s': stop_time(t, speed, kill_time, 0.03),
+            'below_0.01_m_s_after_kill_s': stop_time(t, speed, kill_time, 0.01),
             'speed_before_kill_m_s': float(before.mean()) if before.size else None,
             'max_speed_after_stop_m_s': float(speed[t > kill_time + 1.0].max())
             if np.any(t > kill_time + 1.0) else None}
