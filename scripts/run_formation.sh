@@ -3,6 +3,7 @@
 #
 #   scripts/run_formation.sh --scenario circle|daisy|line|figure_eight|waypoints|FILE.yaml
 #                            [--duration S] [--noise on|off] [--out DIR] [--seed N]
+#                            [--tuner on|fixed|off] [--artifact FILE]
 #
 # Writes DIR/logs/<node>.log, DIR/params/, DIR/pids.tsv, DIR/metrics.json,
 # DIR/ground_truth.npz and prints a summary.
@@ -11,9 +12,10 @@
 set -euo pipefail
 
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
-usage() { sed -n '2,10p' "$0" | sed 's/^# \{0,1\}//'; }
+usage() { sed -n '2,12p' "$0" | sed 's/^# \{0,1\}//'; }
 
-scenario="circle"; duration=""; noise=""; out=""; seed=0
+scenario="circle"; duration=""; noise=""; out=""; seed=0; tuner="on"; artifact=""
+
 while [[ $# -gt 0 ]]; do
     case "$1" in
         --scenario) scenario="${2:?--scenario needs a value}"; shift 2 ;;
@@ -21,6 +23,8 @@ while [[ $# -gt 0 ]]; do
         --noise) noise="${2:?--noise needs on or off}"; shift 2 ;;
         --out) out="${2:?--out needs a folder}"; shift 2 ;;
         --seed) seed="${2:?--seed needs a number}"; shift 2 ;;
+        --tuner) tuner="${2:?--tuner needs on, fixed or off}"; shift 2 ;;
+        --artifact) artifact="${2:?--artifact needs a file}"; shift 2 ;;
         -h|--help) usage; exit 0 ;;
         *) echo "run_formation: unknown argument '$1'" >&2; usage >&2; exit 2 ;;
     esac
@@ -34,7 +38,8 @@ source "$ROOT/scripts/env.sh"
 export ROS_DOMAIN_ID="${ROS_DOMAIN_ID:-0}"
 
 mkdir -p "$out/logs"; : > "$out/pids.tsv"
-plan_args=(plan --scenario "$scenario" --out "$out" --seed "$seed")
+plan_args=(plan --scenario "$scenario" --out "$out" --seed "$seed" --tuner "$tuner"
+           --artifact "$artifact")
 [[ -n "$duration" ]] && plan_args+=(--duration "$duration")
 [[ -n "$noise" ]] && plan_args+=(--noise "$noise")
 run_seconds="$(python -m formation_broadcast.run_tools "${plan_args[@]}")"

@@ -1,6 +1,6 @@
 """Helpers of ``scripts/run_formation.sh``: plan a run, summarise its metrics.
 
-``python -m formation_broadcast.run_tools plan --scenario circle --out DIR [--duration S] [--noise on|off]``
+``python -m formation_broadcast.run_tools plan --scenario circle --out DIR [--duration S] [--noise on|off] [--tuner on|fixed|off]``
 writes ``DIR/params/<node>.yaml`` and ``DIR/nodes.tsv`` (node, package, executable,
 params file) and prints the duration; ``... summary DIR/metrics.json`` prints a table.
 """
@@ -33,7 +33,8 @@ def plan(args):
     params_dir = os.path.join(args.out, 'params')
     os.makedirs(params_dir, exist_ok=True)
     rows = []
-    for spec in node_plan(scenario, args.out, seed=args.seed):
+    for spec in node_plan(scenario, args.out, seed=args.seed, tuner=args.tuner,
+                          artifact=args.artifact):
         path = os.path.join(params_dir, f'{spec.node_name}.yaml')
         write_parameter_file(spec, path)
         rows.append('\t'.join([spec.node_name, spec.package, spec.executable, path]))
@@ -73,6 +74,9 @@ def main(argv=None):
     p.add_argument('--duration', type=float, help='override the scenario duration (s)')
     p.add_argument('--noise', choices=['on', 'off'], help="override the scenario's noise")
     p.add_argument('--seed', type=int, default=0, help='base noise seed')
+    p.add_argument('--tuner', choices=['on', 'fixed', 'off'], default='on',
+                   help='gain tuner: adaptive, fixed artifact gains, or none')
+    p.add_argument('--artifact', default='', help='tuner artifact (default: the shipped one)')
     p.set_defaults(handler=plan)
     s = sub.add_parser('summary', help='print a metrics.json as a table')
     s.add_argument('metrics')

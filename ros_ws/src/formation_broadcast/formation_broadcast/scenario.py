@@ -183,7 +183,10 @@ class NodeSpec:
     parameters: dict
 
 
-def node_plan(scenario, output_dir, seed=0):
+TUNER_MODES = ('on', 'fixed', 'off')
+
+
+def node_plan(scenario, output_dir, seed=0, tuner='on', artifact=''):
     """Processes of a formation run, in start order.
 
     Parameters
@@ -193,6 +196,12 @@ def node_plan(scenario, output_dir, seed=0):
         Run folder (the monitor writes ``metrics.json`` there).
     seed : int
         Base seed; robot ``i`` uses ``seed + i``.
+    tuner : str
+        ``'on'`` (gakf_tuner adapts the gains), ``'fixed'`` (the tuner publishes the
+        artifact's initial gains, adaptation off) or ``'off'`` (no tuner: the robots'
+        default gains).
+    artifact : str
+        Artifact file for the tuner ('' = the shipped one).
 
     Returns
     -------
@@ -213,6 +222,12 @@ def node_plan(scenario, output_dir, seed=0):
             'name': name, 'leader_name': LEADER, 'robots': robots,
             'offset': [offset.dx, offset.dy, offset.dtheta], 'offset_frame': offset.frame,
             'leader_timeout': scenario.leader_timeout, 'rate_hz': scenario.rate_hz}))
+    if tuner not in TUNER_MODES:
+        raise ScenarioError(f'tuner must be one of {TUNER_MODES}, got {tuner!r}')
+    if tuner != 'off':
+        specs.append(NodeSpec('tuner', 'gakf_tuner', 'tuner', {
+            'params_file': artifact, 'robots': robots, 'adapt': tuner == 'on',
+            'rate_hz': scenario.rate_hz}))
     specs.append(NodeSpec('formation_monitor', 'formation_broadcast', 'formation_monitor', {
         'scenario_file': scenario.source, 'scenario_name': scenario.name,
         'followers': list(scenario.offsets),

@@ -30,7 +30,11 @@ def test_node_plan_and_parameter_files(tmp_path):
     scenario = load_scenario(os.path.join(CONFIG, 'circle.yaml'))
     plan = node_plan(scenario, str(tmp_path), seed=5)
     assert [s.executable for s in plan] == ['robot'] * 3 + [
-        'leader_trajectory', 'formation_follower', 'formation_follower', 'formation_monitor']
+        'leader_trajectory', 'formation_follower', 'formation_follower', 'tuner',
+        'formation_monitor']
+    assert plan[7].parameters['adapt'] is True
+    assert node_plan(scenario, str(tmp_path), tuner='fixed')[7].parameters['adapt'] is False
+    assert 'tuner' not in [s.executable for s in node_plan(scenario, str(tmp_path), tuner='off')]
     assert [s.parameters.get('seed') for s in plan[:3]] == [5, 6, 7]
     write_parameter_file(plan[4], tmp_path / 'f1.yaml')
     data = yaml.safe_load((tmp_path / 'f1.yaml').read_text())

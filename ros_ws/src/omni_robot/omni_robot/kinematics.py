@@ -81,9 +81,13 @@ def wheel_matrix(theta, geometry=OmniGeometry()):
     """
     angle = geometry.delta + np.asarray(theta, dtype=float)
     s, c = np.sin(angle), np.cos(angle)
-    length = np.full_like(s, geometry.half_length)
-    rows = [(-s, c, length), (-c, -s, length), (s, -c, length), (c, s, length)]
-    return np.stack([np.stack(row, axis=-1) for row in rows], axis=-2)
+    matrix = np.empty(angle.shape + (4, 3))
+    matrix[..., 0, 0], matrix[..., 0, 1] = -s, c
+    matrix[..., 1, 0], matrix[..., 1, 1] = -c, -s
+    matrix[..., 2, 0], matrix[..., 2, 1] = s, -c
+    matrix[..., 3, 0], matrix[..., 3, 1] = c, s
+    matrix[..., :, 2] = geometry.half_length
+    return matrix
 
 
 def wheel_matrix_pinv(theta, geometry=OmniGeometry()):
@@ -102,9 +106,11 @@ def wheel_matrix_pinv(theta, geometry=OmniGeometry()):
     """
     angle = geometry.delta + np.asarray(theta, dtype=float)
     s, c = np.sin(angle) / 2.0, np.cos(angle) / 2.0
-    quarter = np.full_like(s, 1.0 / (4.0 * geometry.half_length))
-    rows = [(-s, -c, s, c), (c, -s, -c, s), (quarter, quarter, quarter, quarter)]
-    return np.stack([np.stack(row, axis=-1) for row in rows], axis=-2)
+    pinv = np.empty(angle.shape + (3, 4))
+    pinv[..., 0, 0], pinv[..., 0, 1], pinv[..., 0, 2], pinv[..., 0, 3] = -s, -c, s, c
+    pinv[..., 1, 0], pinv[..., 1, 1], pinv[..., 1, 2], pinv[..., 1, 3] = c, -s, -c, s
+    pinv[..., 2, :] = 1.0 / (4.0 * geometry.half_length)
+    return pinv
 
 
 def wheel_speeds_from_velocity(theta, velocity, geometry=OmniGeometry()):

@@ -124,8 +124,8 @@ class OmniPlant:
         """
         check_time_step(dt)
         cfg = self.config
-        command = np.nan_to_num(np.asarray(commanded_wheel_speeds, dtype=float),
-                                nan=0.0, posinf=0.0, neginf=0.0)
+        command = np.asarray(commanded_wheel_speeds, dtype=float)
+        command = np.where(np.isfinite(command), command, 0.0)
         command = np.clip(command, -cfg.max_wheel_speed, cfg.max_wheel_speed)
         if cfg.motor_time_constant > 0.0:
             blend = 1.0 - math.exp(-dt / cfg.motor_time_constant)

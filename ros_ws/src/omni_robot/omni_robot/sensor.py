@@ -52,6 +52,8 @@ class PoseSensor:
             Measured pose, heading wrapped to (-pi, pi].
         """
         pose = np.asarray(pose, dtype=float)
+        if self.sigma_xy == 0.0 and self.sigma_theta == 0.0:
+            return pose.copy()  # exact sensor: no draw, so the generator's stream is untouched
         sigma = np.array([self.sigma_xy, self.sigma_xy, self.sigma_theta])
         measured = pose + rng.standard_normal(pose.shape) * sigma
         measured[..., 2] = wrap_angle(measured[..., 2])

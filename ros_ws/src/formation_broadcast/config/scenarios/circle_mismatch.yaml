@@ -1,0 +1,29 @@
+# The circle experiment on mismatched robots: every wheel radius 20 % smaller than the
+# controller believes and a 0.05 s motor lag (the plant the GA artifact was trained on).
+scenario: circle_mismatch
+duration_s: 40.0
+rate_hz: 50.0
+steady_from_s: 10.0          # RMS and max errors are taken over t >= this
+leader_timeout: 0.4           # s; with one follower tick, one robot tick and the brake, a dead leader stops the followers within 0.5 s
+trajectory:
+  type: circle
+  radius: 1.75               # m
+  omega: 0.35                # rad/s
+  heading: 0.7853981633974483  # pi/4 rad
+  center: [0.0, 0.0]
+formation:
+  shape: triangle            # isosceles: 1.0 m behind the leader, 0.6 m to each side
+  frame: leader              # offsets rotate with the leader's heading
+  spacing: 1.0
+initial_poses:               # start off the trajectory, as in the paper's Fig. 9
+  leader: [1.25, -0.5, 0.0]
+  follower_1: [0.3, 0.2, 0.0]
+  follower_2: [1.0, -1.6, 0.0]
+noise_enabled: false
+noise:                       # used with --noise on
+  sensor_sigma_xy: 0.01      # m
+  sensor_sigma_theta: 0.01   # rad
+  wheel_speed_noise_std: 0.2 # rad/s on each wheel
+robot_parameters:            # passed to every robot node
+  plant_wheel_radius_scale: 0.8
+  motor_time_constant: 0.05  # s

@@ -1,0 +1,242 @@
+"""KF-RBFNN gain adapter: RBF plant identification drives the gradient update of K_P, K_I, K_D.
+
+Pure core (numpy only). Per axis ``a`` in (x, y, theta) one RBF network
+(:mod:`gakf_tuner.rbf`) identifies the plant from the robot's broadcast (Kalman
+estimated) pose ``y`` and its command ``u``: it predicts the measured velocity
+``v(k) = (y(k) - y(k-1)) / dt`` from ``x(k) = [u(k), v(k-1), u(k-1)] / s``
+(``u(k)`` is the command applied during the step that ends at ``k``). Its
+Jacobian ``J = d v / d u`` (clipped at >= 0: a wheel never drives the robot
+backwards) gives the sensitivity of the output to the gains, and the gains take
+a gradient step on ``E = eps(k)^2 / 2`` with ``eps = s_r - y`` (classic RBF
+identification PID tuning; the paper's Fig. 7):
+
+``dk_P = eta_P eps(k) J eps(k-1)``, ``dk_I = eta_I eps(k) J I(k-1)``,
+``dk_D = eta_D eps(k) J d eps(k-1)``
+
+where ``eps(k-1)``, its integral ``I`` and derivative are what the eq. 17
+controller acted on when it computed ``u(k)``. Gains are clamped to their
+bounds. A divergence guard resets an element whose state became non-finite or
+whose weights exceed ``max_abs_weight`` to its initial parameters, and counts it.
+"""
+
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from gakf_tuner.rbf import NetworkError, RBFNetwork, TrainingSettings
+from omni_robot.kinematics import wrap_angle
+from omni_robot.plant import check_time_step
+
+AXES = ('x', 'y', 'theta')
+GAIN_NAMES = ('kp', 'ki', 'kd')
+#: Default gain bounds (lower, upper) per gain kind, the same for the three axes.
+DEFAULT_BOUNDS = {'kp': (0.5, 20.0), 'ki': (0.0, 5.0), 'kd': (0.0, 1.0)}
+
+
+class AdapterError(ValueError):
+    """Raised for invalid adapter parameters (the message names the field)."""
+
+
+@dataclass(frozen=True)
+class AdapterParameters:
+    """Everything that defines a gain adapter (what the YAML artifact stores).
+
+    Parameters
+    ----------
+    centres, widths, weights : numpy.ndarray
+        Network parameters per axis, shapes (..., 3, m, 3), (..., 3, m), (..., 3, m).
+    kp, ki, kd : numpy.ndarray, shape (..., 3)
+        Initial gains.
+    eta_gains : numpy.ndarray, shape (..., 3)
+        Gain learning rates ``(eta_P, eta_I, eta_D)``.
+    training : TrainingSettings
+        Network learning settings (eq. 9 and the weight Kalman filter).
+    bounds : dict
+        ``{"kp": (lo, hi), "ki": ..., "kd": ...}``.
+    input_scale : float
+        Velocity scale ``s`` of the network inputs and output (m/s).
+    max_abs_weight : float
+        Divergence threshold on ``|W|``.
+    """
+
+    centres: np.ndarray
+    widths: np.ndarray
+    weights: np.ndarray
+    kp: np.ndarray
+    ki: np.ndarray
+    kd: np.ndarray
+    eta_gains: np.ndarray
+    training: TrainingSettings = field(default_factory=TrainingSettings)
+    bounds: dict = field(default_factory=lambda: dict(DEFAULT_BOUNDS))
+    input_scale: float = 1.0
+    max_abs_weight: float = 1e3
+
+    def validate(self):
+        """Check shapes, finiteness and bounds; return ``self``.
+
+        Raises
+        ------
+        AdapterError
+        """
+        try:
+            RBFNetwork(self.centres, self.widths, self.weights, self.training)
+        except NetworkError as error:
+            raise AdapterError(str(error)) from None
+        if np.shape(self.centres)[-3:-2] != (3,) or np.shape(self.centres)[-1] != 3:
+            raise AdapterError(f'centres must have shape (..., 3 axes, m, 3 inputs), got '
+                               f'{np.shape(self.centres)}')
+        for gain in GAIN_NAMES:
+            if gain not in self.bounds:
+                raise AdapterError(f'bounds.{gain} is missing')
+            lo, hi = self.bounds[gain]
+            if not (np.isfinite(lo) and np.isfinite(hi) and 0.0 <= lo <= hi):
+                raise AdapterError(f'bounds.{gain} must be ordered finite 0 <= lo <= hi, '
+                                   f'got {[lo, hi]}')
+            values = np.asarray(getattr(self, gain), dtype=float)
+            if values.shape[-1:] != (3,) or not np.all(np.isfinite(values)):
+                raise AdapterError(f'{gain} must be 3 finite values, got {values.tolist()}')
+            if np.any(values < lo) or np.any(values > hi):
+                raise AdapterError(f'{gain} {values.tolist()} outside bounds.{gain} {[lo, hi]}')
+        if self.bounds['kp'][0] <= 0.0:
+            raise AdapterError('bounds.kp lower bound must be > 0 (eq. 17 needs K_P > 0)')
+        eta = np.asarray(self.eta_gains, dtype=float)
+        if eta.shape[-1:] != (3,) or not np.all(np.isfinite(eta)) or np.any(eta < 0):
+            raise AdapterError(f'eta_gains must be 3 finite values >= 0, got {eta.tolist()}')
+        if not (np.isfinite(self.input_scale) and self.input_scale > 0):
+            raise AdapterError(f'input_scale must be > 0, got {self.input_scale!r}')
+        if not (np.isfinite(self.max_abs_weight) and self.max_abs_weight > 0):
+            raise AdapterError(f'max_abs_weight must be > 0, got {self.max_abs_weight!r}')
+        return self
+
+    def with_training(self, **changes):
+        """A copy with some :class:`TrainingSettings` fields changed."""
+        return replace(self, training=replace(self.training, **changes))
+
+
+class GainAdapter:
+    """Online KF-RBFNN tuning of eq. 17's diagonal gains (batched over leading dimensions).
+
+    Parameters
+    ----------
+    parameters : AdapterParameters
+        Initial state; kept for resets by the divergence guard.
+    adapt : bool
+        False keeps the initial gains (the fixed-gain baseline), while the network
+        still identifies the plant.
+    """
+
+    def __init__(self, parameters, adapt=True):
+        self.parameters = parameters.validate()
+        self.adapt = adapt
+        self.network = RBFNetwork(parameters.centres, parameters.widths, parameters.weights,
+                                  parameters.training)
+        self.batch_shape = self.network.weights.shape[:-2]
+        lows = np.array([parameters.bounds[g][0] for g in GAIN_NAMES])
+        highs = np.array([parameters.bounds[g][1] for g in GAIN_NAMES])
+        self.gain_low, self.gain_high = lows[:, None], highs[:, None]
+        self.resets = 0
+        self.reset()
+
+    def reset(self, mask=None):
+        """Return to the initial parameters (all elements, or where ``mask`` is True)."""
+        p = self.parameters
+        initial_gains = np.broadcast_to(np.stack([p.kp, p.ki, p.kd], axis=-2),
+                                        self.batch_shape + (3, 3)).astype(float)
+        if mask is None:
+            self.network.reset(p.centres, p.widths, p.weights)
+            self.gains = initial_gains.copy()
+            shape = self.batch_shape + (3,)
+            self.previous_pose = None
+            self.previous_command = np.zeros(shape)
+            self.previous_velocity = np.zeros(shape)
+            self.previous_error = np.zeros(shape)
+            self.previous_integral = np.zeros(shape)
+            self.previous_derivative = np.zeros(shape)
+            return
+        fresh = RBFNetwork(p.centres, p.widths, p.weights, p.training)
+        net = self.network
+        axis_mask = mask[..., None, None]
+        net.centres = np.where(axis_mask[..., None], fresh.centres, net.centres)
+        net.widths = np.where(axis_mask, fresh.widths, net.widths)
+        net.weights = np.where(axis_mask, fresh.weights, net.weights)
+        net.weight_covariance = np.where(axis_mask[..., None], fresh.weight_covariance,
+                                         net.weight_covariance)
+        net._previous = (net.centres, net.widths, net.weights)
+        self.gains = np.where(mask[..., None, None], initial_gains, self.gains)
+
+    @property
+    def kp(self):
+        """Current K_P diagonal, shape (..., 3)."""
+        return self.gains[..., 0, :]
+
+    @property
+    def ki(self):
+        """Current K_I diagonal, shape (..., 3)."""
+        return self.gains[..., 1, :]
+
+    @property
+    def kd(self):
+        """Current K_D diagonal, shape (..., 3)."""
+        return self.gains[..., 2, :]
+
+    def step(self, pose, command, reference_pose, dt):
+        """Identify the plant on the newest sample and take one gain step.
+
+        Parameters
+        ----------
+        pose : array_like, shape (..., 3)
+            Estimated pose ``y(k)`` (the broadcast).
+        command : array_like, shape (..., 3)
+            World-frame command ``u(k)`` applied during the step ending at ``k``.
+        reference_pose : array_like, shape (..., 3)
+            ``s_r(k)``.
+        dt : float
+            Step in s.
+
+        Returns
+        -------
+        numpy.ndarray, shape (..., 3, 3)
+            Gains ``[[kp], [ki], [kd]]`` per axis, to use from now on.
+        """
+        check_time_step(dt)
+        pose = np.asarray(pose, dtype=float)
+        command = np.asarray(command, dtype=float)
+        error = np.asarray(reference_pose, dtype=float) - pose
+        error[..., 2] = wrap_angle(error[..., 2])
+        if self.previous_pose is None:
+            self.previous_pose = pose
+            self.previous_command = command
+            self.previous_error = error
+            return self.gains
+        velocity = pose - self.previous_pose
+        velocity[..., 2] = wrap_angle(velocity[..., 2])
+        velocity /= dt
+        scale = self.parameters.input_scale
+        x = np.stack([command, self.previous_velocity, self.previous_command], axis=-1) / scale
+        self.network.train(x, velocity / scale)
+        if self.adapt:
+            sensitivity = np.maximum(self.network.jacobian(x)[..., 0], 0.0)
+            step = (error * sensitivity)[..., None, :] * np.stack(
+                [self.previous_error, self.previous_integral, self.previous_derivative], axis=-2)
+            eta = np.asarray(self.parameters.eta_gains, dtype=float)[..., :, None]
+            self.gains = np.clip(self.gains + eta * step, self.gain_low, self.gain_high)
+        self._guard()
+        self.previous_derivative = (error - self.previous_error) / dt
+        self.previous_derivative[..., 2] = wrap_angle(error[..., 2] - self.previous_error[..., 2]) / dt
+        self.previous_integral = self.previous_integral + error * dt
+        self.previous_pose, self.previous_command = pose, command
+        self.previous_velocity, self.previous_error = velocity, error
+        return self.gains
+
+    def _guard(self):
+        net = self.network
+        finite = (np.all(np.isfinite(net.weights), axis=(-1, -2))
+                  & np.all(np.isfinite(net.centres), axis=(-1, -2, -3))
+                  & np.all(np.isfinite(net.widths), axis=(-1, -2))
+                  & np.all(np.isfinite(self.gains), axis=(-1, -2)))
+        bounded = np.all(np.abs(np.nan_to_num(net.weights, nan=np.inf))
+                         <= self.parameters.max_abs_weight, axis=(-1, -2))
+        diverged = ~(finite & bounded)
+        if np.any(diverged):
+            self.resets += int(np.sum(diverged))
+            self.reset(mask=diverged)

@@ -1,0 +1,165 @@
+"""The GA's YAML artifact: network shape and parameters, gains, learning settings, bounds, provenance.
+
+Pure core (PyYAML + numpy). :func:`save_artifact` writes a single-individual
+:class:`AdapterParameters` with its provenance; :func:`load_artifact`
+validates every field and raises :class:`ArtifactError` naming the field and
+the file.
+"""
+
+import math
+import os
+
+import numpy as np
+import yaml
+
+from gakf_tuner.adapter import AXES, GAIN_NAMES, AdapterError, AdapterParameters
+from gakf_tuner.rbf import NetworkError, TrainingSettings
+
+FORMAT_VERSION = 1
+KIND = 'gakf_tuner/kf-rbfnn-adapter'
+NETWORK_INPUTS = ['u(k)', 'v(k-1)', 'u(k-1)']
+
+
+class ArtifactError(ValueError):
+    """A bad artifact file; the message names the file and the field."""
+
+
+def _floats(array):
+    return np.asarray(array, dtype=float).tolist()
+
+
+def artifact_dict(parameters, provenance):
+    """Plain-data form of one individual's parameters (see module docstring)."""
+    t = parameters.training
+    return {
+        'format_version': FORMAT_VERSION,
+        'kind': KIND,
+        'network': {'axes': list(AXES), 'hidden_units': int(np.shape(parameters.weights)[-1]),
+                    'inputs': NETWORK_INPUTS, 'input_scale_m_s': float(parameters.input_scale)},
+        'parameters': {axis: {'centres': _floats(parameters.centres[i]),
+                              'widths': _floats(parameters.widths[i]),
+                              'weights': _floats(parameters.weights[i])}
+                       for i, axis in enumerate(AXES)},
+        'initial_gains': {g: _floats(getattr(parameters, g)) for g in GAIN_NAMES},
+        'learning': {'eta_gains': _floats(parameters.eta_gains), 'eta_network': t.eta,
+                     'momentum': t.momentum, 'weight_training': t.weight_training,
+                     'kf_process_noise': t.kf_process_noise,
+                     'kf_measurement_noise': t.kf_measurement_noise,
+                     'kf_initial_variance': t.kf_initial_variance},
+        'bounds': {g: [float(v) for v in parameters.bounds[g]] for g in GAIN_NAMES},
+        'max_abs_weight': float(parameters.max_abs_weight),
+        'provenance': provenance,
+    }
+
+
+def save_artifact(path, parameters, provenance):
+    """Write the artifact YAML (creating the folder)."""
+    parameters.validate()
+    os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
+    with open(path, 'w', encoding='utf-8') as stream:
+        yaml.safe_dump(artifact_dict(parameters, provenance), stream, sort_keys=False,
+                       default_flow_style=None, width=100)
+
+
+class _Reader:
+    def __init__(self, path, data):
+        self.path, self.data = path, data
+
+    def fail(self, field, message):
+        raise ArtifactError(f'{self.path}: {field}: {message}')
+
+    def get(self, field, kind=None):
+        node = self.data
+        for part in field.split('.'):
+            if not isinstance(node, dict) or part not in node:
+                self.fail(field, 'missing')
+            node = node[part]
+        if kind is not None and not isinstance(node, kind):
+            self.fail(field, f'must be {kind.__name__ if isinstance(kind, type) else kind}')
+        return node
+
+    def number(self, field, positive=False, non_negative=False):
+        value = self.get(field)
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+            self.fail(field, f'must be a finite number, got {value!r}')
+        if positive and value <= 0:
+            self.fail(field, f'must be > 0, got {value!r}')
+        if non_negative and value < 0:
+            self.fail(field, f'must be >= 0, got {value!r}')
+        return float(value)
+
+    def array(self, field, shape):
+        value = self.get(field)
+        try:
+            array = np.array(value, dtype=float)
+        except (TypeError, ValueError):
+            self.fail(field, 'must be a (nested) list of numbers')
+        if array.shape != shape:
+            self.fail(field, f'must have shape {list(shape)}, got {list(array.shape)}')
+        if not np.all(np.isfinite(array)):
+            self.fail(field, 'must be finite')
+        return array
+
+
+def load_artifact(path):
+    """Load and validate an artifact.
+
+    Returns
+    -------
+    tuple
+        ``(AdapterParameters, provenance dict)``.
+
+    Raises
+    ------
+    ArtifactError
+    """
+    try:
+        with open(path, encoding='utf-8') as stream:
+            data = yaml.safe_load(stream)
+    except OSError as error:
+        raise ArtifactError(f'{path}: cannot read: {error.strerror}') from None
+    except yaml.YAMLError as error:
+        raise ArtifactError(f'{path}: not valid YAML: {error}') from None
+    if not isinstance(data, dict):
+        raise ArtifactError(f'{path}: an artifact is a YAML mapping')
+    r = _Reader(path, data)
+    if r.get('format_version') != FORMAT_VERSION:
+        r.fail('format_version', f'must be {FORMAT_VERSION}, got {data.get("format_version")!r}')
+    if r.get('network.axes') != list(AXES):
+        r.fail('network.axes', f'must be {list(AXES)}')
+    hidden = r.get('network.hidden_units', int)
+    if hidden < 1:
+        r.fail('network.hidden_units', f'must be >= 1, got {hidden}')
+    centres = np.stack([r.array(f'parameters.{a}.centres', (hidden, 3)) for a in AXES])
+    widths = np.stack([r.array(f'parameters.{a}.widths', (hidden,)) for a in AXES])
+    weights = np.stack([r.array(f'parameters.{a}.weights', (hidden,)) for a in AXES])
+    for i, axis in enumerate(AXES):
+        if not np.all(widths[i] > 0):
+            r.fail(f'parameters.{axis}.widths', 'must be > 0')
+    gains = {g: r.array(f'initial_gains.{g}', (3,)) for g in GAIN_NAMES}
+    bounds = {}
+    for g in GAIN_NAMES:
+        lo, hi = r.array(f'bounds.{g}', (2,))
+        if not 0.0 <= lo <= hi:
+            r.fail(f'bounds.{g}', f'must be ordered 0 <= lo <= hi, got {[lo, hi]}')
+        bounds[g] = (float(lo), float(hi))
+    weight_training = r.get('learning.weight_training', str)
+    try:
+        training = TrainingSettings(
+            eta=r.number('learning.eta_network', non_negative=True),
+            momentum=r.number('learning.momentum', non_negative=True),
+            weight_training=weight_training,
+            kf_process_noise=r.number('learning.kf_process_noise', non_negative=True),
+            kf_measurement_noise=r.number('learning.kf_measurement_noise', positive=True),
+            kf_initial_variance=r.number('learning.kf_initial_variance', positive=True))
+        parameters = AdapterParameters(
+            centres=centres, widths=widths, weights=weights, **gains,
+            eta_gains=r.array('learning.eta_gains', (3,)), training=training, bounds=bounds,
+            input_scale=r.number('network.input_scale_m_s', positive=True),
+            max_abs_weight=r.number('max_abs_weight', positive=True)).validate()
+    except (AdapterError, NetworkError) as error:
+        raise ArtifactError(f'{path}: {error}') from None
+    provenance = data.get('provenance', {})
+    if not isinstance(provenance, dict):
+        r.fail('provenance', 'must be a mapping')
+    return parameters, provenance

@@ -1,0 +1,91 @@
+"""``ros2 run gakf_tuner optimize``: evolve the KF-RBFNN adapter's initial parameters with the GA.
+
+Prints one progress line per generation and writes the YAML artifact that the
+tuner node loads. Example (the shipped artifact)::
+
+    ros2 run gakf_tuner optimize --generations 150 --population 40 --seed 1 \\
+        --scenario circle --out gakf_tuner/config/circle_artifact.yaml
+"""
+
+import argparse
+from dataclasses import replace
+import datetime
+import shlex
+import sys
+
+import numpy as np
+import yaml
+
+import gakf_tuner
+from gakf_tuner.artifact import save_artifact
+from gakf_tuner.ga import GAConfigError, GASettings, run_ga
+from gakf_tuner.levy import LevyError, mantegna_sigma
+from gakf_tuner.training import Encoding, TrainingScenario, evaluate_population
+
+
+def training_scenario(name_or_path, duration):
+    """TrainingScenario whose trajectory and start pose come from a formation scenario file."""
+    from formation_broadcast.run_tools import scenario_path
+    with open(scenario_path(name_or_path), encoding='utf-8') as stream:
+        data = yaml.safe_load(stream)
+    return replace(TrainingScenario(), trajectory=data['trajectory'], duration_s=duration,
+                   start_pose=tuple(data['initial_poses']['leader']))
+
+
+def parse_arguments(argv):
+    """Command-line options."""
+    parser = argparse.ArgumentParser(prog='optimize', description=__doc__.split('\n')[0])
+    parser.add_argument('--generations', type=int, default=150)
+    parser.add_argument('--population', type=int, default=40)
+    parser.add_argument('--seed', type=int, default=1)
+    parser.add_argument('--scenario', default='circle',
+                        help='formation scenario name or YAML file (its trajectory and leader '
+                             'start pose)')
+    parser.add_argument('--duration', type=float, default=60.0, help='training horizon (s)')
+    parser.add_argument('--hidden', type=int, default=5, help='hidden units per axis network')
+    parser.add_argument('--fixed-probabilities', action='store_true',
+                        help='keep p_c and p_m fixed (the baseline) instead of Lévy flights')
+    parser.add_argument('--beta', type=float, default=1.5, help='Lévy index of eq. 10')
+    parser.add_argument('--out', required=True, help='artifact YAML to write')
+    parser.add_argument('--quiet', action='store_true', help='no per-generation lines')
+    return parser.parse_args(argv)
+
+
+def main(argv=None):
+    """Entry point."""
+    args = parse_arguments(sys.argv[1:] if argv is None else argv)
+    try:
+        settings = GASettings(generations=args.generations, population=args.population,
+                              fixed_probabilities=args.fixed_probabilities, beta=args.beta)
+        scenario = training_scenario(args.scenario, args.duration)
+        encoding = Encoding(hidden=args.hidden)
+        mantegna_sigma(args.beta)
+    except (GAConfigError, LevyError, OSError, KeyError, ValueError) as error:
+        print(f'optimize: {error}', file=sys.stderr)
+        return 2
+    low, high = encoding.gene_bounds()
+
+    def progress(generation, best, mean, p_c, p_m, elapsed):
+        if not args.quiet:
+            print(f'gen {generation:4d}/{settings.generations} best {best:.6f} mean {mean:.6f} '
+                  f'p_c {p_c:.3f} p_m {p_m:.3f} elapsed {elapsed:7.1f} s', flush=True)
+
+    result = run_ga(lambda genes: evaluate_population(genes, encoding, scenario), low, high,
+                    settings, np.random.default_rng(args.seed), progress=progress)
+    provenance = {
+        'ga': settings.as_dict(), 'seed': args.seed, 'scenario': args.scenario,
+        'training': scenario.as_dict(), 'best_fitness_rmse_m': result.best_fitness,
+        'evaluations': result.evaluations, 'fitness_history': result.history,
+        'command': 'ros2 run gakf_tuner optimize ' + shlex.join(
+            sys.argv[1:] if argv is None else argv),
+        'created': datetime.datetime.now(datetime.timezone.utc).isoformat(timespec='seconds'),
+        'package_version': gakf_tuner.__version__,
+    }
+    save_artifact(args.out, encoding.decode(result.best_genes), provenance)
+    print(f'best fitness (RMSE) {result.best_fitness:.6f} m after {result.evaluations} '
+          f'evaluations; wrote {args.out}')
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,193 @@
+"""ROS 2 node running one KF-RBFNN gain adapter per robot.
+
+``ros2 run gakf_tuner tuner --ros-args -p robots:="[leader, follower_1, follower_2]"``
+
+Loads the artifact (``params_file``, default: the shipped one), subscribes
+``/formation/odom`` (the robots' Kalman estimates, keyed by ``child_frame_id``),
+``/<robot>/cmd`` and ``/<robot>/reference``, and publishes
+``/<robot>/gains`` every tick. An estimate and a command with the same stamp
+come from the same robot tick; each such pair is one adapter step. With
+``adapt:=false`` the artifact's initial gains are published unchanged.
+"""
+
+from collections import Counter, deque
+import os
+import sys
+
+from ament_index_python.packages import get_package_share_directory
+from geometry_msgs.msg import TwistStamped
+from nav_msgs.msg import Odometry
+import numpy as np
+from rcl_interfaces.msg import SetParametersResult
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from std_msgs.msg import Float64MultiArray
+
+from gakf_tuner.adapter import GainAdapter
+from gakf_tuner.artifact import load_artifact
+from omni_robot.kinematics import predict_pose
+from omni_robot.messages import (MessageRejected, make_gains_message,
+                                 pose_velocity_from_odometry)
+from omni_robot.node_runner import run_node
+from omni_robot.robot_node import BROADCAST_TOPIC
+from omni_robot.ros_params import ParamSpec, declare_all
+
+RELIABLE_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+#: Samples kept per robot while waiting for the matching estimate or command.
+PAIRING_DEPTH = 10
+
+
+def default_artifact():
+    """The artifact shipped in ``share/gakf_tuner/config``."""
+    return os.path.join(get_package_share_directory('gakf_tuner'), 'config',
+                        'circle_artifact.yaml')
+
+
+PARAMETERS = [
+    ParamSpec('params_file', '', 'Artifact YAML (default: the shipped circle artifact)',
+              read_only=True),
+    ParamSpec('robots', ['leader', 'follower_1', 'follower_2'], 'Robots to tune',
+              read_only=True),
+    ParamSpec('adapt', True, 'Adapt the gains online (false: publish the initial gains)'),
+    ParamSpec('rate_hz', 50.0, 'Gain publish rate', (0.1, 1000.0), read_only=True),
+    ParamSpec('reference_timeout', 0.5, 'Do not adapt on a reference older than this (s)',
+              (0.01, 60.0)),
+]
+
+
+def stamp_ns(stamp):
+    """``builtin_interfaces/Time`` as integer nanoseconds."""
+    return stamp.sec * 1_000_000_000 + stamp.nanosec
+
+
+class RobotTuning:
+    """Per-robot state: its adapter and the samples waiting to be paired."""
+
+    def __init__(self, parameters, adapt):
+        self.adapter = GainAdapter(parameters, adapt=adapt)
+        self.estimates = deque(maxlen=PAIRING_DEPTH)
+        self.commands = {}
+        self.reference = None
+        self.last_stamp = None
+        self.steps = 0
+
+    def newest_pair(self):
+        """The newest (stamp, pose) whose command arrived too, newer than the last step."""
+        for stamp, pose in reversed(self.estimates):
+            if self.last_stamp is not None and stamp <= self.last_stamp:
+                return None
+            if stamp in self.commands:
+                return stamp, pose, self.commands[stamp]
+        return None
+
+
+class TunerNode(Node):
+    """One :class:`GainAdapter` per robot; publishes ``/<robot>/gains``."""
+
+    def __init__(self, node_name='tuner', **kwargs):
+        super().__init__(node_name, **kwargs)
+        self.params = declare_all(self, PARAMETERS)
+        path = self.params['params_file'] or default_artifact()
+        parameters, provenance = load_artifact(path)
+        self.robots = [r for r in self.params['robots'] if r]
+        if not self.robots:
+            raise ValueError('robots must name at least one robot')
+        self.tuning = {r: RobotTuning(parameters, self.params['adapt']) for r in self.robots}
+        self.rejected = Counter()
+        self.period = 1.0 / self.params['rate_hz']
+        self.publishers_ = {r: self.create_publisher(Float64MultiArray, f'/{r}/gains',
+                                                     RELIABLE_QOS) for r in self.robots}
+        self.create_subscription(Odometry, BROADCAST_TOPIC, self._on_broadcast,
+                                 qos_profile_sensor_data)
+        for robot in self.robots:
+            self.create_subscription(TwistStamped, f'/{robot}/cmd',
+                                     lambda msg, r=robot: self._on_command(r, msg),
+                                     qos_profile_sensor_data)
+            self.create_subscription(Odometry, f'/{robot}/reference',
+                                     lambda msg, r=robot: self._on_reference(r, msg),
+                                     qos_profile_sensor_data)
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+        self.timer = self.create_timer(self.period, self._on_tick)
+        self.get_logger().info(
+            f'tuning {self.robots} from {path} (GA best RMSE '
+            f'{provenance.get("best_fitness_rmse_m", float("nan")):.4f} m); adaptation '
+            f'{"on" if self.params["adapt"] else "off"}')
+
+    def _on_set_parameters(self, parameters):
+        for p in parameters:
+            if p.name == 'adapt':
+                for tuning in self.tuning.values():
+                    tuning.adapter.adapt = bool(p.value)
+                self.get_logger().info(f'adaptation {"on" if p.value else "off"}')
+            self.params[p.name] = p.value
+        return SetParametersResult(successful=True)
+
+    def _parse(self, msg, topic):
+        try:
+            return pose_velocity_from_odometry(msg)
+        except MessageRejected as error:
+            self.rejected[error.reason] += 1
+            self.get_logger().warning(f'rejected {topic} message: {error}',
+                                      throttle_duration_sec=2.0)
+            return None
+
+    def _on_broadcast(self, msg):
+        tuning = self.tuning.get(msg.child_frame_id)
+        if tuning is None:
+            return  # a robot this tuner does not tune
+        parsed = self._parse(msg, BROADCAST_TOPIC)
+        if parsed is not None:
+            tuning.estimates.append((stamp_ns(msg.header.stamp), parsed[0]))
+
+    def _on_command(self, robot, msg):
+        t = msg.twist
+        command = np.array([t.linear.x, t.linear.y, t.angular.z])
+        if not np.all(np.isfinite(command)):
+            self.rejected['non_finite'] += 1
+            return
+        commands = self.tuning[robot].commands
+        commands[stamp_ns(msg.header.stamp)] = command
+        while len(commands) > PAIRING_DEPTH:
+            commands.pop(next(iter(commands)))
+
+    def _on_reference(self, robot, msg):
+        parsed = self._parse(msg, f'/{robot}/reference')
+        if parsed is not None:
+            self.tuning[robot].reference = (*parsed, stamp_ns(msg.header.stamp))
+
+    def _adapt(self, tuning):
+        pair = tuning.newest_pair()
+        if pair is None or tuning.reference is None:
+            return
+        stamp, pose, command = pair
+        ref_pose, ref_velocity, ref_stamp = tuning.reference
+        age = (stamp - ref_stamp) * 1e-9
+        previous, tuning.last_stamp = tuning.last_stamp, stamp
+        if previous is None or abs(age) > self.params['reference_timeout']:
+            return
+        dt = min(max((stamp - previous) * 1e-9, 1e-3), 0.25)
+        reference = predict_pose(ref_pose, ref_velocity, age)
+        tuning.adapter.step(pose, command, reference, dt)
+        tuning.steps += 1
+
+    def _on_tick(self):
+        for robot, tuning in self.tuning.items():
+            self._adapt(tuning)
+            a = tuning.adapter
+            gains = (a.kp, a.ki, a.kd)
+            if all(np.all(np.isfinite(g)) for g in gains):
+                self.publishers_[robot].publish(make_gains_message(*gains))
+
+    def gains(self, robot):
+        """Current ``(kp, ki, kd)`` of ``robot``."""
+        a = self.tuning[robot].adapter
+        return a.kp.copy(), a.ki.copy(), a.kd.copy()
+
+
+def main(args=None):
+    """Entry point of ``ros2 run gakf_tuner tuner``."""
+    return run_node(TunerNode, 'tuner', args)
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,91 @@
+import numpy as np
+import pytest
+
+from gakf_tuner.adapter import AdapterError, AdapterParameters, GainAdapter
+from gakf_tuner.training import Encoding
+
+
+def parameters(seed=0, **changes):
+    genes = Encoding().random(np.random.default_rng(seed), 1)[0]
+    p = Encoding().decode(genes)
+    from dataclasses import replace
+    return replace(p, **changes)
+
+
+def test_first_step_only_records_and_keeps_the_initial_gains():
+    p = parameters()
+    adapter = GainAdapter(p)
+    gains = adapter.step((0, 0, 0), (0.1, 0, 0), (1, 0, 0), 0.02)
+    np.testing.assert_array_equal(gains, np.stack([p.kp, p.ki, p.kd]))
+
+
+def test_a_persistent_error_with_positive_sensitivity_raises_kp():
+    p = parameters(kp=np.array([2.0, 2.0, 2.0]), eta_gains=np.array([50.0, 0.0, 0.0]))
+    adapter = GainAdapter(p)
+    pose = np.zeros(3)
+    for _ in range(200):  # the robot moves at 0.8 u but lags a reference 5 cm ahead in x
+        command = np.array([0.5, 0.0, 0.0])
+        pose = pose + 0.02 * 0.8 * command
+        adapter.step(pose, command, pose + (0.05, 0.0, 0.0), 0.02)
+    assert adapter.kp[0] > 2.0
+    np.testing.assert_array_equal(adapter.kp[1:], 2.0)  # no error on y and theta: no change
+    np.testing.assert_array_equal(adapter.ki, p.ki)
+
+
+def test_gains_stay_within_bounds_under_huge_errors():
+    p = parameters(eta_gains=np.array([1e6, 1e6, 1e6]))
+    adapter = GainAdapter(p)
+    rng = np.random.default_rng(1)
+    for _ in range(100):
+        adapter.step(rng.normal(size=3), rng.normal(size=3), 50 * rng.normal(size=3), 0.02)
+        for gain, name in zip((adapter.kp, adapter.ki, adapter.kd), ('kp', 'ki', 'kd')):
+            lo, hi = p.bounds[name]
+            assert np.all((gain >= lo) & (gain <= hi))
+
+
+def test_adaptation_off_keeps_the_gains():
+    p = parameters()
+    adapter = GainAdapter(p, adapt=False)
+    rng = np.random.default_rng(2)
+    for _ in range(50):
+        adapter.step(rng.normal(size=3), rng.normal(size=3), rng.normal(size=3), 0.02)
+    np.testing.assert_array_equal(adapter.kp, p.kp)
+
+
+DIVERGING = pytest.mark.filterwarnings('ignore:overflow:RuntimeWarning',
+                                       'ignore:invalid value:RuntimeWarning')
+
+
+@DIVERGING
+def test_divergence_guard_resets_and_counts():
+    p = parameters()
+    adapter = GainAdapter(p)
+    adapter.step((0, 0, 0), (0, 0, 0), (0, 0, 0), 0.02)
+    adapter.step((1e300, 0, 0), (1e300, 0, 0), (0, 0, 0), 0.02)
+    assert adapter.resets == 1
+    np.testing.assert_array_equal(adapter.network.weights, p.weights)
+    np.testing.assert_array_equal(adapter.kp, p.kp)
+
+
+@DIVERGING
+def test_batched_guard_resets_only_the_diverged_individual():
+    genes = Encoding().random(np.random.default_rng(3), 2)
+    p = Encoding().decode(genes)
+    adapter = GainAdapter(p)
+    adapter.step(np.zeros((2, 3)), np.zeros((2, 3)), np.zeros((2, 3)), 0.02)
+    adapter.step([[1e300, 0, 0], [0.01, 0, 0]], [[1e300, 0, 0], [0.5, 0, 0]],
+                 np.zeros((2, 3)), 0.02)
+    assert adapter.resets == 1
+    np.testing.assert_array_equal(adapter.network.weights[0], p.weights[0])
+    assert not np.array_equal(adapter.network.weights[1], p.weights[1])
+
+
+def test_validation_names_the_field():
+    with pytest.raises(AdapterError, match=r'kp \[30.0, 1.0, 1.0\] outside bounds.kp'):
+        GainAdapter(parameters(kp=np.array([30.0, 1.0, 1.0])))
+    with pytest.raises(AdapterError, match='widths must be > 0'):
+        GainAdapter(parameters(widths=np.zeros((3, 5))))
+    with pytest.raises(AdapterError, match='bounds.kd must be ordered'):
+        GainAdapter(parameters(bounds={'kp': (0.5, 20), 'ki': (0, 5), 'kd': (1.0, 0.0)}))
+    with pytest.raises(AdapterError, match='eta_gains must be 3 finite values >= 0'):
+        GainAdapter(parameters(eta_gains=np.array([1.0, -1.0, 1.0])))

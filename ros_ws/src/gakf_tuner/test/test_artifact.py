@@ -1,0 +1,87 @@
+import os
+
+import numpy as np
+import pytest
+import yaml
+
+import gakf_tuner
+from gakf_tuner.artifact import ArtifactError, load_artifact, save_artifact
+from gakf_tuner.training import Encoding
+
+SHIPPED = os.path.join(os.path.dirname(__file__), '..', 'config', 'circle_artifact.yaml')
+
+
+@pytest.fixture
+def artifact(tmp_path):
+    encoding = Encoding()
+    params = encoding.decode(encoding.random(np.random.default_rng(0), 1)[0])
+    path = tmp_path / 'artifact.yaml'
+    save_artifact(str(path), params, {'seed': 0, 'command': 'test'})
+    return path, params
+
+
+def test_round_trip(artifact):
+    path, params = artifact
+    loaded, provenance = load_artifact(str(path))
+    for name in ('centres', 'widths', 'weights', 'kp', 'ki', 'kd', 'eta_gains'):
+        np.testing.assert_array_equal(getattr(loaded, name), getattr(params, name))
+    assert loaded.training == params.training and loaded.bounds == params.bounds
+    assert provenance == {'seed': 0, 'command': 'test'}
+
+
+def mutate(path, change):
+    data = yaml.safe_load(path.read_text())
+    change(data)
+    path.write_text(yaml.safe_dump(data))
+
+
+@pytest.mark.parametrize('change, message', [
+    (lambda d: d.update(format_version=2), 'format_version: must be 1, got 2'),
+    (lambda d: d['parameters'].pop('y'), 'parameters.y.centres: missing'),
+    (lambda d: d['parameters']['x'].update(widths=[1.0, 1.0]),
+     r'parameters.x.widths: must have shape \[5\], got \[2\]'),
+    (lambda d: d['parameters']['theta']['weights'].__setitem__(0, float('nan')),
+     'parameters.theta.weights: must be finite'),
+    (lambda d: d['parameters']['x']['widths'].__setitem__(2, 0.0),
+     'parameters.x.widths: must be > 0'),
+    (lambda d: d['bounds'].update(kp=[5.0, 1.0]), r'bounds.kp: must be ordered'),
+    (lambda d: d['initial_gains'].update(kp=[100.0, 1.0, 1.0]), 'outside bounds.kp'),
+    (lambda d: d['learning'].update(weight_training='lms'), 'weight_training must be one of'),
+    (lambda d: d['learning'].update(kf_measurement_noise=-1.0),
+     'learning.kf_measurement_noise: must be > 0'),
+    (lambda d: d['network'].update(hidden_units='five'), 'network.hidden_units: must be int'),
+])
+def test_each_malformed_field_is_named(artifact, change, message):
+    path, _ = artifact
+    mutate(path, change)
+    with pytest.raises(ArtifactError, match=message) as info:
+        load_artifact(str(path))
+    assert str(path) in str(info.value)
+
+
+def test_unreadable_and_non_yaml_files(tmp_path):
+    with pytest.raises(ArtifactError, match='missing.yaml: cannot read'):
+        load_artifact(str(tmp_path / 'missing.yaml'))
+    bad = tmp_path / 'bad.yaml'
+    bad.write_text('parameters: [unclosed')
+    with pytest.raises(ArtifactError, match='bad.yaml: not valid YAML'):
+        load_artifact(str(bad))
+
+
+def test_shipped_artifact_loads_with_its_provenance():
+    params, provenance = load_artifact(SHIPPED)
+    assert provenance['ga']['generations'] == 150 and provenance['ga']['population'] == 40
+    assert len(provenance['fitness_history']['best']) == 150
+    assert provenance['command'].startswith('ros2 run gakf_tuner optimize')
+    assert provenance['package_version'] == gakf_tuner.__version__
+    best = provenance['fitness_history']['best']
+    assert best[-1] == pytest.approx(provenance['best_fitness_rmse_m'])
+    assert all(b >= a for a, b in zip(best[1:], best))  # elitism: never worse
+
+
+def test_versions_agree():
+    here = os.path.dirname(__file__)
+    xml = open(os.path.join(here, '..', 'package.xml'), encoding='utf-8').read()
+    setup = open(os.path.join(here, '..', 'setup.py'), encoding='utf-8').read()
+    assert f'<version>{gakf_tuner.__version__}</version>' in xml
+    assert f"version='{gakf_tuner.__version__}'" in setup

@@ -1,0 +1,97 @@
+"""Executor test of the tuner with a robot; a bad artifact stops the tuner before it publishes."""
+
+import os
+import subprocess
+import time
+
+import numpy as np
+import pytest
+from nav_msgs.msg import Odometry
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import qos_profile_sensor_data
+from std_msgs.msg import Float64MultiArray
+
+from gakf_tuner.artifact import save_artifact
+from gakf_tuner.training import Encoding
+from gakf_tuner.tuner_node import TunerNode
+from formation_broadcast.trajectories import Circle
+from omni_robot.messages import make_odometry
+from omni_robot.robot_node import RobotNode
+
+pytestmark = pytest.mark.ros
+
+
+def write_artifact(path, seed=0):
+    encoding = Encoding()
+    params = encoding.decode(encoding.random(np.random.default_rng(seed), 1)[0])
+    save_artifact(str(path), params, {'seed': seed})
+    return params
+
+
+def test_tuner_publishes_finite_bounded_gains_that_the_robot_applies(ros_context, tmp_path):
+    params = write_artifact(tmp_path / 'a.yaml')
+    robot = RobotNode(node_name='r1', context=ros_context, parameter_overrides=[
+        Parameter('name', value='r1'), Parameter('initial_pose', value=[1.25, -0.5, 0.0])])
+    tuner = TunerNode(context=ros_context, parameter_overrides=[
+        Parameter('params_file', value=str(tmp_path / 'a.yaml')),
+        Parameter('robots', value=['r1'])])
+    peer = Node('peer', context=ros_context)
+    reference = peer.create_publisher(Odometry, '/r1/reference', qos_profile_sensor_data)
+    gains = []
+    peer.create_subscription(Float64MultiArray, '/r1/gains', gains.append, 10)
+    circle, start = Circle(), time.monotonic()
+
+    def publish_reference():
+        pose, velocity = circle.sample(time.monotonic() - start)
+        reference.publish(make_odometry(peer.get_clock().now().to_msg(), 'r1', pose, velocity))
+
+    peer.create_timer(0.02, publish_reference)
+    executor = SingleThreadedExecutor(context=ros_context)
+    try:
+        for node in (robot, tuner, peer):
+            executor.add_node(node)
+        deadline = time.monotonic() + 4.0
+        while time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.01)
+        robot_kp = robot.core.controller.kp.copy()
+    finally:
+        executor.shutdown()
+        for node in (robot, tuner, peer):
+            node.destroy_node()
+    assert len(gains) > 100
+    assert tuner.tuning['r1'].steps > 100
+    data = np.array([g.data for g in gains])
+    assert data.shape[1] == 9 and np.all(np.isfinite(data))
+    for column, name in zip(range(0, 9, 3), ('kp', 'ki', 'kd')):
+        lo, hi = params.bounds[name]
+        assert np.all((data[:, column:column + 3] >= lo) & (data[:, column:column + 3] <= hi))
+    assert not np.allclose(data[-1], data[0])  # the gains adapted
+    np.testing.assert_allclose(data[0, :3], params.kp)
+    assert any(np.array_equal(robot_kp, row[:3]) for row in data[-10:])  # the robot applies them
+
+
+def test_adaptation_off_publishes_the_initial_gains(ros_context, tmp_path):
+    params = write_artifact(tmp_path / 'a.yaml', seed=1)
+    tuner = TunerNode(context=ros_context, parameter_overrides=[
+        Parameter('params_file', value=str(tmp_path / 'a.yaml')),
+        Parameter('robots', value=['r1']), Parameter('adapt', value=False)])
+    try:
+        kp, ki, kd = tuner.gains('r1')
+        np.testing.assert_array_equal(kp, params.kp)
+        assert not tuner.tuning['r1'].adapter.adapt
+    finally:
+        tuner.destroy_node()
+
+
+def test_bad_artifact_exits_non_zero_naming_the_field(tmp_path):
+    write_artifact(tmp_path / 'a.yaml')
+    text = (tmp_path / 'a.yaml').read_text().replace('format_version: 1', 'format_version: 7')
+    (tmp_path / 'a.yaml').write_text(text)
+    exe = os.path.join(os.environ['COLCON_PREFIX_PATH'].split(':')[0], 'gakf_tuner', 'lib',
+                       'gakf_tuner', 'tuner')
+    done = subprocess.run([exe, '--ros-args', '-p', f'params_file:={tmp_path / "a.yaml"}'],
+                          capture_output=True, text=True, timeout=60)
+    assert done.returncode == 2
+    assert 'format_version: must be 1, got 7' in done.stderr
