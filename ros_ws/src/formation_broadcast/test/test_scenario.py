@@ -32,8 +32,8 @@ def test_node_plan_and_parameter_files(tmp_path):
     assert [s.executable for s in plan] == ['robot'] * 3 + [
         'leader_trajectory', 'formation_follower', 'formation_follower', 'tuner',
         'formation_monitor']
-    assert plan[7].parameters['adapt'] is True
-    assert node_plan(scenario, str(tmp_path), tuner='fixed')[7].parameters['adapt'] is False
+    assert plan[6].parameters['adapt'] is True
+    assert node_plan(scenario, str(tmp_path), tuner='fixed')[6].parameters['adapt'] is False
     assert 'tuner' not in [s.executable for s in node_plan(scenario, str(tmp_path), tuner='off')]
     assert [s.parameters.get('seed') for s in plan[:3]] == [5, 6, 7]
     write_parameter_file(plan[4], tmp_path / 'f1.yaml')
