@@ -29,8 +29,11 @@ from omni_robot.plant import check_time_step
 
 AXES = ('x', 'y', 'theta')
 GAIN_NAMES = ('kp', 'ki', 'kd')
-#: Default gain bounds (lower, upper) per gain kind, the same for the three axes.
-DEFAULT_BOUNDS = {'kp': (0.5, 20.0), 'ki': (0.0, 5.0), 'kd': (0.0, 1.0)}
+#: Default gain bounds (lower, upper) per gain kind, the same for the three axes. With eq. 17's
+#: backward-difference derivative and a plant ``e(k+1) = e(k) + dt g u(k)`` the error obeys
+#: ``e(k+1) = (1 - g kp dt - g kd) e(k) + g kd e(k-1)``: ``g kd >= 1`` puts a pole on or outside
+#: the unit circle. ``kd <= 0.5`` keeps that margin for a plant up to twice as fast as nominal.
+DEFAULT_BOUNDS = {'kp': (0.5, 20.0), 'ki': (0.0, 5.0), 'kd': (0.0, 0.5)}
 
 
 class AdapterError(ValueError):

@@ -146,14 +146,17 @@ def make_gains_message(kp, ki, kd):
     return msg
 
 
-def gains_from_message(msg, max_gain):
+def gains_from_message(msg, max_gain, max_kd=0.9):
     """Validated ``(kp, ki, kd)`` from a gains message.
+
+    ``max_kd`` guards stability: with eq. 17's backward-difference derivative the
+    discrete loop has a pole on the unit circle at ``kd = 1`` (docs/ALGORITHMS.md).
 
     Raises
     ------
     MessageRejected
         ``bad_length``, ``non_finite`` or ``out_of_range`` (kp <= 0, ki or kd < 0,
-        or any gain above ``max_gain``).
+        any gain above ``max_gain``, or kd above ``max_kd``).
     """
     data = np.asarray(msg.data, dtype=float)
     if data.shape != (9,):
@@ -165,6 +168,8 @@ def gains_from_message(msg, max_gain):
         raise MessageRejected('out_of_range', f'gains must be kp > 0, ki, kd >= 0: {data.tolist()}')
     if np.any(data > max_gain):
         raise MessageRejected('out_of_range', f'a gain exceeds max_gain {max_gain:g}')
+    if np.any(kd > max_kd):
+        raise MessageRejected('out_of_range', f'kd {kd.tolist()} exceeds max_kd {max_kd:g}')
     return kp, ki, kd
 
 

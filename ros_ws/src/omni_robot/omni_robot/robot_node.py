@@ -70,7 +70,9 @@ PARAMETERS = [
     ParamSpec('kp', list(DEFAULT_KP), 'Default K_P diagonal (x, y, theta)'),
     ParamSpec('ki', list(DEFAULT_KI), 'Default K_I diagonal (x, y, theta)'),
     ParamSpec('kd', list(DEFAULT_KD), 'Default K_D diagonal (x, y, theta)'),
-    ParamSpec('max_gain', 1000.0, 'Largest gain accepted on /<name>/gains', (0.0, 1e6)),
+    ParamSpec('max_gain', 50.0, 'Largest gain accepted on /<name>/gains', (0.0, 1e6)),
+    ParamSpec('max_kd', 0.9, 'Largest K_D accepted on /<name>/gains (discrete stability '
+              'needs kd < 1)', (0.0, 10.0)),
     ParamSpec('reference_timeout', 0.5, 'Hold still when the reference is older than this (s)',
               (0.01, 60.0)),
     ParamSpec('position_limit', 100.0, 'Largest |x|, |y| accepted in a reference (m)',
@@ -158,7 +160,7 @@ class RobotNode(Node):
 
     def _on_gains(self, msg):
         try:
-            gains = gains_from_message(msg, self.params['max_gain'])
+            gains = gains_from_message(msg, self.params['max_gain'], self.params['max_kd'])
         except MessageRejected as error:
             self._reject('gains', error)
             return

@@ -54,7 +54,7 @@ def test_bad_odometry_is_rejected_with_its_reason(changes, reason):
 def test_gains_message_round_trip():
     msg = make_gains_message((1, 2, 3), (4, 5, 6), (7, 8, 9))
     assert [d.label for d in msg.layout.dim] == ['gain', 'axis']
-    kp, ki, kd = gains_from_message(msg, max_gain=100.0)
+    kp, ki, kd = gains_from_message(msg, max_gain=100.0, max_kd=10.0)
     np.testing.assert_array_equal(np.concatenate([kp, ki, kd]), np.arange(1, 10))
 
 
@@ -64,6 +64,7 @@ def test_gains_message_round_trip():
     ([0.0] + [1.0] * 8, 'out_of_range: gains must be kp > 0'),
     ([1.0] * 3 + [-1.0] + [1.0] * 5, 'out_of_range'),
     ([1.0] * 8 + [1e9], 'out_of_range: a gain exceeds max_gain 100'),
+    ([1.0] * 8 + [0.95], r'out_of_range: kd \[1.0, 1.0, 0.95\] exceeds max_kd 0.9'),
 ])
 def test_bad_gains_are_rejected(data, message):
     with pytest.raises(MessageRejected, match=message):
