@@ -12,6 +12,11 @@ case $- in *u*) _omni_nounset=1; set +u ;; *) _omni_nounset=0 ;; esac
 # shellcheck disable=SC1091
 source "$_omni_root/ros_ws/install/setup.bash"
 [[ $_omni_nounset == 1 ]] && set -u
+# The PyPI ROS wheels install their share/ (message definitions, ament index) into the venv:
+# the venv is an ament prefix too, after the workspace.
+if [[ -d "$_omni_root/.venv/share/ament_index" && ":${AMENT_PREFIX_PATH:-}:" != *":$_omni_root/.venv:"* ]]; then
+    export AMENT_PREFIX_PATH="${AMENT_PREFIX_PATH:+$AMENT_PREFIX_PATH:}$_omni_root/.venv"
+fi
 export OMNI_ROOT="$_omni_root"
 export RMW_IMPLEMENTATION="${RMW_IMPLEMENTATION:-rmw_fastrtps_cpp}"
 export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"

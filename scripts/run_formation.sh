@@ -3,18 +3,18 @@
 #
 #   scripts/run_formation.sh --scenario circle|daisy|line|figure_eight|waypoints|FILE.yaml
 #                            [--duration S] [--noise on|off] [--out DIR] [--seed N]
-#                            [--tuner on|fixed|off] [--artifact FILE]
+#                            [--tuner on|fixed|off] [--artifact FILE] [--record on|off]
 #
 # Writes DIR/logs/<node>.log, DIR/params/, DIR/pids.tsv, DIR/metrics.json,
-# DIR/ground_truth.npz and prints a summary.
+# DIR/ground_truth.npz, the bag DIR/bag/ and its report DIR/report/, and prints a summary.
 # Stops every child with SIGINT at the end or on Ctrl-C and waits for it; exits
 # non-zero if any node failed. ROS_DOMAIN_ID comes from the environment (default 0).
 set -euo pipefail
 
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
-usage() { sed -n '2,12p' "$0" | sed 's/^# \{0,1\}//'; }
+usage() { sed -n '2,13p' "$0" | sed 's/^# \{0,1\}//'; }
 
-scenario="circle"; duration=""; noise=""; out=""; seed=0; tuner="on"; artifact=""
+scenario="circle"; duration=""; noise=""; out=""; seed=0; tuner="on"; artifact=""; record="on"
 
 while [[ $# -gt 0 ]]; do
     case "$1" in
@@ -25,6 +25,7 @@ while [[ $# -gt 0 ]]; do
         --seed) seed="${2:?--seed needs a number}"; shift 2 ;;
         --tuner) tuner="${2:?--tuner needs on, fixed or off}"; shift 2 ;;
         --artifact) artifact="${2:?--artifact needs a file}"; shift 2 ;;
+        --record) record="${2:?--record needs on or off}"; shift 2 ;;
         -h|--help) usage; exit 0 ;;
         *) echo "run_formation: unknown argument '$1'" >&2; usage >&2; exit 2 ;;
     esac
@@ -39,7 +40,7 @@ export ROS_DOMAIN_ID="${ROS_DOMAIN_ID:-0}"
 
 mkdir -p "$out/logs"; : > "$out/pids.tsv"
 plan_args=(plan --scenario "$scenario" --out "$out" --seed "$seed" --tuner "$tuner"
-           --artifact "$artifact")
+           --artifact "$artifact" --record "$record")
 [[ -n "$duration" ]] && plan_args+=(--duration "$duration")
 [[ -n "$noise" ]] && plan_args+=(--noise "$noise")
 run_seconds="$(python -m formation_broadcast.run_tools "${plan_args[@]}")"
@@ -72,6 +73,14 @@ while IFS=$'\t' read -r node pkg exe params; do
         > "$out/logs/$node.log" 2>&1 &
     pids+=($!); names+=("$node")
     printf '%s\t%s\n' "$node" "$!" >> "$out/pids.tsv"
+    if [[ "$node" == recorder || "$node" == formation_monitor ]]; then
+        # Start the others once the observers have subscribed (bounded wait on the log).
+        for _ in $(seq 100); do
+            grep -q '; ready' "$out/logs/$node.log" 2>/dev/null && break
+            kill -0 "$!" 2>/dev/null || break
+            sleep 0.1
+        done
+    fi
 done < "$out/nodes.tsv"
 
 # Wait for the run time or a signal. A node that dies early is reported; the others run on
@@ -100,7 +109,10 @@ done
 if [[ -f "$out/metrics.json" ]]; then
     python -m formation_broadcast.run_tools summary "$out/metrics.json"
 fi
-echo "[run] results in $out (metrics.json, logs/)"
+if [[ -f "$out/bag/metadata.yaml" ]]; then
+    "$ROOT/scripts/report.sh" "$out/bag" "$out/report" || failed+=("report")
+fi
+echo "[run] results in $out (metrics.json, logs/, bag/, report/summary.md)"
 if [[ ${#failed[@]} -gt 0 ]]; then
     echo "[run] FAILED nodes: ${failed[*]} (see $out/logs/)" >&2
     exit 1

@@ -41,7 +41,7 @@ def test_short_run_writes_metrics_and_leaves_no_process(tmp_path):
     assert set(metrics['followers']) == {'follower_1', 'follower_2'}
     assert set(metrics['ticks']) == {'leader', 'follower_1', 'follower_2'}
     pids = pids_of(out)
-    assert len(pids) == 8  # 3 robots, trajectory, 2 followers, tuner, monitor
+    assert len(pids) == 9  # recorder, monitor, 3 robots, trajectory, 2 followers, tuner
     assert not [node for node, pid in pids.items() if alive(pid)]
     assert os.path.getsize(os.path.join(out, 'logs', 'leader.log')) > 0
 
@@ -53,7 +53,7 @@ def test_sigint_stops_every_node(tmp_path):
     try:
         deadline = time.monotonic() + 60
         while time.monotonic() < deadline:
-            if os.path.exists(os.path.join(out, 'pids.tsv')) and len(pids_of(out)) == 8:
+            if os.path.exists(os.path.join(out, 'pids.tsv')) and len(pids_of(out)) == 9:
                 break
             run.wait(timeout=0.2) if run.poll() is not None else time.sleep(0.2)
         pids = pids_of(out)

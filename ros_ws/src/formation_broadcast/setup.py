@@ -26,6 +26,10 @@ setup(
             'formation_follower = formation_broadcast.follower_node:main',
             'formation_monitor = formation_broadcast.monitor_node:main',
             'run_tools = formation_broadcast.run_tools:main',
+            'recorder = formation_broadcast.recorder_node:main',
+            'replayer = formation_broadcast.replayer_node:main',
+            'bag_recover = formation_broadcast.bag_recover:main',
+            'report = formation_broadcast.report:main',
         ],
     },
 )

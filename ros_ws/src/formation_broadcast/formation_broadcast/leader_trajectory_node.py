@@ -4,7 +4,9 @@
 
 Publishes ``/<robot>/reference`` (nav_msgs/Odometry: pose ``s_r(t)`` and
 feedforward world velocity ``s_r_dot(t)``) at ``rate_hz``. Time ``t`` counts
-from the node's first tick, or from ``time_origin`` (clock seconds) when set.
+from the node's first publishing tick, or from ``time_origin`` (clock seconds)
+when set. With ``wait_for_subscribers`` the first tick waits until that many
+subscribers matched, so that nobody (robot, monitor, recorder) misses ``t = 0``.
 """
 
 import os
@@ -39,6 +41,10 @@ PARAMETERS = [
               (0.0, 1e10), read_only=True),
     ParamSpec('time_offset', 0.0, 'Trajectory time at the origin (s)', (-1e6, 1e6),
               read_only=True),
+    ParamSpec('wait_for_subscribers', 0, 'Start the trajectory clock only once this many '
+              'subscribers matched (robot, monitor, recorder...)', (0, 1000), read_only=True),
+    ParamSpec('wait_timeout', 10.0, 'Start anyway after waiting this long (s)', (0.0, 3600.0),
+              read_only=True),
 ]
 
 
@@ -69,6 +75,7 @@ class LeaderTrajectoryNode(Node):
         config = load_trajectory_config(self.params['scenario_file'], self.params['trajectory'])
         self.trajectory = trajectory_from_config(config)
         self.origin = self.params['time_origin'] or None
+        self.wait_started = None
         self.message = Odometry()
         topic = f'/{self.params["robot"]}/reference'
         self.publisher = self.create_publisher(Odometry, topic, qos_profile_sensor_data)
@@ -82,8 +89,26 @@ class LeaderTrajectoryNode(Node):
             self.origin = now_s
         return now_s - self.origin + self.params['time_offset']
 
+    def _waiting(self, now_s):
+        """True while fewer than ``wait_for_subscribers`` subscribers matched (bounded)."""
+        wanted = self.params['wait_for_subscribers']
+        if self.origin is not None or wanted == 0:
+            return False
+        if self.wait_started is None:
+            self.wait_started = now_s
+        if self.publisher.get_subscription_count() >= wanted:
+            return False
+        if now_s - self.wait_started > self.params['wait_timeout']:
+            self.get_logger().warning(
+                f'only {self.publisher.get_subscription_count()} of {wanted} subscribers after '
+                f'{self.params["wait_timeout"]:g} s: starting anyway')
+            return False
+        return True
+
     def _on_tick(self):
         now = self.get_clock().now()
+        if self._waiting(now.nanoseconds * 1e-9):
+            return
         pose, velocity = self.trajectory.sample(self.trajectory_time(now.nanoseconds * 1e-9))
         fill_odometry(self.message, now.to_msg(), self.params['robot'], pose, velocity)
         self.publisher.publish(self.message)

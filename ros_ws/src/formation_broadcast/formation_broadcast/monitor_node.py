@@ -12,7 +12,9 @@ import sys
 
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
-from rclpy.qos import qos_profile_sensor_data
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from std_msgs.msg import String
+import yaml
 
 from formation_broadcast.formation import Offset
 from formation_broadcast.run_metrics import RunMetrics
@@ -21,6 +23,11 @@ from omni_robot.messages import (MessageRejected, pose_velocity_from_odometry,
                                  stamp_to_seconds)
 from omni_robot.node_runner import run_node
 from omni_robot.ros_params import ParamSpec, declare_all
+
+#: Latched description of the run (scenario, offsets, rates) for reports made from a bag.
+RUN_INFO_TOPIC = '/formation/run_info'
+LATCHED_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 PARAMETERS = [
     ParamSpec('scenario_name', 'circle', 'Scenario name written to the metrics', read_only=True),
@@ -69,8 +76,18 @@ class MonitorNode(Node):
                                      qos_profile_sensor_data)
         self.create_subscription(Odometry, f'/{LEADER}/reference', self._on_reference,
                                  qos_profile_sensor_data)
+        self.run_info_pub = self.create_publisher(String, RUN_INFO_TOPIC, LATCHED_QOS)
+        self.run_info_pub.publish(String(data=yaml.safe_dump(self.run_info(), sort_keys=False)))
         self.get_logger().info(f'monitoring {[LEADER] + list(offsets)}; metrics go to '
-                               f'{self.params["output"]}')
+                               f'{self.params["output"]}; ready')
+
+    def run_info(self):
+        """What a report needs to evaluate a bag of this run (published latched)."""
+        return {'scenario': self.params['scenario_name'], 'leader': LEADER,
+                'followers': {name: {'offset': [o.dx, o.dy, o.dtheta], 'frame': o.frame}
+                              for name, o in self.metrics.offsets.items()},
+                'rate_hz': self.params['rate_hz'], 'steady_from_s': self.params['steady_from_s'],
+                'noise': self.params['noise']}
 
     def _parse(self, msg):
         try:

@@ -34,7 +34,7 @@ def plan(args):
     os.makedirs(params_dir, exist_ok=True)
     rows = []
     for spec in node_plan(scenario, args.out, seed=args.seed, tuner=args.tuner,
-                          artifact=args.artifact):
+                          artifact=args.artifact, record=args.record == 'on'):
         path = os.path.join(params_dir, f'{spec.node_name}.yaml')
         write_parameter_file(spec, path)
         rows.append('\t'.join([spec.node_name, spec.package, spec.executable, path]))
@@ -77,6 +77,8 @@ def main(argv=None):
     p.add_argument('--tuner', choices=['on', 'fixed', 'off'], default='on',
                    help='gain tuner: adaptive, fixed artifact gains, or none')
     p.add_argument('--artifact', default='', help='tuner artifact (default: the shipped one)')
+    p.add_argument('--record', choices=['on', 'off'], default='on',
+                   help='record every topic into DIR/bag')
     p.set_defaults(handler=plan)
     s = sub.add_parser('summary', help='print a metrics.json as a table')
     s.add_argument('metrics')

@@ -186,8 +186,25 @@ class NodeSpec:
 TUNER_MODES = ('on', 'fixed', 'off')
 
 
-def node_plan(scenario, output_dir, seed=0, tuner='on', artifact=''):
-    """Processes of a formation run, in start order.
+def formation_topics(robots, tuned):
+    """``'topic type'`` of every topic a formation run publishes (for the recorder)."""
+    topics = ['/formation/odom nav_msgs/msg/Odometry',
+              '/formation/run_info std_msgs/msg/String latched']
+    for robot in robots:
+        topics += [f'/{robot}/reference nav_msgs/msg/Odometry',
+                   f'/{robot}/ground_truth nav_msgs/msg/Odometry',
+                   f'/{robot}/cmd geometry_msgs/msg/TwistStamped',
+                   f'/{robot}/wheel_speeds sensor_msgs/msg/JointState']
+        if robot != LEADER:
+            topics.append(f'/{robot}/formation_error std_msgs/msg/Float64MultiArray')
+        if tuned:
+            topics.append(f'/{robot}/gains std_msgs/msg/Float64MultiArray')
+    return topics
+
+
+def node_plan(scenario, output_dir, seed=0, tuner='on', artifact='', record=True):
+    """Processes of a formation run, in start order: recorder and monitor first (the run
+    script waits until each says it is ready), then robots, trajectory, followers, tuner.
 
     Parameters
     ----------
@@ -202,32 +219,21 @@ def node_plan(scenario, output_dir, seed=0, tuner='on', artifact=''):
         default gains).
     artifact : str
         Artifact file for the tuner ('' = the shipped one).
+    record : bool
+        Start the recorder first, into ``output_dir/bag``.
 
     Returns
     -------
     list of NodeSpec
     """
-    robots = scenario.robots
-    specs = []
-    for index, name in enumerate(robots):
-        params = {'name': name, 'initial_pose': scenario.initial_poses[name],
-                  'rate_hz': scenario.rate_hz, 'seed': seed + index}
-        params.update(scenario.noise)
-        params.update(scenario.robot_parameters)
-        specs.append(NodeSpec(name, 'omni_robot', 'robot', params))
-    specs.append(NodeSpec('leader_trajectory', 'formation_broadcast', 'leader_trajectory', {
-        'scenario_file': scenario.source, 'rate_hz': scenario.rate_hz, 'robot': LEADER}))
-    for name, offset in scenario.offsets.items():
-        specs.append(NodeSpec(f'{name}_formation', 'formation_broadcast', 'formation_follower', {
-            'name': name, 'leader_name': LEADER, 'robots': robots,
-            'offset': [offset.dx, offset.dy, offset.dtheta], 'offset_frame': offset.frame,
-            'leader_timeout': scenario.leader_timeout, 'rate_hz': scenario.rate_hz}))
     if tuner not in TUNER_MODES:
         raise ScenarioError(f'tuner must be one of {TUNER_MODES}, got {tuner!r}')
-    if tuner != 'off':
-        specs.append(NodeSpec('tuner', 'gakf_tuner', 'tuner', {
-            'params_file': artifact, 'robots': robots, 'adapt': tuner == 'on',
-            'rate_hz': scenario.rate_hz}))
+    robots = scenario.robots
+    specs = []
+    if record:
+        specs.append(NodeSpec('recorder', 'formation_broadcast', 'recorder', {
+            'output': os.path.join(output_dir, 'bag'),
+            'expected_topics': formation_topics(scenario.robots, tuner != 'off')}))
     specs.append(NodeSpec('formation_monitor', 'formation_broadcast', 'formation_monitor', {
         'scenario_file': scenario.source, 'scenario_name': scenario.name,
         'followers': list(scenario.offsets),
@@ -237,6 +243,26 @@ def node_plan(scenario, output_dir, seed=0, tuner='on', artifact=''):
         'noise': any(v > 0 for v in scenario.noise.values()),
         'output': os.path.join(output_dir, 'metrics.json'),
         'timeseries_output': os.path.join(output_dir, 'ground_truth.npz')}))
+    for index, name in enumerate(robots):
+        params = {'name': name, 'initial_pose': scenario.initial_poses[name],
+                  'rate_hz': scenario.rate_hz, 'seed': seed + index}
+        params.update(scenario.noise)
+        params.update(scenario.robot_parameters)
+        specs.append(NodeSpec(name, 'omni_robot', 'robot', params))
+    # /leader/reference subscribers: the leader robot, the monitor, recorder and tuner.
+    listeners = 2 + int(record) + int(tuner != 'off')
+    specs.append(NodeSpec('leader_trajectory', 'formation_broadcast', 'leader_trajectory', {
+        'scenario_file': scenario.source, 'rate_hz': scenario.rate_hz, 'robot': LEADER,
+        'wait_for_subscribers': listeners}))
+    for name, offset in scenario.offsets.items():
+        specs.append(NodeSpec(f'{name}_formation', 'formation_broadcast', 'formation_follower', {
+            'name': name, 'leader_name': LEADER, 'robots': robots,
+            'offset': [offset.dx, offset.dy, offset.dtheta], 'offset_frame': offset.frame,
+            'leader_timeout': scenario.leader_timeout, 'rate_hz': scenario.rate_hz}))
+    if tuner != 'off':
+        specs.append(NodeSpec('tuner', 'gakf_tuner', 'tuner', {
+            'params_file': artifact, 'robots': robots, 'adapt': tuner == 'on',
+            'rate_hz': scenario.rate_hz}))
     return specs
 
 

@@ -29,14 +29,16 @@ def test_circle_scenario_and_overrides():
 def test_node_plan_and_parameter_files(tmp_path):
     scenario = load_scenario(os.path.join(CONFIG, 'circle.yaml'))
     plan = node_plan(scenario, str(tmp_path), seed=5)
-    assert [s.executable for s in plan] == ['robot'] * 3 + [
-        'leader_trajectory', 'formation_follower', 'formation_follower', 'tuner',
-        'formation_monitor']
-    assert plan[6].parameters['adapt'] is True
-    assert node_plan(scenario, str(tmp_path), tuner='fixed')[6].parameters['adapt'] is False
-    assert 'tuner' not in [s.executable for s in node_plan(scenario, str(tmp_path), tuner='off')]
-    assert [s.parameters.get('seed') for s in plan[:3]] == [5, 6, 7]
-    write_parameter_file(plan[4], tmp_path / 'f1.yaml')
+    assert [s.executable for s in plan] == ['recorder', 'formation_monitor'] + ['robot'] * 3 + [
+        'leader_trajectory', 'formation_follower', 'formation_follower', 'tuner']
+    assert plan[-1].parameters['adapt'] is True
+    assert node_plan(scenario, str(tmp_path), tuner='fixed')[-1].parameters['adapt'] is False
+    no_tuner = [s.executable for s in node_plan(scenario, str(tmp_path), tuner='off',
+                                                 record=False)]
+    assert 'tuner' not in no_tuner and 'recorder' not in no_tuner
+    assert '/leader/gains std_msgs/msg/Float64MultiArray' in plan[0].parameters['expected_topics']
+    assert [s.parameters.get('seed') for s in plan[2:5]] == [5, 6, 7]
+    write_parameter_file(plan[6], tmp_path / 'f1.yaml')
     data = yaml.safe_load((tmp_path / 'f1.yaml').read_text())
     assert data['/**']['ros__parameters']['offset'] == [-1.0, 0.6, 0.0]
 

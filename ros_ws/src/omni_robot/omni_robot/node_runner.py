@@ -12,6 +12,7 @@ rules:
   anything is published.
 """
 
+import faulthandler
 import signal
 import sys
 
@@ -66,9 +67,12 @@ def run_node(node_factory, program, args=None):
         print(f'{program}: invalid configuration: {error}', file=sys.stderr)
         return 2
     finally:
+        # If teardown ever hangs (seen once, in a DDS participant), say where in the log.
+        faulthandler.dump_traceback_later(5.0, exit=False)
         if node is not None:
             if hasattr(node, 'on_shutdown'):
                 node.on_shutdown()
             node.destroy_node()
         rclpy.try_shutdown()
+        faulthandler.cancel_dump_traceback_later()
     return 0
