@@ -29,8 +29,8 @@ def alive(pid):
 
 def test_short_run_writes_metrics_and_leaves_no_process(tmp_path):
     out = str(tmp_path / 'run')
-    done = subprocess.run([SCRIPT, '--scenario', 'circle', '--duration', '8', '--out', out],
-                          capture_output=True, text=True, timeout=120)
+    done = subprocess.run([SCRIPT, '--scenario', 'circle', '--duration', '12', '--out', out],
+                          capture_output=True, text=True, timeout=180)
     assert done.returncode == 0, done.stderr
     assert 'leader' in done.stdout and 'follower_2' in done.stdout
     with open(os.path.join(out, 'metrics.json'), encoding='utf-8') as stream:
@@ -44,6 +44,38 @@ def test_short_run_writes_metrics_and_leaves_no_process(tmp_path):
     assert len(pids) == 9  # recorder, monitor, 3 robots, trajectory, 2 followers, tuner
     assert not [node for node, pid in pids.items() if alive(pid)]
     assert os.path.getsize(os.path.join(out, 'logs', 'leader.log')) > 0
+    check_bag_and_report(out, metrics)
+
+
+def check_bag_and_report(out, metrics):
+    """The run's bag decodes with an independent reader; its report agrees with the run."""
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+    counts = {}
+    with open(os.path.join(out, 'bag', 'bag_0.mcap'), 'rb') as stream:
+        reader = make_reader(stream, decoder_factories=[DecoderFactory()])
+        for _, channel, _, decoded in reader.iter_decoded_messages():
+            assert decoded is not None
+            counts[channel.topic] = counts.get(channel.topic, 0) + 1
+    with open(os.path.join(out, 'bag', 'metadata.yaml'), encoding='utf-8') as stream:
+        import yaml
+        info = yaml.safe_load(stream)['rosbag2_bagfile_information']
+    assert {t['topic_metadata']['name']: t['message_count']
+            for t in info['topics_with_message_count']} == counts
+    for robot in ('leader', 'follower_1', 'follower_2'):
+        expected = metrics['ticks'][robot]['expected']
+        assert abs(counts[f'/{robot}/ground_truth'] - expected) <= 0.02 * expected
+    with open(os.path.join(out, 'report', 'metrics.json'), encoding='utf-8') as stream:
+        report = json.load(stream)
+    assert report['leader']['rms_error_m'] == pytest.approx(metrics['leader']['rms_error_m'],
+                                                            rel=0.1, abs=2e-4)
+    for name, follower in metrics['followers'].items():
+        assert report['followers'][name]['rms_formation_error_m'] == pytest.approx(
+            follower['rms_formation_error_m'], rel=0.1, abs=2e-4)
+    for figure in ('xy.png', 'leader_error.png', 'formation_error.png', 'gains.png'):
+        assert os.path.getsize(os.path.join(out, 'report', figure)) > 10_000
+    with open(os.path.join(out, 'report', 'summary.md'), encoding='utf-8') as stream:
+        assert '![paths](xy.png)' in stream.read()
 
 
 def test_sigint_stops_every_node(tmp_path):
