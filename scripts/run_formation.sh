@@ -31,7 +31,11 @@ while [[ $# -gt 0 ]]; do
     esac
 done
 [[ -z "$noise" || "$noise" == on || "$noise" == off ]] || { echo "run_formation: --noise must be on or off" >&2; exit 2; }
+[[ "$record" == on || "$record" == off ]] || { echo "run_formation: --record must be on or off" >&2; exit 2; }
 out="${out:-$ROOT/runs/$(date +%Y%m%d-%H%M%S)-$scenario}"
+if [[ "$record" == on && -n "$(ls -A "$out/bag" 2>/dev/null)" ]]; then
+    echo "run_formation: $out/bag already holds a bag; choose another --out" >&2; exit 2
+fi
 
 if [[ ! -f "$ROOT/ros_ws/install/setup.bash" ]]; then "$ROOT/scripts/setup.sh"; fi
 # shellcheck disable=SC1091

@@ -12,6 +12,7 @@ its speed stays below 0.03 m/s (5 % of the circle's 0.61 m/s) and below 0.01 m/s
 import argparse
 import json
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -50,8 +51,7 @@ def main():
     parser.add_argument('--json', help='write the result here too')
     args = parser.parse_args()
     pids_file = os.path.join(args.out, 'pids.tsv')
-    if os.path.exists(pids_file):
-        os.remove(pids_file)
+    shutil.rmtree(args.out, ignore_errors=True)  # this experiment owns its run folder
     run = subprocess.Popen([os.path.join(ROOT, 'scripts', 'run_formation.sh'), '--scenario',
                             'circle', '--duration', str(args.duration), '--noise', 'off',
                             '--out', args.out], stdout=subprocess.PIPE, text=True)

@@ -12,6 +12,7 @@ of leader and follower errors from each run's ``metrics.json``.
 import argparse
 import json
 import os
+import shutil
 import subprocess
 import sys
 
@@ -22,6 +23,7 @@ MODES = ('on', 'fixed', 'off')
 def run(scenario, mode, duration, out):
     """One run; returns its metrics."""
     folder = os.path.join(out, f'{scenario}-tuner-{mode}')
+    shutil.rmtree(folder, ignore_errors=True)  # this experiment owns its run folders
     subprocess.run([os.path.join(ROOT, 'scripts', 'run_formation.sh'), '--scenario', scenario,
                     '--duration', str(duration), '--tuner', mode, '--out', folder],
                    check=True, stdout=subprocess.DEVNULL)

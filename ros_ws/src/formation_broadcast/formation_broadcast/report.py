@@ -126,14 +126,16 @@ def plot_gains(gains, path):
         t = np.array([s[0] for s in series]) - start
         values = np.array([s[1] for s in series])
         for k, name in enumerate(('K_P', 'K_I', 'K_D')):
-            axes[k].plot(t, values[:, 3 * k], lw=1, label=f'{robot} x')
-            axes[k].plot(t, values[:, 3 * k + 1], lw=1, ls=':', label=f'{robot} y')
+            line, = axes[k].plot(t, values[:, 3 * k], lw=1, label=f'{robot} x')
+            axes[k].plot(t, values[:, 3 * k + 1], lw=1, ls=':', color=line.get_color(),
+                         label=f'{robot} y')
             axes[k].set_ylabel(name)
-    if not gains:
+    if gains:
+        axes[0].legend(fontsize=6, ncol=3)
+    else:
         axes[0].text(0.5, 0.5, 'no /<robot>/gains in this bag (tuner off)', ha='center',
                      transform=axes[0].transAxes)
     axes[0].set_title('Gains received by each robot')
-    axes[0].legend(fontsize=6, ncol=3)
     axes[-1].set_xlabel('time (s)')
     _save(figure, path)
 
