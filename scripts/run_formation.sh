@@ -87,9 +87,15 @@ while IFS=$'\t' read -r node pkg exe params; do
     fi
 done < "$out/nodes.tsv"
 
-# Wait for the run time or a signal. A node that dies early is reported; the others run on
-# (the formation must survive it) and the run exits non-zero.
-deadline=$(( $(date +%s%N) + ${run_seconds%.*} * 1000000000 + 1000000000 ))
+# The run time counts from the trajectory's t = 0 (it waits for its subscribers): wait for
+# that line in its log, bounded, then for the run time or a signal. A node that dies early is
+# reported; the others run on (the formation must survive it) and the run exits non-zero.
+for _ in $(seq 300); do
+    grep -q 'trajectory clock started' "$out/logs/leader_trajectory.log" 2>/dev/null && break
+    [[ $interrupted -eq 0 ]] || break
+    sleep 0.1
+done
+deadline=$(( $(date +%s%N) + ${run_seconds%.*} * 1000000000 + 500000000 ))
 declare -A reported=()
 while [[ $interrupted -eq 0 && $(date +%s%N) -lt $deadline ]]; do
     for i in "${!pids[@]}"; do

@@ -87,6 +87,8 @@ class LeaderTrajectoryNode(Node):
         """Trajectory time at clock time ``now_s`` (the first call fixes the origin if unset)."""
         if self.origin is None:
             self.origin = now_s
+            self.get_logger().info(f'trajectory clock started at {now_s:.3f} s with '
+                                   f'{self.publisher.get_subscription_count()} subscribers')
         return now_s - self.origin + self.params['time_offset']
 
     def _waiting(self, now_s):
