@@ -72,7 +72,26 @@ interrupted=0
 trap on_signal INT TERM
 
 echo "[run] scenario $scenario for $run_seconds s, ROS_DOMAIN_ID=$ROS_DOMAIN_ID, output $out"
+# Before the trajectory's clock can start, the observers must hear every robot: DDS matching
+# of a new publisher can take seconds on a loaded machine (bounded wait on their logs).
+wait_until_observed() {
+    local robot log
+    for _ in $(seq 300); do
+        local missing=0
+        for robot in $(awk -F'\t' '$3 == "robot" {print $1}' "$out/nodes.tsv"); do
+            for log in recorder formation_monitor; do
+                [[ -f "$out/logs/$log.log" ]] || continue
+                grep -q "first message on /$robot/ground_truth" "$out/logs/$log.log" || missing=1
+            done
+        done
+        [[ $missing -eq 0 || $interrupted -ne 0 ]] && return 0
+        sleep 0.1
+    done
+    echo "[run] warning: observers did not hear every robot within 30 s" >&2
+}
+
 while IFS=$'\t' read -r node pkg exe params; do
+    [[ "$exe" == leader_trajectory ]] && wait_until_observed
     start_node "$pkg" "$exe" --ros-args -r "__node:=$node" --params-file "$params" \
         > "$out/logs/$node.log" 2>&1 &
     pids+=($!); names+=("$node")

@@ -51,22 +51,24 @@ def check_bag_and_report(out, metrics):
     """The run's bag decodes with an independent reader; its report agrees with the run."""
     from mcap.reader import make_reader
     from mcap_ros2.decoder import DecoderFactory
-    counts, spans = {}, {}
+    counts, times = {}, {}
     with open(os.path.join(out, 'bag', 'bag_0.mcap'), 'rb') as stream:
         reader = make_reader(stream, decoder_factories=[DecoderFactory()])
         for _, channel, message, decoded in reader.iter_decoded_messages():
             assert decoded is not None
             counts[channel.topic] = counts.get(channel.topic, 0) + 1
-            spans.setdefault(channel.topic, [message.log_time, 0])[1] = message.log_time
+            times.setdefault(channel.topic, []).append(message.log_time)
     with open(os.path.join(out, 'bag', 'metadata.yaml'), encoding='utf-8') as stream:
         import yaml
         info = yaml.safe_load(stream)['rosbag2_bagfile_information']
     assert {t['topic_metadata']['name']: t['message_count']
             for t in info['topics_with_message_count']} == counts
-    for robot in ('leader', 'follower_1', 'follower_2'):  # 50 Hz topics: rate x span
-        first, last = spans[f'/{robot}/ground_truth']
-        expected = (last - first) * 1e-9 * 50.0 + 1
-        assert abs(counts[f'/{robot}/ground_truth'] - expected) <= 0.02 * expected
+    # 50 Hz topics over the run proper (the trajectory's first to last reference): rate x time.
+    start, end = times['/leader/reference'][0], times['/leader/reference'][-1]
+    for topic in ('/leader/ground_truth', '/follower_1/ground_truth', '/formation/odom'):
+        inside = sum(start <= t <= end for t in times[topic])
+        expected = (end - start) * 1e-9 * 50.0 * (3 if topic == '/formation/odom' else 1)
+        assert abs(inside - expected) <= 0.02 * expected, topic
     with open(os.path.join(out, 'report', 'metrics.json'), encoding='utf-8') as stream:
         report = json.load(stream)
     assert report['leader']['rms_error_m'] == pytest.approx(metrics['leader']['rms_error_m'],

@@ -100,6 +100,8 @@ class MonitorNode(Node):
     def _on_truth(self, robot, msg):
         sample = self._parse(msg)
         if sample is not None:
+            if not self.metrics.truth[robot].stamps:
+                self.get_logger().info(f'first message on /{robot}/ground_truth')
             self.metrics.add_ground_truth(robot, *sample)
 
     def _on_reference(self, msg):

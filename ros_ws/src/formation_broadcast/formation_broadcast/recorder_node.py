@@ -151,6 +151,7 @@ class RecorderNode(Node):
         type_hash = type_hash_text(publishers[0]) if publishers else ''
         self.writer.add_topic(topic, self.types[topic],
                               [offered_profile(p.qos_profile) for p in publishers], type_hash)
+        self.get_logger().info(f'first message on {topic}')
 
     def _on_message(self, topic, data, info):
         if topic not in self.writer.topics:
