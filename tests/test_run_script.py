@@ -47,6 +47,19 @@ def test_short_run_writes_metrics_and_leaves_no_process(tmp_path):
     check_bag_and_report(out, metrics)
 
 
+def check_with_rosbags(bag, counts):
+    """A second independent reader (rosbags) opens the bag directory and decodes everything."""
+    from pathlib import Path
+    from rosbags.highlevel import AnyReader
+    decoded = {}
+    with AnyReader([Path(bag)]) as reader:
+        assert reader.message_count == sum(counts.values())
+        for connection, _, raw in reader.messages():
+            reader.deserialize(raw, connection.msgtype)
+            decoded[connection.topic] = decoded.get(connection.topic, 0) + 1
+    assert decoded == counts
+
+
 def check_bag_and_report(out, metrics):
     """The run's bag decodes with an independent reader; its report agrees with the run."""
     from mcap.reader import make_reader
@@ -69,6 +82,7 @@ def check_bag_and_report(out, metrics):
         inside = sum(start <= t <= end for t in times[topic])
         expected = (end - start) * 1e-9 * 50.0 * (3 if topic == '/formation/odom' else 1)
         assert abs(inside - expected) <= 0.02 * expected, topic
+    check_with_rosbags(os.path.join(out, 'bag'), counts)
     with open(os.path.join(out, 'report', 'metrics.json'), encoding='utf-8') as stream:
         report = json.load(stream)
     assert report['leader']['rms_error_m'] == pytest.approx(metrics['leader']['rms_error_m'],

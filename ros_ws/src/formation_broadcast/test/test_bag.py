@@ -172,3 +172,16 @@ def test_zstd_bag_reads_back(tmp_path):
     info = yaml.safe_load((tmp_path / 'z' / 'metadata.yaml').read_text())
     assert info['rosbag2_bagfile_information']['compression_format'] == 'zstd'
     np.testing.assert_equal(info['rosbag2_bagfile_information']['message_count'], 50)
+
+
+def test_rosbags_reads_the_bag_directory(tmp_path):
+    from pathlib import Path
+    from rosbags.highlevel import AnyReader
+    _, sent = write_bag(tmp_path / 'bag')
+    with AnyReader([Path(tmp_path / 'bag')]) as reader:
+        assert reader.message_count == 121
+        assert {c.topic: c.msgtype for c in reader.connections} == {
+            '/formation/odom': 'nav_msgs/msg/Odometry', '/note': 'std_msgs/msg/String'}
+        odom = [reader.deserialize(raw, c.msgtype) for c, _, raw in reader.messages()
+                if c.topic == '/formation/odom']
+    assert [m.pose.pose.position.x for m in odom] == [m.pose.pose.position.x for m in sent]
