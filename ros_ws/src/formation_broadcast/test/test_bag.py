@@ -57,10 +57,13 @@ def test_missing_definition_is_named():
 QOS = qos_profile_dict('keep_last', 10, 'best_effort', 'volatile')
 
 
-def write_bag(directory, count=120, chunk_size=1024 * 1024, max_chunk_age_ns=10**9):
+FAKE_HASH = 'RIHS01_' + '0' * 64
+
+
+def write_bag(directory, count=120, chunk_size=1024 * 1024, max_chunk_age_ns=10**9,
+              type_hash=FAKE_HASH):
     writer = BagWriter(str(directory), chunk_size=chunk_size, max_chunk_age_ns=max_chunk_age_ns)
-    writer.add_topic('/formation/odom', 'nav_msgs/msg/Odometry', [QOS, QOS],
-                     'RIHS01_' + '0' * 64)
+    writer.add_topic('/formation/odom', 'nav_msgs/msg/Odometry', [QOS, QOS], type_hash)
     writer.add_topic('/note', 'std_msgs/msg/String', [])
     sent = []
     for k in range(count):
@@ -177,7 +180,8 @@ def test_zstd_bag_reads_back(tmp_path):
 def test_rosbags_reads_the_bag_directory(tmp_path):
     from pathlib import Path
     from rosbags.highlevel import AnyReader
-    _, sent = write_bag(tmp_path / 'bag')
+    # rosbags checks a stored type hash against its own; '' means unknown, as rosbag2 allows.
+    _, sent = write_bag(tmp_path / 'bag', type_hash='')
     with AnyReader([Path(tmp_path / 'bag')]) as reader:
         assert reader.message_count == 121
         assert {c.topic: c.msgtype for c in reader.connections} == {
@@ -185,3 +189,12 @@ def test_rosbags_reads_the_bag_directory(tmp_path):
         odom = [reader.deserialize(raw, c.msgtype) for c, _, raw in reader.messages()
                 if c.topic == '/formation/odom']
     assert [m.pose.pose.position.x for m in odom] == [m.pose.pose.position.x for m in sent]
+
+
+def test_rosbags_refuses_a_wrong_type_hash(tmp_path):
+    from pathlib import Path
+    from rosbags.highlevel import AnyReader, AnyReaderError
+    write_bag(tmp_path / 'bag')
+    with pytest.raises(AnyReaderError, match='hash mismatch'):
+        with AnyReader([Path(tmp_path / 'bag')]) as reader:
+            list(reader.messages())
