@@ -1,0 +1,157 @@
+"""Offline leader-follower formation with a choice of controllers (for the controller study).
+
+Pure core (numpy only), built from the same cores as the nodes: every robot is a
+:class:`omni_robot.robot_core.RobotCore`, followers get ``leader estimate (+) offset``
+with the leader's broadcast velocity as feedforward (:mod:`formation_broadcast.formation`),
+and the gains come either from fixed values or from a :class:`GainAdapter`.
+Runs are batched over seeds and robots: state shape ``(seeds, robots, ...)``.
+"""
+
+from dataclasses import dataclass, field, replace
+import math
+
+import numpy as np
+
+from formation_broadcast.formation import Offset, follower_reference
+from formation_broadcast.trajectories import trajectory_from_config
+from gakf_tuner.adapter import GainAdapter
+from omni_robot.kinematics import OmniGeometry
+from omni_robot.metrics import error_summary
+from omni_robot.plant import PlantConfig
+from omni_robot.robot_core import RobotConfig, RobotCore
+from omni_robot.sensor import PoseSensor
+
+TRIANGLE = (Offset(-1.0, 0.6), Offset(-1.0, -0.6))
+
+
+@dataclass(frozen=True)
+class FormationCase:
+    """One experimental condition.
+
+    Parameters
+    ----------
+    trajectory : dict
+        Leader trajectory config (``trajectory_from_config``).
+    start_poses : tuple
+        Start pose of the leader then each follower.
+    offsets : tuple of Offset
+        Follower offsets.
+    duration_s, dt : float
+    wheel_radius_scale, motor_time_constant, slip : float
+        Plant mismatch (true / nominal).
+    sensor_sigma_xy, sensor_sigma_theta, wheel_speed_noise_std : float
+        Noise levels.
+    control_on : str
+        ``'estimate'`` or ``'measurement'``.
+    """
+
+    trajectory: dict = field(default_factory=lambda: {
+        'type': 'circle', 'radius': 1.75, 'omega': 0.35, 'heading': math.pi / 4})
+    start_poses: tuple = ((1.25, -0.5, 0.0), (0.3, 0.2, 0.0), (1.0, -1.6, 0.0))
+    offsets: tuple = TRIANGLE
+    duration_s: float = 40.0
+    dt: float = 0.02
+    wheel_radius_scale: float = 1.0
+    motor_time_constant: float = 0.0
+    slip: float = 0.0
+    sensor_sigma_xy: float = 0.0
+    sensor_sigma_theta: float = 0.0
+    wheel_speed_noise_std: float = 0.0
+    control_on: str = 'estimate'
+
+    def robot_config(self):
+        """RobotConfig of every robot of this case."""
+        nominal = OmniGeometry()
+        plant = PlantConfig(
+            geometry=OmniGeometry(wheel_radius=nominal.wheel_radius * self.wheel_radius_scale),
+            motor_time_constant=self.motor_time_constant, slip=self.slip,
+            wheel_speed_noise_std=self.wheel_speed_noise_std)
+        variance = max(self.sensor_sigma_xy, 1e-3) ** 2, max(self.sensor_sigma_theta, 1e-3) ** 2
+        return RobotConfig(nominal_geometry=nominal, plant=plant,
+                           sensor=PoseSensor(self.sensor_sigma_xy, self.sensor_sigma_theta),
+                           kf_measurement_variance=(variance[0], variance[0], variance[1]),
+                           control_on=self.control_on)
+
+
+def broadcast_parameters(parameters, batch_shape):
+    """AdapterParameters of one individual repeated over ``batch_shape``."""
+    arrays = {}
+    for name in ('centres', 'widths', 'weights', 'kp', 'ki', 'kd', 'eta_gains'):
+        value = np.asarray(getattr(parameters, name), dtype=float)
+        arrays[name] = np.broadcast_to(value, tuple(batch_shape) + value.shape).copy()
+    return replace(parameters, **arrays)
+
+
+def simulate_formation(case, replications, seed, gains=None, adapter_parameters=None,
+                       steady_from_s=10.0):
+    """Run ``replications`` independent noisy copies of the formation at once.
+
+    Parameters
+    ----------
+    case : FormationCase
+    replications : int
+        Independent runs, batched (their noise comes from one Generator seeded ``seed``).
+    seed : int
+    gains : tuple, optional
+        Fixed ``(kp, ki, kd)`` (each 3 values) when no adapter is used.
+    adapter_parameters : AdapterParameters, optional
+        One individual (broadcast to every robot of every replication) or batched over
+        ``(replications, robots)``.
+
+    Returns
+    -------
+    dict
+        Arrays over replications: ``leader_settling_s`` (nan = never), ``leader_rms_m``,
+        ``follower_rms_m`` (mean over followers); and ``resets`` of the adapter.
+    """
+    robots = 1 + len(case.offsets)
+    batch = (replications, robots)
+    steps = int(round(case.duration_s / case.dt))
+    reference_pose, reference_velocity = trajectory_from_config(case.trajectory).sample(
+        np.arange(steps + 1) * case.dt)
+    start = np.broadcast_to(np.asarray(case.start_poses, dtype=float), batch + (3,))
+    core = RobotCore(case.robot_config(), start, np.random.default_rng(seed))
+    adapter = None
+    if adapter_parameters is not None:
+        params = adapter_parameters
+        if np.ndim(params.kp) == 1:
+            params = broadcast_parameters(params, batch)
+        adapter = GainAdapter(params)
+        core.controller.set_gains(adapter.kp, adapter.ki, adapter.kd)
+    elif gains is not None:
+        core.controller.set_gains(*[np.broadcast_to(g, batch + (3,)) for g in gains])
+    errors_leader = np.empty((steps, replications))
+    errors_follow = np.empty((steps, replications, robots - 1))
+    references = np.empty(batch + (3,))
+    velocities = np.empty(batch + (3,))
+    command = np.zeros(batch + (3,))
+    for k in range(steps):
+        # Followers: the leader's broadcast (estimate + commanded velocity) (+) offset.
+        leader_estimate = core.filter.state[:, 0]
+        references[:, 0], velocities[:, 0] = reference_pose[k], reference_velocity[k]
+        for f, offset in enumerate(case.offsets, start=1):
+            references[:, f], velocities[:, f] = follower_reference(
+                leader_estimate, command[:, 0], offset)
+        result = core.step(references, velocities, case.dt)
+        command = result.velocity_command
+        if adapter is not None:
+            target = references.copy()
+            target[:, 0] = reference_pose[k + 1]
+            new = adapter.step(result.estimate, command, target, case.dt)
+            core.controller.set_gains(new[..., 0, :], new[..., 1, :], new[..., 2, :])
+        truth = result.true_pose
+        errors_leader[k] = np.hypot(*(truth[:, 0, :2] - reference_pose[k + 1, :2]).T)
+        for f, offset in enumerate(case.offsets, start=1):
+            slot, _ = follower_reference(truth[:, 0], result.true_velocity[:, 0], offset)
+            errors_follow[k, :, f - 1] = np.hypot(*(truth[:, f, :2] - slot[:, :2]).T)
+    time = (np.arange(steps) + 1) * case.dt
+    leader = [error_summary(time, errors_leader[:, r], steady_from_s) for r in range(replications)]
+    follower = [np.mean([error_summary(time, errors_follow[:, r, f], steady_from_s)['rms_m']
+                         for f in range(robots - 1)]) for r in range(replications)]
+    return {
+        'leader_settling_s': np.array([np.nan if m['settling_time_s'] is None
+                                       else m['settling_time_s'] for m in leader]),
+        'leader_rms_m': np.array([m['rms_m'] for m in leader]),
+        'follower_rms_m': np.array(follower),
+        'resets': 0 if adapter is None else adapter.resets,
+    }
