@@ -149,14 +149,14 @@ def summarise(scenario, noise, plant, controller, feedback, metrics):
 
 
 def _cell(row, key, scale=1.0):
-    """``mean ± half-width`` (``never`` when no replication settled, ``(k/n)`` when some did not)."""
+    """``mean ± half-width`` of a row's metric (``never`` when no replication settled)."""
     mean, half, n = row[f'{key}_mean'], row[f'{key}_ci95'], row[f'{key}_n']
     if n == 0:
         return 'never'
     if math.isnan(half):
         return f'{mean * scale:.3g}'
-    return f'{mean * scale:.3g} ± {max(half * scale, 0.0):.2g}'.replace('± 0.0', '± 0') \
-        if half * scale >= 1e-9 else f'{mean * scale:.3g} ± 0'
+    return f'{mean * scale:.3g} ± {half * scale:.2g}' if half * scale >= 1e-9 \
+        else f'{mean * scale:.3g} ± 0'
 
 
 def write_results(rows, meta, out_dir):
