@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# The offline studies of issue 6: controller study and GA study (Lévy vs fixed probabilities).
+# The offline studies of issue 6: controller study, GA study (Lévy vs fixed probabilities)
+# and delay study (broadcast vs directed chain).
 #   scripts/experiments.sh [--quick] [--out DIR]      (default DIR: docs/results)
 # --quick takes well under a minute (3 replications/seeds, short runs); the full mode takes
 # about 15 minutes on 2 cores and is not part of CI.
@@ -10,7 +11,7 @@ while [[ $# -gt 0 ]]; do
     case "$1" in
         --quick) quick=(--quick); shift ;;
         --out) out="${2:?--out needs a folder}"; shift 2 ;;
-        -h|--help) sed -n '2,5p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+        -h|--help) sed -n '2,6p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
         *) echo "experiments: unknown argument '$1'" >&2; exit 2 ;;
     esac
 done
@@ -19,3 +20,4 @@ if [[ ! -f "$ROOT/ros_ws/install/setup.bash" ]]; then "$ROOT/scripts/setup.sh"; 
 source "$ROOT/scripts/env.sh"
 python -m gakf_tuner.controller_study --out "$out" "${quick[@]}"
 python -m gakf_tuner.ga_study --out "$out" "${quick[@]}"
+python -m gakf_tuner.delay_study --out "$out" "${quick[@]}"

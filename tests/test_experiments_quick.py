@@ -51,3 +51,18 @@ def test_ga_study_is_a_fair_comparison(results):
         for history in runs:
             assert all(b <= a for a, b in zip(history, history[1:]))
     assert os.path.getsize(results / 'ga_study.png') > 10_000
+
+
+def test_delay_study_shows_the_chain_accumulating_delay(results):
+    with open(results / 'delay_study.json', encoding='utf-8') as stream:
+        rows = json.load(stream)['rows']
+    cell = {(r['topology'], r['robots'], r['delay_ms'], r['predict']): r['max_rms_m']
+            for r in rows}
+    assert len(rows) == 2 * 2 * 2 * 2
+    for robots in (3, 5):
+        for predict in (True, False):
+            assert cell[('chain', robots, 100.0, predict)] > cell[('broadcast', robots, 100.0,
+                                                                  predict)]
+        assert cell[('broadcast', robots, 100.0, True)] < cell[('broadcast', robots, 100.0,
+                                                                False)]
+    assert cell[('chain', 5, 100.0, True)] > cell[('chain', 3, 100.0, True)]

@@ -155,3 +155,70 @@ def simulate_formation(case, replications, seed, gains=None, adapter_parameters=
         'follower_rms_m': np.array(follower),
         'resets': 0 if adapter is None else adapter.resets,
     }
+
+
+def line_offsets(count, spacing=1.0):
+    """Leader-frame offsets of a single file: follower ``k`` is ``k * spacing`` behind."""
+    return tuple(Offset(-spacing * k, 0.0) for k in range(1, count + 1))
+
+
+def simulate_delayed_formation(topology, robots, delay_s, duration_s=40.0, dt=0.02,
+                               predict=True, gains=((4.0,) * 3, (0.5,) * 3, (0.05,) * 3),
+                               steady_from_s=10.0):
+    """A single-file formation whose robots hear their target's broadcast ``delay_s`` late.
+
+    Parameters
+    ----------
+    topology : str
+        ``'broadcast'``: every follower follows the leader (one hop, offset ``k`` behind);
+        ``'chain'``: follower ``k`` follows robot ``k - 1`` (one hop each, offset 1 behind),
+        so the leader's motion reaches follower ``k`` after ``k`` hops.
+    robots : int
+        Leader plus followers.
+    delay_s : float
+        Per-hop communication delay, rounded to a whole number of steps ``dt``.
+    predict : bool
+        Move the delayed broadcast forward by its age along its velocity (what the follower
+        node does with the stamp).
+
+    Returns
+    -------
+    dict
+        ``mean_rms_m`` and ``max_rms_m`` over followers of the ground-truth formation error
+        (follower vs leader truth (+) its place in the file), over ``t >= steady_from_s``.
+    """
+    if topology not in ('broadcast', 'chain'):
+        raise ValueError(f"topology must be 'broadcast' or 'chain', got {topology!r}")
+    lag = int(round(delay_s / dt))
+    steps = int(round(duration_s / dt))
+    reference_pose, reference_velocity = trajectory_from_config(
+        FormationCase().trajectory).sample(np.arange(steps + 1) * dt)
+    places = line_offsets(robots - 1)
+    start = np.array([reference_pose[0]] + [follower_reference(
+        reference_pose[0], reference_velocity[0], o)[0] for o in places])
+    core = RobotCore(FormationCase().robot_config(), start, np.random.default_rng(0))
+    core.controller.set_gains(*[np.broadcast_to(g, (robots, 3)) for g in gains])
+    history = [(core.filter.state.copy(), np.zeros((robots, 3)))] * (lag + 1)
+    references = np.empty((robots, 3))
+    velocities = np.empty((robots, 3))
+    errors = np.empty((steps, robots - 1))
+    hop = Offset(-1.0, 0.0)
+    for k in range(steps):
+        heard_pose, heard_velocity = history[-1 - lag]
+        if predict and lag:
+            heard_pose = heard_pose + lag * dt * heard_velocity
+        references[0], velocities[0] = reference_pose[k], reference_velocity[k]
+        for f in range(1, robots):
+            target, offset = (0, places[f - 1]) if topology == 'broadcast' else (f - 1, hop)
+            references[f], velocities[f] = follower_reference(
+                heard_pose[target], heard_velocity[target], offset)
+        result = core.step(references, velocities, dt)
+        history.append((result.estimate.copy(), result.velocity_command.copy()))
+        history = history[-(lag + 1):]
+        truth = result.true_pose
+        for f in range(1, robots):
+            slot, _ = follower_reference(truth[0], result.true_velocity[0], places[f - 1])
+            errors[k, f - 1] = np.hypot(*(truth[f, :2] - slot[:2]))
+    steady = errors[(np.arange(steps) + 1) * dt >= steady_from_s]
+    rms = np.sqrt(np.mean(steady ** 2, axis=0))
+    return {'mean_rms_m': float(np.mean(rms)), 'max_rms_m': float(np.max(rms))}

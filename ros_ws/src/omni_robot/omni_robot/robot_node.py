@@ -120,6 +120,7 @@ class RobotNode(Node):
         self.rejected = Counter()
         self.ticks = 0
         self.missed_ticks = 0
+        self.published = 0
         self.last_tick_time = None
         self.wheel_angles = np.zeros(4)
         self.add_on_set_parameters_callback(self._on_set_parameters)
@@ -229,6 +230,11 @@ class RobotNode(Node):
         self.was_holding = result.holding
         self._publish(now.to_msg(), result, dt)
 
+    def on_shutdown(self):
+        """Say how many ticks were published and missed (the runner calls this at exit)."""
+        self.get_logger().info(f'published {self.published} ticks, missed {self.missed_ticks}; '
+                               f'rejected {dict(self.rejected)}')
+
     def _publish(self, stamp, result, dt):
         self.odom_pub.publish(make_odometry(stamp, self.robot_name, result.estimate,
                                             result.velocity_command, result.covariance))
@@ -242,6 +248,7 @@ class RobotNode(Node):
         wheels.position = self.wheel_angles.tolist()
         wheels.velocity = result.applied_wheel_speeds.tolist()
         self.wheel_pub.publish(wheels)
+        self.published += 1
 
 
 def main(args=None):
