@@ -12,7 +12,7 @@ import os
 import yaml
 
 from formation_broadcast.formation import (FRAMES, FormationConfigError, Offset,
-                                           follower_names, offset_from_list, shape_offsets)
+                                           offset_from_list, shape_offsets)
 from formation_broadcast.trajectories import TrajectoryConfigError, trajectory_from_config
 
 LEADER = 'leader'

@@ -53,7 +53,7 @@ def run(quick, out_dir, seeds=None):
     for variant, runs in histories.items():
         mean, half, _ = mean_ci([r[-1] for r in runs])
         summary[f'{variant}_final_mean_m'], summary[f'{variant}_final_ci95_m'] = mean, half
-    differences = np.array([l[-1] - f[-1] for l, f in zip(histories['levy'],
+    differences = np.array([levy[-1] - fixed[-1] for levy, fixed in zip(histories['levy'],
                                                            histories['fixed'])])
     summary['levy_minus_fixed_mean_m'], summary['levy_minus_fixed_ci95_m'], _ = \
         mean_ci(differences)

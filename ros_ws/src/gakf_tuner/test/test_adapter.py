@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from gakf_tuner.adapter import AdapterError, AdapterParameters, GainAdapter
+from gakf_tuner.adapter import AdapterError, GainAdapter
 from gakf_tuner.training import Encoding
 
 
