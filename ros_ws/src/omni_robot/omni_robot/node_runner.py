@@ -55,6 +55,7 @@ def run_node(node_factory, program, args=None):
     signal.signal(signal.SIGINT, stop)
     signal.signal(signal.SIGTERM, stop)
     node = None
+    executor = None
     try:
         node = node_factory()
         executor = SingleThreadedExecutor()
@@ -67,11 +68,16 @@ def run_node(node_factory, program, args=None):
         print(f'{program}: invalid configuration: {error}', file=sys.stderr)
         return 2
     finally:
-        # If teardown ever hangs (seen once, in a DDS participant), say where in the log.
+        # If teardown ever hangs, say where in the log.
         faulthandler.dump_traceback_later(5.0, exit=False)
         if node is not None:
             if hasattr(node, 'on_shutdown'):
                 node.on_shutdown()
+            # The executor must let go of the node first: destroy_node() waits until its
+            # handle is no longer in use, and an executor that still holds it hangs it for good
+            # (seen twice in about forty 9-process runs on two cores).
+            if executor is not None:
+                executor.shutdown()
             node.destroy_node()
         rclpy.try_shutdown()
         faulthandler.cancel_dump_traceback_later()
