@@ -12,7 +12,7 @@ import os
 import yaml
 
 from formation_broadcast.formation import (FRAMES, FormationConfigError, Offset,
-                                           offset_from_list, shape_offsets)
+                                           follower_reference, offset_from_list, shape_offsets)
 from formation_broadcast.trajectories import TrajectoryConfigError, trajectory_from_config
 
 LEADER = 'leader'
@@ -160,7 +160,6 @@ def load_scenario(path, noise=None, duration=None):
 
 
 def _fill_initial_poses(scenario, poses, where):
-    from formation_broadcast.formation import follower_reference
     trajectory = trajectory_from_config(scenario.trajectory_config)
     start_pose, start_velocity = trajectory.sample(0.0)
     for name, offset in scenario.offsets.items():

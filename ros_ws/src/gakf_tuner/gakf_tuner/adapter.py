@@ -19,7 +19,7 @@ bounds. A divergence guard resets an element whose state became non-finite or
 whose weights exceed ``max_abs_weight`` to its initial parameters, and counts it.
 """
 
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -110,10 +110,6 @@ class AdapterParameters:
         if not (np.isfinite(self.max_abs_weight) and self.max_abs_weight > 0):
             raise AdapterError(f'max_abs_weight must be > 0, got {self.max_abs_weight!r}')
         return self
-
-    def with_training(self, **changes):
-        """A copy with some :class:`TrainingSettings` fields changed."""
-        return replace(self, training=replace(self.training, **changes))
 
 
 class GainAdapter:

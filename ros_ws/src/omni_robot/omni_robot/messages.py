@@ -16,7 +16,6 @@ from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 from omni_robot.kinematics import wrap_angle
 
 WORLD_FRAME = 'world'
-GAIN_LABELS = ('kxp', 'kyp', 'kthp', 'kxi', 'kyi', 'kthi', 'kxd', 'kyd', 'kthd')
 
 
 class MessageRejected(ValueError):
