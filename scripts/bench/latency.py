@@ -1,0 +1,163 @@
+#!/usr/bin/env python3
+"""ROS latency benchmark: broadcast hop latency vs the rclpy floor, and 50 Hz loop jitter.
+
+    scripts/bench/latency.py --json FILE [--seconds 20]
+
+All in one run, each peer its own process (same host, Fast DDS shared memory):
+
+* floor: this process publishes a stamped message, an echo process republishes it at once;
+  one-hop floor = round trip / 2;
+* broadcast hop: this process broadcasts a leader pose on /formation/odom (x encodes a
+  sequence number) and a real ``formation_follower`` process publishes /f1/reference; the hop
+  latency is reference receipt minus the publish time of the broadcast it was computed from;
+* jitter: deviation of a real ``robot`` process's tick period (its ground-truth stamps) from
+  20 ms.
+"""
+
+import argparse
+import json
+import os
+import platform
+import subprocess
+import sys
+import time
+
+import numpy as np
+import rclpy
+from nav_msgs.msg import Odometry
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import qos_profile_sensor_data
+
+from omni_robot.messages import make_odometry
+
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+PREFIX = os.path.join(ROOT, 'ros_ws', 'install')
+ECHO = '''
+import rclpy
+from rclpy.node import Node
+from rclpy.qos import qos_profile_sensor_data
+from nav_msgs.msg import Odometry
+rclpy.init()
+node = Node('echo')
+pub = node.create_publisher(Odometry, '/bench/pong', qos_profile_sensor_data)
+node.create_subscription(Odometry, '/bench/ping', lambda data: pub.publish(data),
+                         qos_profile_sensor_data, raw=True)
+try:
+    rclpy.spin(node)
+except BaseException:
+    pass
+'''
+STEP = 1e-3
+
+
+def percentiles(values_s):
+    """p50 and p99 in milliseconds."""
+    values = np.asarray(values_s) * 1e3
+    return {'p50_ms': float(np.percentile(values, 50)), 'p99_ms': float(np.percentile(values, 99)),
+            'samples': int(values.size)}
+
+
+class Bench(Node):
+    """Publishes pings and leader broadcasts; records what comes back."""
+
+    def __init__(self):
+        super().__init__('latency_bench')
+        self.ping_pub = self.create_publisher(Odometry, '/bench/ping', qos_profile_sensor_data)
+        self.odom_pub = self.create_publisher(Odometry, '/formation/odom', qos_profile_sensor_data)
+        self.sent_ping, self.sent_leader = {}, {}
+        self.round_trips, self.hops, self.robot_stamps = [], [], []
+        self.create_subscription(Odometry, '/bench/pong', self.on_pong, qos_profile_sensor_data)
+        self.create_subscription(Odometry, '/f1/reference', self.on_reference,
+                                 qos_profile_sensor_data)
+        self.create_subscription(Odometry, '/r1/ground_truth', self.on_truth,
+                                 qos_profile_sensor_data)
+        self.sequence = 0
+        self.measuring = False
+        self.create_timer(0.02, self.tick)
+
+    def tick(self):
+        self.sequence += 1
+        now = time.perf_counter()
+        stamp = self.get_clock().now().to_msg()
+        self.sent_ping[self.sequence] = now
+        self.ping_pub.publish(make_odometry(stamp, 'ping', (self.sequence * STEP, 0, 0), (0, 0, 0)))
+        self.sent_leader[self.sequence] = time.perf_counter()
+        self.odom_pub.publish(make_odometry(stamp, 'leader', (self.sequence * STEP, 0, 0),
+                                            (0, 0, 0)))
+        self.odom_pub.publish(make_odometry(stamp, 'f1', (-1.0, 0, 0), (0, 0, 0)))
+
+    def on_pong(self, msg):
+        k = int(round(msg.pose.pose.position.x / STEP))
+        if self.measuring and k in self.sent_ping:
+            self.round_trips.append(time.perf_counter() - self.sent_ping[k])
+
+    def on_reference(self, msg):
+        k = int(round((msg.pose.pose.position.x + 1.0) / STEP))  # offset (-1, 0) at heading 0
+        if self.measuring and k in self.sent_leader:
+            self.hops.append(time.perf_counter() - self.sent_leader[k])
+
+    def on_truth(self, msg):
+        if self.measuring:
+            self.robot_stamps.append(msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec)
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
+    parser.add_argument('--json', required=True)
+    parser.add_argument('--seconds', type=float, default=20.0)
+    args = parser.parse_args()
+    follower = os.path.join(PREFIX, 'formation_broadcast', 'lib', 'formation_broadcast',
+                            'formation_follower')
+    robot = os.path.join(PREFIX, 'omni_robot', 'lib', 'omni_robot', 'robot')
+    peers = [subprocess.Popen([sys.executable, '-c', ECHO]),
+             subprocess.Popen([follower, '--ros-args', '-p', 'name:=f1',
+                               '-p', 'robots:=[leader, f1]', '-p', 'offset:=[-1.0, 0.0, 0.0]',
+                               '-p', 'predict_leader:=false'],
+                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL),
+             subprocess.Popen([robot, '--ros-args', '-p', 'name:=r1'],
+                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)]
+    rclpy.init()
+    bench = Bench()
+    executor = SingleThreadedExecutor()
+    executor.add_node(bench)
+    try:
+        bench.measuring = True
+        deadline = time.monotonic() + 30.0  # bounded wait until every peer answers
+        while time.monotonic() < deadline and not (
+                bench.round_trips and bench.hops and bench.robot_stamps):
+            executor.spin_once(timeout_sec=0.01)
+        for samples in (bench.round_trips, bench.hops, bench.robot_stamps):
+            samples.clear()
+        end = time.monotonic() + args.seconds
+        while time.monotonic() < end:
+            executor.spin_once(timeout_sec=0.005)
+    finally:
+        executor.shutdown()
+        bench.destroy_node()
+        rclpy.try_shutdown()
+        for peer in peers:
+            peer.send_signal(2)
+        for peer in peers:
+            try:
+                peer.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                peer.kill()
+    floor = percentiles(np.asarray(bench.round_trips) / 2.0)
+    hop = percentiles(bench.hops)
+    periods = np.diff(np.asarray(bench.robot_stamps))
+    jitter = percentiles(np.abs(periods - 0.02))
+    report = {'floor_one_hop': floor, 'broadcast_hop': hop,
+              'hop_vs_floor_p50': hop['p50_ms'] / floor['p50_ms'],
+              'hop_vs_floor_p99': hop['p99_ms'] / floor['p99_ms'],
+              'robot_period_jitter': jitter, 'target_hop_vs_floor': 1.5,
+              'seconds': args.seconds,
+              'machine': {'cpus': os.cpu_count(), 'python': platform.python_version()}}
+    with open(args.json, 'w', encoding='utf-8') as stream:
+        json.dump(report, stream, indent=2)
+    print(json.dumps(report, indent=2))
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
