@@ -5,10 +5,11 @@
 One process per follower (so a crash takes one robot's logic, never the
 formation's). Subscribes ``/formation/odom`` and keys robots by
 ``child_frame_id``; publishes ``/<name>/reference`` (leader pose (+) offset,
-with the leader moved forward to now along its broadcast twist) and
-``/<name>/formation_error`` (``[ex, ey, etheta, |e_xy|]`` of the broadcast
-estimates). When the leader's latest broadcast is older than
-``leader_timeout`` (by its stamp), the follower holds where it is.
+with the leader moved forward to now along its broadcast twist) as soon as the
+leader's broadcast arrives, and ``/<name>/formation_error`` (``[ex, ey, etheta,
+|e_xy|]`` of the broadcast estimates). A timer checks staleness: when the
+leader's latest broadcast is older than ``leader_timeout`` (by its stamp), the
+follower holds where it is.
 """
 
 from collections import Counter
@@ -40,7 +41,10 @@ PARAMETERS = [
     ParamSpec('leader_timeout', 0.5, 'Hold when the leader broadcast is older than this (s)',
               (0.01, 60.0)),
     ParamSpec('predict_leader', True, 'Move the leader pose forward to now with its twist'),
-    ParamSpec('rate_hz', 50.0, 'Reference publish rate', (0.1, 1000.0), read_only=True),
+    ParamSpec('rate_hz', 50.0, 'Staleness check rate (and reference rate without '
+              'publish_on_broadcast)', (0.1, 1000.0), read_only=True),
+    ParamSpec('publish_on_broadcast', True, "Publish the reference as soon as the leader's "
+              'broadcast arrives (one hop of latency) instead of on the timer'),
 ]
 
 
@@ -64,7 +68,7 @@ class FollowerNode(Node):
         self.create_subscription(Odometry, BROADCAST_TOPIC, self._on_broadcast,
                                  qos_profile_sensor_data)
         self.reference_msg = Odometry()
-        self.timer = self.create_timer(1.0 / self.params['rate_hz'], self._on_tick)
+        self.timer = self.create_timer(1.0 / self.params['rate_hz'], self._on_timer)
         self.get_logger().info(
             f'{self.robot_name} follows {self.params["leader_name"]!r} at offset '
             f'{self.params["offset"]} ({self.params["offset_frame"]} frame)')
@@ -116,6 +120,8 @@ class FollowerNode(Node):
                                       throttle_duration_sec=2.0)
             return
         self.latest[name] = (pose, velocity, stamp_to_seconds(msg.header.stamp))
+        if self.params['publish_on_broadcast'] and name == self.params['leader_name']:
+            self._on_tick()
 
     def leader_age(self, now_s):
         """Age (s) of the leader's latest broadcast by its stamp, or None if never heard."""
@@ -129,6 +135,15 @@ class FollowerNode(Node):
             return pose, velocity
         horizon = min(max(now_s - stamp, 0.0), self.params['leader_timeout'])
         return predict_pose(pose, velocity, horizon), velocity
+
+    def _on_timer(self):
+        """Staleness check; with ``publish_on_broadcast`` the leader's broadcasts drive
+        the references and the timer only acts while the leader is silent."""
+        if self.params['publish_on_broadcast']:
+            age = self.leader_age(self.get_clock().now().nanoseconds * 1e-9)
+            if age is not None and age <= self.params['leader_timeout']:
+                return
+        self._on_tick()
 
     def _on_tick(self):
         now = self.get_clock().now()

@@ -107,3 +107,28 @@ def test_runtime_parameter_changes_are_validated(harness, spin):
     result = follower.set_parameters([Parameter('offset_frame', value='world')])[0]
     assert result.successful
     assert spin(harness.executor, lambda: slot_is(harness, (1.0, 1.5, math.pi / 2)), 2.0)
+
+
+def test_reference_follows_each_leader_broadcast_not_the_timer(ros_context, spin):
+    follower = FollowerNode(context=ros_context, parameter_overrides=[
+        Parameter('name', value='f1'), Parameter('offset', value=[-1.0, 0.0, 0.0]),
+        Parameter('rate_hz', value=0.2)])  # the timer would publish every 5 s
+    peer = Node('peer', context=ros_context)
+    broadcast = peer.create_publisher(Odometry, '/formation/odom', qos_profile_sensor_data)
+    references = []
+    peer.create_subscription(Odometry, '/f1/reference', references.append,
+                             qos_profile_sensor_data)
+    executor = SingleThreadedExecutor(context=ros_context)
+    try:
+        executor.add_node(follower)
+        executor.add_node(peer)
+        for k in range(1, 6):
+            broadcast.publish(make_odometry(peer.get_clock().now().to_msg(), 'leader',
+                                            (0.1 * k, 0.0, 0.0), (0.0, 0.0, 0.0)))
+            assert spin(executor, lambda: references and abs(
+                references[-1].pose.pose.position.x - (0.1 * k - 1.0)) < 1e-9, 2.0)
+    finally:
+        executor.shutdown()
+        follower.destroy_node()
+        peer.destroy_node()
+    assert len(references) >= 5
