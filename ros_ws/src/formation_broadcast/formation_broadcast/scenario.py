@@ -167,8 +167,8 @@ def _fill_initial_poses(scenario, poses, where):
             scenario.initial_poses[name] = _pose(poses[name], f'{where}: initial_poses.{name}')
         else:
             slot, _ = follower_reference(start_pose, start_velocity, offset)
-            scenario.initial_poses[name] = [slot[0] + DEFAULT_START_DISPLACEMENT[0],
-                                            slot[1] + DEFAULT_START_DISPLACEMENT[1],
+            scenario.initial_poses[name] = [float(slot[0] + DEFAULT_START_DISPLACEMENT[0]),
+                                            float(slot[1] + DEFAULT_START_DISPLACEMENT[1]),
                                             float(slot[2])]
 
 

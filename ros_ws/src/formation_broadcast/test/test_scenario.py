@@ -10,11 +10,16 @@ from formation_broadcast.scenario import (ScenarioError, load_scenario, node_pla
 CONFIG = os.path.join(os.path.dirname(__file__), '..', 'config', 'scenarios')
 
 
-@pytest.mark.parametrize('name', ['circle', 'daisy', 'line', 'figure_eight', 'waypoints'])
-def test_shipped_scenarios_load(name):
+@pytest.mark.parametrize('name', ['circle', 'daisy', 'line', 'figure_eight', 'waypoints',
+                                  'circle_mismatch'])
+def test_shipped_scenarios_load_and_plan(name, tmp_path):
     scenario = load_scenario(os.path.join(CONFIG, f'{name}.yaml'))
     assert scenario.robots[0] == 'leader'
     assert set(scenario.initial_poses) == set(scenario.robots)
+    for spec in node_plan(scenario, str(tmp_path)):  # every parameter file must serialise
+        write_parameter_file(spec, tmp_path / f'{spec.node_name}.yaml')
+        loaded = yaml.safe_load((tmp_path / f'{spec.node_name}.yaml').read_text())
+        assert loaded['/**']['ros__parameters'] == spec.parameters
 
 
 def test_circle_scenario_and_overrides():

@@ -13,6 +13,7 @@ rules:
 """
 
 import faulthandler
+import os
 import signal
 import sys
 
@@ -30,6 +31,18 @@ class StopFlag:
 
     def __call__(self, signum, frame):
         self.requested = True
+
+
+def make_executor():
+    """The executor named by ``OMNI_EXECUTOR``: ``single`` (default) or ``events``
+    (rclpy.experimental.EventsExecutor), for the scale benchmark's comparison."""
+    kind = os.environ.get('OMNI_EXECUTOR', 'single')
+    if kind == 'events':
+        from rclpy.experimental import EventsExecutor
+        return EventsExecutor()
+    if kind != 'single':
+        raise ValueError(f"OMNI_EXECUTOR must be 'single' or 'events', got {kind!r}")
+    return SingleThreadedExecutor()
 
 
 def run_node(node_factory, program, args=None):
@@ -58,7 +71,7 @@ def run_node(node_factory, program, args=None):
     executor = None
     try:
         node = node_factory()
-        executor = SingleThreadedExecutor()
+        executor = make_executor()
         executor.add_node(node)
         while not stop.requested and rclpy.ok():
             executor.spin_once(timeout_sec=0.1)

@@ -1,0 +1,127 @@
+#!/usr/bin/env python3
+"""Scale benchmark: N robots (followers in single file) plus tuner, per executor.
+
+    scripts/bench/scale.py --json FILE [--robots 3 10 25] [--executors single events]
+                           [--seconds 20]
+
+Runs ``scripts/run_formation.sh`` (recorder off) for each N and each executor
+(``OMNI_EXECUTOR``), samples every node's CPU time from /proc near the end, and reports
+the missed-tick percentage (from metrics.json), the CPU per node kind and the mean follower
+RMS formation error.
+"""
+
+import argparse
+import json
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+
+import yaml
+
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+TICKS_PER_S = os.sysconf('SC_CLK_TCK')
+
+
+def scenario_file(robots, folder):
+    """A circle scenario with ``robots - 1`` followers in single file behind the leader."""
+    path = os.path.join(folder, f'scale_{robots}.yaml')
+    with open(path, 'w', encoding='utf-8') as stream:
+        yaml.safe_dump({
+            'scenario': f'scale_{robots}', 'duration_s': 20.0, 'rate_hz': 50.0,
+            'steady_from_s': 10.0, 'leader_timeout': 0.4,
+            'trajectory': {'type': 'circle', 'radius': 1.75, 'omega': 0.35,
+                           'heading': 0.7853981633974483},
+            'formation': {'shape': 'line', 'followers': robots - 1, 'spacing': 0.8,
+                          'frame': 'leader'},
+            'initial_poses': {'leader': [1.25, -0.5, 0.0]}}, stream)
+    return path
+
+
+def cpu_seconds(pid):
+    """utime + stime of a process in seconds (None once it is gone)."""
+    try:
+        with open(f'/proc/{pid}/stat', encoding='utf-8') as stream:
+            fields = stream.read().rsplit(')', 1)[1].split()
+    except OSError:
+        return None
+    return (int(fields[11]) + int(fields[12])) / TICKS_PER_S
+
+
+def run(robots, executor, seconds, folder):
+    """One run; returns its row."""
+    out = os.path.join(folder, f'run_{robots}_{executor}')
+    shutil.rmtree(out, ignore_errors=True)
+    env = dict(os.environ, OMNI_EXECUTOR=executor)
+    process = subprocess.Popen([os.path.join(ROOT, 'scripts', 'run_formation.sh'), '--scenario',
+                                scenario_file(robots, folder), '--duration', str(seconds),
+                                '--record', 'off', '--out', out], env=env,
+                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    trajectory_log = os.path.join(out, 'logs', 'leader_trajectory.log')
+    deadline = time.monotonic() + 180.0
+    while time.monotonic() < deadline and process.poll() is None:
+        if os.path.exists(trajectory_log) and 'clock started' in open(trajectory_log).read():
+            break
+        time.sleep(0.2)
+    started = time.monotonic()
+    pids = {}
+    with open(os.path.join(out, 'pids.tsv'), encoding='utf-8') as stream:
+        for line in stream:
+            node, pid = line.split()
+            pids[node] = int(pid)
+    before = {n: cpu_seconds(p) for n, p in pids.items()}
+    time.sleep(max(seconds - 2.0, 1.0))
+    after = {n: cpu_seconds(p) for n, p in pids.items()}
+    window = time.monotonic() - started
+    process.wait(timeout=seconds + 120.0)
+    with open(os.path.join(out, 'metrics.json'), encoding='utf-8') as stream:
+        metrics = json.load(stream)
+    cpu = {n: (after[n] - before[n]) / window for n in pids
+           if before[n] is not None and after[n] is not None}
+
+    def mean_cpu(kind):
+        values = [v for n, v in cpu.items() if kind(n)]
+        return sum(values) / len(values) if values else None
+
+    expected = sum(t['expected'] for t in metrics['ticks'].values())
+    missed = sum(t['missed'] for t in metrics['ticks'].values())
+    follower_rms = [f['rms_formation_error_m'] for f in metrics['followers'].values()
+                    if f['rms_formation_error_m'] is not None]
+    return {'robots': robots, 'executor': executor, 'processes': len(pids),
+            'missed_tick_percent': 100.0 * missed / max(expected, 1),
+            'worst_robot_missed_percent': max(100.0 * t['missed'] / max(t['expected'], 1)
+                                              for t in metrics['ticks'].values()),
+            'cpu_per_robot': mean_cpu(lambda n: n == 'leader' or (n.startswith('follower_')
+                                                                 and 'formation' not in n)),
+            'cpu_per_follower_logic': mean_cpu(lambda n: n.endswith('_formation')),
+            'cpu_tuner': cpu.get('tuner'), 'cpu_total': sum(cpu.values()),
+            'leader_rms_m': metrics['leader']['rms_error_m'],
+            'mean_follower_rms_m': (sum(follower_rms) / len(follower_rms)
+                                    if follower_rms else None),
+            'run_exit_code': process.returncode}
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
+    parser.add_argument('--json', required=True)
+    parser.add_argument('--robots', type=int, nargs='+', default=[3, 10, 25])
+    parser.add_argument('--executors', nargs='+', default=['single', 'events'])
+    parser.add_argument('--seconds', type=float, default=20.0)
+    args = parser.parse_args()
+    folder = tempfile.mkdtemp(prefix='scale_')
+    rows = []
+    for robots in args.robots:
+        for executor in args.executors:
+            rows.append(run(robots, executor, args.seconds, folder))
+            print(json.dumps(rows[-1]), flush=True)
+    report = {'rows': rows, 'seconds': args.seconds, 'cpus': os.cpu_count(),
+              'target': '25 robots at 50 Hz with <= 5 % missed ticks on 2 cores'}
+    with open(args.json, 'w', encoding='utf-8') as stream:
+        json.dump(report, stream, indent=2)
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
