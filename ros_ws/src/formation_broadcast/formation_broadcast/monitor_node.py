@@ -18,14 +18,12 @@ import yaml
 
 from formation_broadcast.formation import Offset
 from formation_broadcast.run_metrics import RunMetrics
-from formation_broadcast.scenario import LEADER
+from formation_broadcast.scenario import LEADER, RUN_INFO_TOPIC
 from omni_robot.messages import (MessageRejected, pose_velocity_from_odometry,
                                  stamp_to_seconds)
 from omni_robot.node_runner import run_node
 from omni_robot.ros_params import ParamSpec, declare_all
 
-#: Latched description of the run (scenario, offsets, rates) for reports made from a bag.
-RUN_INFO_TOPIC = '/formation/run_info'
 LATCHED_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
 

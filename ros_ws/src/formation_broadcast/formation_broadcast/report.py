@@ -27,9 +27,8 @@ from formation_broadcast.bag import BagError, read_messages  # noqa: E402
 from formation_broadcast.formation import Offset  # noqa: E402
 from formation_broadcast.run_metrics import RunMetrics, interpolate_pose  # noqa: E402
 from omni_robot.kinematics import wrap_angle  # noqa: E402
+from formation_broadcast.scenario import RUN_INFO_TOPIC  # noqa: E402
 from omni_robot.messages import pose_velocity_from_odometry  # noqa: E402
-
-RUN_INFO_TOPIC = '/formation/run_info'
 
 
 def load_run(bag):

@@ -16,6 +16,9 @@ from formation_broadcast.formation import (FRAMES, FormationConfigError, Offset,
 from formation_broadcast.trajectories import TrajectoryConfigError, trajectory_from_config
 
 LEADER = 'leader'
+#: Latched description of a run (scenario, offsets, rates): published by the monitor,
+#: recorded into the bag, read by the report.
+RUN_INFO_TOPIC = '/formation/run_info'
 #: Noise applied when a run asks for ``--noise on`` and the scenario gives none (documented).
 DEFAULT_NOISE = {'sensor_sigma_xy': 0.01, 'sensor_sigma_theta': 0.01,
                  'wheel_speed_noise_std': 0.2}
@@ -188,7 +191,7 @@ TUNER_MODES = ('on', 'fixed', 'off')
 def formation_topics(robots, tuned):
     """``'topic type'`` of every topic a formation run publishes (for the recorder)."""
     topics = ['/formation/odom nav_msgs/msg/Odometry',
-              '/formation/run_info std_msgs/msg/String latched']
+              f'{RUN_INFO_TOPIC} std_msgs/msg/String latched']
     for robot in robots:
         topics += [f'/{robot}/reference nav_msgs/msg/Odometry',
                    f'/{robot}/ground_truth nav_msgs/msg/Odometry',

@@ -24,6 +24,11 @@ class ArtifactError(ValueError):
     """A bad artifact file; the message names the file and the field."""
 
 
+def plain_dict(settings):
+    """A settings dataclass as YAML-safe plain data (tuples become lists), for provenance."""
+    return {k: (list(v) if isinstance(v, tuple) else v) for k, v in vars(settings).items()}
+
+
 def _floats(array):
     return np.asarray(array, dtype=float).tolist()
 

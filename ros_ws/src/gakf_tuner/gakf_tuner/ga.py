@@ -14,6 +14,8 @@ import time
 
 import numpy as np
 
+from gakf_tuner.artifact import plain_dict
+
 from gakf_tuner.levy import levy_steps
 
 
@@ -78,7 +80,7 @@ class GASettings:
 
     def as_dict(self):
         """Plain-data form for the artifact's provenance."""
-        return {k: (list(v) if isinstance(v, tuple) else v) for k, v in self.__dict__.items()}
+        return plain_dict(self)
 
 
 @dataclass

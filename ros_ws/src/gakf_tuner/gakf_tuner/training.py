@@ -19,6 +19,7 @@ import numpy as np
 
 from formation_broadcast.trajectories import trajectory_from_config
 from gakf_tuner.adapter import DEFAULT_BOUNDS, AdapterParameters, GainAdapter
+from gakf_tuner.artifact import plain_dict
 from gakf_tuner.rbf import TrainingSettings
 from omni_robot.kinematics import OmniGeometry, wrap_angle
 from omni_robot.plant import PlantConfig
@@ -68,7 +69,7 @@ class TrainingScenario:
 
     def as_dict(self):
         """Plain-data form for the artifact's provenance."""
-        return {k: (list(v) if isinstance(v, tuple) else v) for k, v in self.__dict__.items()}
+        return plain_dict(self)
 
 
 @dataclass(frozen=True)
