@@ -10,6 +10,15 @@ leader's broadcast arrives, and ``/<name>/formation_error`` (``[ex, ey, etheta,
 |e_xy|]`` of the broadcast estimates). A timer checks staleness: when the
 leader's latest broadcast is older than ``leader_timeout`` (by its stamp), the
 follower holds where it is.
+
+Leader handover (off unless ``successors`` is set): when the leader has been
+silent longer than ``handover_timeout``, the first fresh robot of
+``successors`` leads (:mod:`formation_broadcast.handover`). Every follower
+decides alike from the broadcast; the new leader's own follower node then
+publishes its reference from the scenario's trajectory at the time of the
+leader's trajectory clock (latched on ``/formation/trajectory_clock``), the
+others follow it at their offsets. Each change is logged, counted on
+``/diagnostics`` and published (latched) on ``/formation/handover``.
 """
 
 from collections import Counter
@@ -21,10 +30,15 @@ from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from rclpy.qos import qos_profile_sensor_data
-from std_msgs.msg import Float64MultiArray
+from std_msgs.msg import Float64MultiArray, Header, String
 
 from formation_broadcast.formation import (FRAMES, FormationConfigError, follower_reference,
                                            formation_error, offset_from_list)
+from formation_broadcast.handover import LeaderSuccession
+from formation_broadcast.leader_trajectory_node import (LATCHED_QOS, TRAJECTORY_CLOCK_TOPIC,
+                                                        load_trajectory_config)
+from formation_broadcast.trajectories import trajectory_from_config
+from omni_robot.diagnostics import OK, WARN, DiagnosticsReporter, Health, rejected_values
 from omni_robot.kinematics import predict_pose
 from omni_robot.messages import (MessageRejected, fill_odometry, pose_velocity_from_odometry,
                                  stamp_to_seconds)
@@ -45,7 +59,16 @@ PARAMETERS = [
               'publish_on_broadcast)', (0.1, 1000.0), read_only=True),
     ParamSpec('publish_on_broadcast', True, "Publish the reference as soon as the leader's "
               'broadcast arrives (one hop of latency) instead of on the timer'),
+    ParamSpec('successors', [''], 'Robots that take over a silent leader, in order '
+              '([""] = no handover)', read_only=True),
+    ParamSpec('handover_timeout', 1.0, 'Leader silence (s) before a successor takes over; '
+              'must exceed leader_timeout', (0.01, 600.0), read_only=True),
+    ParamSpec('leader_return', 'resume', "When the leader is heard again: 'resume' (it leads "
+              "again) or 'stay' (the successor keeps leading)", read_only=True),
+    ParamSpec('scenario_file', '', 'Scenario whose trajectory this robot follows when it takes '
+              'over (default: the installed circle)', read_only=True),
 ]
+HANDOVER_TOPIC = '/formation/handover'
 
 
 class FollowerNode(Node):
@@ -60,7 +83,13 @@ class FollowerNode(Node):
         self.rejected = Counter()
         self.holding = False
         self.hold_pose = None
+        self.succession = self._make_succession(self.params['leader_name'])
+        self.trajectory = self._successor_trajectory()
+        self.trajectory_origin_s = None
         self.add_on_set_parameters_callback(self._on_set_parameters)
+        self.handover_pub = self.create_publisher(String, HANDOVER_TOPIC, LATCHED_QOS)
+        self.create_subscription(Header, TRAJECTORY_CLOCK_TOPIC, self._on_trajectory_clock,
+                                 LATCHED_QOS)
         self.reference_pub = self.create_publisher(
             Odometry, f'/{self.robot_name}/reference', qos_profile_sensor_data)
         self.error_pub = self.create_publisher(
@@ -69,9 +98,38 @@ class FollowerNode(Node):
                                  qos_profile_sensor_data)
         self.reference_msg = Odometry()
         self.timer = self.create_timer(1.0 / self.params['rate_hz'], self._on_timer)
+        self.diagnostics = DiagnosticsReporter(self, 'follower', self.robot_name, self.health)
+        successors = self.succession.successors
         self.get_logger().info(
             f'{self.robot_name} follows {self.params["leader_name"]!r} at offset '
-            f'{self.params["offset"]} ({self.params["offset_frame"]} frame)')
+            f'{self.params["offset"]} ({self.params["offset_frame"]} frame); handover '
+            + (f'to {successors} after {self.params["handover_timeout"]:g} s, leader return: '
+               f'{self.params["leader_return"]}' if successors else 'off'))
+
+    @property
+    def leader(self):
+        """The robot this follower follows now (the configured leader unless handed over)."""
+        return self.succession.leader
+
+    @property
+    def leading(self):
+        """Whether this robot took over the lead."""
+        return self.succession.leader == self.robot_name
+
+    def _make_succession(self, leader):
+        if self.params['handover_timeout'] <= self.params['leader_timeout'] \
+                and any(self.params['successors']):
+            raise FormationConfigError(
+                f'handover_timeout ({self.params["handover_timeout"]:g} s) must exceed '
+                f'leader_timeout ({self.params["leader_timeout"]:g} s)')
+        return LeaderSuccession(leader, self.params['successors'],
+                                self.params['handover_timeout'], self.params['leader_return'])
+
+    def _successor_trajectory(self):
+        """The trajectory this robot would lead on, if it is a successor."""
+        if self.robot_name not in self.succession.successors:
+            return None
+        return trajectory_from_config(load_trajectory_config(self.params['scenario_file'], ''))
 
     @staticmethod
     def _validated_offset(values, frame):
@@ -101,6 +159,10 @@ class FollowerNode(Node):
         if leader != self.params['leader_name'] or offset != self.offset:
             self.get_logger().info(f'now following {leader!r} at {list(merged["offset"])} '
                                    f'({offset.frame} frame)')
+        if leader != self.params['leader_name']:
+            self.succession = LeaderSuccession(leader, self.succession.successors,
+                                               self.succession.handover_timeout,
+                                               self.succession.on_return)
         self.offset = offset
         self.params.update(updates)
         return SetParametersResult(successful=True)
@@ -120,13 +182,29 @@ class FollowerNode(Node):
                                       throttle_duration_sec=2.0)
             return
         self.latest[name] = (pose, velocity, stamp_to_seconds(msg.header.stamp))
-        if self.params['publish_on_broadcast'] and name == self.params['leader_name']:
+        if self.params['publish_on_broadcast'] and name == self.leader and not self.leading:
             self._on_tick()
+
+    def _on_trajectory_clock(self, msg):
+        origin_s = stamp_to_seconds(msg.stamp)
+        if not math.isfinite(origin_s) or origin_s <= 0.0:
+            self.rejected['bad_clock'] += 1
+            return
+        self.trajectory_origin_s = origin_s
 
     def leader_age(self, now_s):
         """Age (s) of the leader's latest broadcast by its stamp, or None if never heard."""
-        leader = self.latest.get(self.params['leader_name'])
+        leader = self.latest.get(self.leader)
         return None if leader is None else now_s - leader[2]
+
+    def _update_leader(self, now_s):
+        change = self.succession.update(now_s, {n: v[2] for n, v in self.latest.items()})
+        if change is None:
+            return
+        self.holding = False
+        line = f'{self.robot_name}: new leader: {change.describe()}'
+        self.get_logger().warning(line)
+        self.handover_pub.publish(String(data=line))
 
     def _predicted(self, name, now_s):
         """Latest broadcast pose of ``name`` moved forward to ``now_s`` (if predict_leader)."""
@@ -139,11 +217,26 @@ class FollowerNode(Node):
     def _on_timer(self):
         """Staleness check; with ``publish_on_broadcast`` the leader's broadcasts drive
         the references and the timer only acts while the leader is silent."""
+        now = self.get_clock().now()
+        now_s = now.nanoseconds * 1e-9
+        self._update_leader(now_s)
+        if self.leading:
+            self._lead(now, now_s)
+            return
         if self.params['publish_on_broadcast']:
-            age = self.leader_age(self.get_clock().now().nanoseconds * 1e-9)
+            age = self.leader_age(now_s)
             if age is not None and age <= self.params['leader_timeout']:
                 return
         self._on_tick()
+
+    def _lead(self, now, now_s):
+        """Publish this robot's reference from the trajectory at the trajectory clock's time."""
+        if self.trajectory_origin_s is None:
+            self._hold(now, None, 'cannot lead without the trajectory clock')
+            return
+        self.holding = False
+        pose, velocity = self.trajectory.sample(now_s - self.trajectory_origin_s)
+        self._publish_reference(now, pose, velocity)
 
     def _on_tick(self):
         now = self.get_clock().now()
@@ -156,10 +249,9 @@ class FollowerNode(Node):
 
     def _follow(self, now, now_s):
         if self.holding:
-            self.get_logger().info(f'leader {self.params["leader_name"]!r} is back: '
-                                   'resuming formation')
+            self.get_logger().info(f'leader {self.leader!r} is back: resuming formation')
             self.holding = False
-        leader_pose, leader_velocity = self._predicted(self.params['leader_name'], now_s)
+        leader_pose, leader_velocity = self._predicted(self.leader, now_s)
         pose, velocity = follower_reference(leader_pose, leader_velocity, self.offset)
         self._publish_reference(now, pose, velocity)
         if self.robot_name in self.latest:
@@ -168,7 +260,7 @@ class FollowerNode(Node):
             self.error_pub.publish(Float64MultiArray(
                 data=[*error.tolist(), math.hypot(error[0], error[1])]))
 
-    def _hold(self, now, age):
+    def _hold(self, now, age, reason=None):
         if self.robot_name not in self.latest:
             return
         if not self.holding:
@@ -176,10 +268,24 @@ class FollowerNode(Node):
             # instead of backing up to where it was a tick ago.
             self.hold_pose, _ = self._predicted(self.robot_name, now.nanoseconds * 1e-9)
             self.holding = True
-            reason = 'never heard' if age is None else f'silent for {age:.2f} s'
-            self.get_logger().warning(f'leader {self.params["leader_name"]!r} {reason}: holding '
-                                      f'at {np.round(self.hold_pose, 3).tolist()}')
+            if reason is None:
+                reason = (f'leader {self.leader!r} ' +
+                          ('never heard' if age is None else f'silent for {age:.2f} s'))
+            self.get_logger().warning(
+                f'{reason}: holding at {np.round(self.hold_pose, 3).tolist()}')
         self._publish_reference(now, self.hold_pose, np.zeros(3))
+
+    def health(self):
+        """Following, holding or leading; the leader's age; rejections; handovers."""
+        age = self.leader_age(self.get_clock().now().nanoseconds * 1e-9)
+        state = 'leading' if self.leading else 'holding' if self.holding else 'following'
+        values = {'state': state, 'leader': self.leader, 'leader_age_s': age,
+                  'handovers': len(self.succession.changes), **rejected_values(self.rejected)}
+        if self.holding:
+            return Health(WARN, f'holding: leader {self.leader!r} silent', values)
+        if self.leading:
+            return Health(WARN, 'leading after a handover', values)
+        return Health(OK, f'following {self.leader!r}', values)
 
     def _publish_reference(self, now, pose, velocity):
         fill_odometry(self.reference_msg, now.to_msg(), self.robot_name, pose, velocity)

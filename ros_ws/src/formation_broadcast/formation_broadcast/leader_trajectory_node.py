@@ -7,6 +7,9 @@ feedforward world velocity ``s_r_dot(t)``) at ``rate_hz``. Time ``t`` counts
 from the node's first publishing tick, or from ``time_origin`` (clock seconds)
 when set. With ``wait_for_subscribers`` the first tick waits until that many
 subscribers matched, so that nobody (robot, monitor, recorder) misses ``t = 0``.
+The clock time of trajectory time 0 is latched on ``/formation/trajectory_clock``
+(``std_msgs/Header``), so that a follower taking over the lead continues the
+same trajectory at the same time.
 """
 
 import os
@@ -16,12 +19,19 @@ import yaml
 from ament_index_python.packages import get_package_share_directory
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
-from rclpy.qos import qos_profile_sensor_data
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from rclpy.time import Time
+from std_msgs.msg import Header
 
 from formation_broadcast.trajectories import TrajectoryConfigError, trajectory_from_config
+from omni_robot.diagnostics import OK, WARN, DiagnosticsReporter, Health
 from omni_robot.messages import fill_odometry
 from omni_robot.node_runner import run_node
 from omni_robot.ros_params import ParamSpec, declare_all
+
+TRAJECTORY_CLOCK_TOPIC = '/formation/trajectory_clock'
+LATCHED_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
 def default_scenario_file():
@@ -74,12 +84,19 @@ class LeaderTrajectoryNode(Node):
         self.params = declare_all(self, PARAMETERS)
         config = load_trajectory_config(self.params['scenario_file'], self.params['trajectory'])
         self.trajectory = trajectory_from_config(config)
+        self.trajectory_type = config.get('type')
         self.origin = self.params['time_origin'] or None
         self.wait_started = None
         self.message = Odometry()
         topic = f'/{self.params["robot"]}/reference'
         self.publisher = self.create_publisher(Odometry, topic, qos_profile_sensor_data)
+        self.clock_pub = self.create_publisher(Header, TRAJECTORY_CLOCK_TOPIC, LATCHED_QOS)
+        if self.origin is not None:
+            self._publish_clock()
+        self.ticks = 0
         self.timer = self.create_timer(1.0 / self.params['rate_hz'], self._on_tick)
+        self.diagnostics = DiagnosticsReporter(self, 'trajectory', self.params['robot'],
+                                               self.health)
         self.get_logger().info(f'publishing {config.get("type")} trajectory on {topic} at '
                                f'{self.params["rate_hz"]:g} Hz')
 
@@ -89,7 +106,24 @@ class LeaderTrajectoryNode(Node):
             self.origin = now_s
             self.get_logger().info(f'trajectory clock started at {now_s:.3f} s with '
                                    f'{self.publisher.get_subscription_count()} subscribers')
+            self._publish_clock()
         return now_s - self.origin + self.params['time_offset']
+
+    def _publish_clock(self):
+        """Latch the clock time of trajectory time 0 (``origin - time_offset``)."""
+        zero_s = self.origin - self.params['time_offset']
+        self.clock_pub.publish(Header(stamp=Time(nanoseconds=round(zero_s * 1e9)).to_msg(),
+                                      frame_id=str(self.trajectory_type)))
+
+    def health(self):
+        """Waiting for subscribers or publishing, with the trajectory time."""
+        values = {'ticks': self.ticks,
+                  'subscribers': self.publisher.get_subscription_count()}
+        if self.origin is None:
+            return Health(WARN, 'waiting for subscribers before starting the clock', values)
+        values['trajectory_time_s'] = self.trajectory_time(
+            self.get_clock().now().nanoseconds * 1e-9)
+        return Health(OK, 'publishing', values)
 
     def _waiting(self, now_s):
         """True while fewer than ``wait_for_subscribers`` subscribers matched (bounded)."""
@@ -114,6 +148,7 @@ class LeaderTrajectoryNode(Node):
         pose, velocity = self.trajectory.sample(self.trajectory_time(now.nanoseconds * 1e-9))
         fill_odometry(self.message, now.to_msg(), self.params['robot'], pose, velocity)
         self.publisher.publish(self.message)
+        self.ticks += 1
 
 
 def main(args=None):

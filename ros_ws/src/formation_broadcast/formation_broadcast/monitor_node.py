@@ -19,6 +19,7 @@ import yaml
 from formation_broadcast.formation import Offset
 from formation_broadcast.run_metrics import RunMetrics
 from formation_broadcast.scenario import LEADER, RUN_INFO_TOPIC
+from omni_robot.diagnostics import OK, DiagnosticsReporter, Health
 from omni_robot.messages import (MessageRejected, pose_velocity_from_odometry,
                                  stamp_to_seconds)
 from omni_robot.node_runner import run_node
@@ -76,6 +77,7 @@ class MonitorNode(Node):
                                  qos_profile_sensor_data)
         self.run_info_pub = self.create_publisher(String, RUN_INFO_TOPIC, LATCHED_QOS)
         self.run_info_pub.publish(String(data=yaml.safe_dump(self.run_info(), sort_keys=False)))
+        self.diagnostics = DiagnosticsReporter(self, 'monitor', 'formation', self.health)
         self.get_logger().info(f'monitoring {[LEADER] + list(offsets)}; metrics go to '
                                f'{self.params["output"]}; ready')
 
@@ -86,6 +88,13 @@ class MonitorNode(Node):
                               for name, o in self.metrics.offsets.items()},
                 'rate_hz': self.params['rate_hz'], 'steady_from_s': self.params['steady_from_s'],
                 'noise': self.params['noise']}
+
+    def health(self):
+        """Ground-truth samples received per robot and rejected messages."""
+        values = {f'samples.{robot}': len(series.stamps)
+                  for robot, series in self.metrics.truth.items()}
+        values['rejected'] = self.rejected
+        return Health(OK, 'monitoring', values)
 
     def _parse(self, msg):
         try:

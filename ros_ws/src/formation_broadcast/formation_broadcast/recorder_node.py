@@ -20,6 +20,7 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from formation_broadcast.bag import BagWriter, qos_profile_dict
+from omni_robot.diagnostics import OK, DiagnosticsReporter, Health
 from omni_robot.node_runner import run_node
 from omni_robot.ros_params import ParamSpec, declare_all
 
@@ -107,6 +108,7 @@ class RecorderNode(Node):
         self.create_timer(self.params['discovery_period'], self.discover)
         self.create_timer(self.params['max_chunk_age'] / 2.0, self.writer.flush)
         self.discover()
+        self.diagnostics = DiagnosticsReporter(self, 'recorder', 'formation', self.health)
         self.get_logger().info(f'recording into {self.writer.path}; ready')
 
     def wanted(self, topic):
@@ -158,6 +160,12 @@ class RecorderNode(Node):
             self._register(topic)
         received = info.get('received_timestamp') or self.get_clock().now().nanoseconds
         self.writer.write(topic, data, received, info.get('source_timestamp') or received)
+
+    def health(self):
+        """Topics and messages written so far."""
+        return Health(OK, f'recording into {self.writer.path}',
+                      {'topics': len(self.writer.counts),
+                       'messages': sum(self.writer.counts.values())})
 
     def on_shutdown(self):
         """Close the bag (summary, metadata record, metadata.yaml)."""

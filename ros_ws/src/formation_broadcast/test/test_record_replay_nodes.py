@@ -96,7 +96,8 @@ def test_unwritable_output_exits_non_zero_with_a_clear_error():
 def test_sigkilled_recorder_loses_at_most_about_one_second(ros_context, tmp_path, spin):
     bag = tmp_path / 'bag'
     process = subprocess.Popen([recorder_executable(), '--ros-args', '-p', f'output:={bag}',
-                                '-p', 'expected_topics:=["/chatter std_msgs/msg/String"]'],
+                                '-p', 'expected_topics:=["/chatter std_msgs/msg/String"]',
+                                '-p', 'topics:=["/chatter"]'],
                                stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     peer = Node('talker', context=ros_context)
     talker = peer.create_publisher(String, '/chatter', qos_profile_sensor_data)

@@ -25,8 +25,9 @@ from std_msgs.msg import Float64MultiArray
 
 from gakf_tuner.adapter import GainAdapter
 from gakf_tuner.artifact import load_artifact
+from omni_robot.diagnostics import OK, WARN, DiagnosticsReporter, Health, rejected_values
 from omni_robot.kinematics import predict_pose
-from omni_robot.messages import (MessageRejected, make_gains_message,
+from omni_robot.messages import (WORLD_FRAME, MessageRejected, make_gains_message,
                                  pose_velocity_from_odometry)
 from omni_robot.node_runner import run_node
 from omni_robot.robot_node import BROADCAST_TOPIC
@@ -70,6 +71,7 @@ class RobotTuning:
         self.reference = None
         self.last_stamp = None
         self.steps = 0
+        self.last_step_ns = None
 
     def newest_pair(self):
         """The newest (stamp, pose) whose command arrived too, newer than the last step."""
@@ -108,6 +110,7 @@ class TunerNode(Node):
                                      qos_profile_sensor_data)
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.timer = self.create_timer(self.period, self._on_tick)
+        self.diagnostics = DiagnosticsReporter(self, 'tuner', 'formation', self.health)
         self.get_logger().info(
             f'tuning {self.robots} from {path} (GA best RMSE '
             f'{provenance.get("best_fitness_rmse_m", float("nan")):.4f} m); adaptation '
@@ -134,7 +137,8 @@ class TunerNode(Node):
     def _on_broadcast(self, msg):
         tuning = self.tuning.get(msg.child_frame_id)
         if tuning is None:
-            return  # a robot this tuner does not tune
+            self.rejected['unknown_robot'] += 1
+            return
         parsed = self._parse(msg, BROADCAST_TOPIC)
         if parsed is not None:
             tuning.estimates.append((stamp_ns(msg.header.stamp), parsed[0]))
@@ -142,6 +146,9 @@ class TunerNode(Node):
     def _on_command(self, robot, msg):
         t = msg.twist
         command = np.array([t.linear.x, t.linear.y, t.angular.z])
+        if msg.header.frame_id != WORLD_FRAME:
+            self.rejected['wrong_frame'] += 1
+            return
         if not np.all(np.isfinite(command)):
             self.rejected['non_finite'] += 1
             return
@@ -169,6 +176,7 @@ class TunerNode(Node):
         reference = predict_pose(ref_pose, ref_velocity, age)
         tuning.adapter.step(pose, command, reference, dt)
         tuning.steps += 1
+        tuning.last_step_ns = self.get_clock().now().nanoseconds
 
     def _on_tick(self):
         for robot, tuning in self.tuning.items():
@@ -177,6 +185,24 @@ class TunerNode(Node):
             gains = (a.kp, a.ki, a.kd)
             if all(np.all(np.isfinite(g)) for g in gains):
                 self.publishers_[robot].publish(make_gains_message(*gains))
+
+    def health(self):
+        """Per robot: adapting or stale (no step for a second), steps, resets, gains."""
+        now_ns = self.get_clock().now().nanoseconds
+        report = []
+        for robot, tuning in self.tuning.items():
+            a = tuning.adapter
+            age = None if tuning.last_step_ns is None else (now_ns - tuning.last_step_ns) * 1e-9
+            values = {'adapt': a.adapt, 'steps': tuning.steps, 'resets': a.resets,
+                      'last_step_age_s': age, **rejected_values(self.rejected),
+                      'kp': np.round(a.kp, 4).tolist(), 'ki': np.round(a.ki, 4).tolist(),
+                      'kd': np.round(a.kd, 4).tolist()}
+            if a.adapt and (age is None or age > 1.0):
+                health = Health(WARN, 'no estimate/command pair to adapt on', values)
+            else:
+                health = Health(OK, 'adapting' if a.adapt else 'fixed gains', values)
+            report.append((f'tuner {robot}', robot, health))
+        return report
 
     def gains(self, robot):
         """Current ``(kp, ki, kd)`` of ``robot``."""

@@ -6,6 +6,7 @@ import time
 
 import numpy as np
 import pytest
+from geometry_msgs.msg import TwistStamped
 from nav_msgs.msg import Odometry
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
@@ -83,6 +84,37 @@ def test_adaptation_off_publishes_the_initial_gains(ros_context, tmp_path):
         assert not tuner.tuning['r1'].adapter.adapt
     finally:
         tuner.destroy_node()
+
+
+def test_commands_in_a_wrong_frame_and_unknown_robots_are_rejected(ros_context, tmp_path, spin):
+    write_artifact(tmp_path / 'a.yaml')
+    tuner = TunerNode(context=ros_context, parameter_overrides=[
+        Parameter('params_file', value=str(tmp_path / 'a.yaml')),
+        Parameter('robots', value=['r1'])])
+    peer = Node('peer', context=ros_context)
+    command = peer.create_publisher(TwistStamped, '/r1/cmd', qos_profile_sensor_data)
+    broadcast = peer.create_publisher(Odometry, '/formation/odom', qos_profile_sensor_data)
+    executor = SingleThreadedExecutor(context=ros_context)
+    try:
+        executor.add_node(tuner)
+        executor.add_node(peer)
+        assert spin(executor, lambda: command.get_subscription_count() > 0 and
+                    broadcast.get_subscription_count() > 0, 5.0)
+        bad = TwistStamped()
+        bad.header.frame_id = 'base_link'
+        command.publish(bad)
+        broadcast.publish(make_odometry(peer.get_clock().now().to_msg(), 'intruder',
+                                        (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)))
+        assert spin(executor, lambda: tuner.rejected['wrong_frame'] == 1 and
+                    tuner.rejected['unknown_robot'] == 1, 3.0)
+        assert tuner.tuning['r1'].commands == {}
+        (_, robot, health), = tuner.health()
+        assert robot == 'r1' and health.values['rejected'] == 2
+        assert health.message == 'no estimate/command pair to adapt on'
+    finally:
+        executor.shutdown()
+        tuner.destroy_node()
+        peer.destroy_node()
 
 
 def test_bad_artifact_exits_non_zero_naming_the_field(tmp_path):

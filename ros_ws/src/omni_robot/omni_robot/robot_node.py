@@ -22,6 +22,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
 from omni_robot.controller import GainError, validate_gains
+from omni_robot.diagnostics import OK, WARN, DiagnosticsReporter, Health, rejected_values
 from omni_robot.kinematics import OmniGeometry
 from omni_robot.kinematics import predict_pose
 from omni_robot.messages import (MessageRejected, gains_from_message, make_odometry,
@@ -123,6 +124,7 @@ class RobotNode(Node):
         self.published = 0
         self.last_tick_time = None
         self.wheel_angles = np.zeros(4)
+        self.gain_updates = 0
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
         prefix = f'/{self.robot_name}'
@@ -137,6 +139,7 @@ class RobotNode(Node):
         self.create_subscription(Float64MultiArray, f'{prefix}/gains', self._on_gains,
                                  RELIABLE_QOS)
         self.timer = self.create_timer(self.period, self._on_tick)
+        self.diagnostics = DiagnosticsReporter(self, 'robot', self.robot_name, self.health)
         self.get_logger().info(
             f'robot {self.robot_name!r} at {initial_pose.tolist()} running at '
             f'{self.params["rate_hz"]:g} Hz; holding until a reference arrives on '
@@ -149,6 +152,11 @@ class RobotNode(Node):
             'last good value kept', throttle_duration_sec=2.0)
 
     def _on_reference(self, msg):
+        if msg.child_frame_id != self.robot_name:
+            self._reject('reference', MessageRejected(
+                'unknown_robot', f'child_frame_id {msg.child_frame_id!r} is not '
+                f'{self.robot_name!r}'))
+            return
         try:
             pose, velocity = pose_velocity_from_odometry(
                 msg, self.params['position_limit'], self.params['speed_limit'],
@@ -166,6 +174,7 @@ class RobotNode(Node):
             self._reject('gains', error)
             return
         self.core.controller.set_gains(*gains)
+        self.gain_updates += 1
 
     def _on_set_parameters(self, parameters):
         updates = {p.name: p.value for p in parameters}
@@ -229,6 +238,23 @@ class RobotNode(Node):
         result = self.core.step(reference_pose, reference_velocity, dt)
         self.was_holding = result.holding
         self._publish(now.to_msg(), result, dt)
+
+    def health(self):
+        """Tracking or holding, reference age, ticks, rejected inputs, current gains."""
+        now = self.get_clock().now()
+        age = None if self.reference_received_at is None else \
+            (now - self.reference_received_at).nanoseconds * 1e-9
+        controller = self.core.controller
+        values = {'state': 'holding' if self.was_holding else 'tracking',
+                  'reference_age_s': age, 'ticks': self.ticks,
+                  'missed_ticks': self.missed_ticks, 'gain_updates': self.gain_updates,
+                  **rejected_values(self.rejected),
+                  'kp': np.round(controller.kp, 4).tolist(),
+                  'ki': np.round(controller.ki, 4).tolist(),
+                  'kd': np.round(controller.kd, 4).tolist()}
+        if self.was_holding:
+            return Health(WARN, 'holding still: no fresh reference', values)
+        return Health(OK, 'tracking', values)
 
     def on_shutdown(self):
         """Say how many ticks were published and missed (the runner calls this at exit)."""

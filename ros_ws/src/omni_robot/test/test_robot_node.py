@@ -5,6 +5,7 @@ import time
 
 import numpy as np
 import pytest
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from nav_msgs.msg import Odometry
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
@@ -113,6 +114,24 @@ def test_rejects_a_nan_reference_and_keeps_the_last_good_one(harness, spin):
     for msg in harness.truth:
         assert math.isfinite(msg.pose.pose.position.x)
     np.testing.assert_array_equal(harness.robot.reference[0], (1.0, 1.0, 0.0))
+
+
+def test_reference_for_another_robot_is_rejected_and_reported_on_diagnostics(harness, spin):
+    reports = []
+    harness.peer.create_subscription(DiagnosticArray, '/diagnostics', reports.append, 10)
+    stamp = harness.peer.get_clock().now().to_msg()
+    harness.reference_pub.publish(make_odometry(stamp, 'r2', (3.0, 3.0, 0.0), (0, 0, 0)))
+    assert spin(harness.executor, lambda: harness.robot.rejected['unknown_robot'] == 1, 3.0)
+    assert harness.robot.reference is None
+
+    def reported():
+        return any(kv.key == 'rejected.unknown_robot' and kv.value == '1'
+                   for r in reports for st in r.status for kv in st.values)
+    assert spin(harness.executor, reported, 3.0)
+    status = reports[-1].status[0]
+    assert (status.name, status.hardware_id, status.level) == ('robot: robot', 'r1',
+                                                               DiagnosticStatus.WARN)
+    assert status.message == 'holding still: no fresh reference'
 
 
 def test_rejects_bad_gains_and_applies_good_ones(harness, spin):

@@ -1,0 +1,114 @@
+"""Leader handover: who leads the formation when the leader falls silent.
+
+Pure core. Every follower runs its own :class:`LeaderSuccession` on the same
+broadcast with the same configuration, so they all reach the same decision
+without talking to each other:
+
+* the leader is the original one until its latest broadcast is older than
+  ``handover_timeout``; then it is the first robot of ``successors`` whose
+  broadcast is fresh (age within ``handover_timeout``), in the listed order;
+* a successor that falls silent in turn is replaced the same way, by the
+  next fresh robot of the list (the original leader included when fresh);
+* when the original leader is heard again, ``on_return='resume'`` gives it
+  the lead back (the successor returns to its slot) and ``'stay'`` keeps the
+  successor leading.
+
+A robot that was never heard cannot be handed over from (start-up is not a
+fault) and never becomes leader.
+"""
+
+from dataclasses import dataclass
+
+RETURN_POLICIES = ('resume', 'stay')
+
+
+class HandoverConfigError(ValueError):
+    """Inconsistent handover parameters; the message names the parameter."""
+
+
+@dataclass(frozen=True)
+class LeaderChange:
+    """One change of leader, for logs, diagnostics and the bag."""
+
+    time_s: float
+    previous: str
+    leader: str
+    reason: str
+
+    def describe(self):
+        """One line: ``'<previous> -> <leader> (<reason>) at <time> s'``."""
+        return f'{self.previous} -> {self.leader} ({self.reason}) at {self.time_s:.3f} s'
+
+
+class LeaderSuccession:
+    """Deterministic choice of the formation's leader from broadcast ages.
+
+    Parameters
+    ----------
+    original : str
+        The configured leader.
+    successors : sequence of str
+        Robots that may take over, in order of precedence. Empty disables handover.
+    handover_timeout : float
+        Silence (s, by broadcast stamp) after which the leader is replaced.
+    on_return : str
+        ``'resume'`` or ``'stay'`` (see the module docstring).
+    """
+
+    def __init__(self, original, successors, handover_timeout, on_return='resume'):
+        if on_return not in RETURN_POLICIES:
+            raise HandoverConfigError(
+                f'leader_return must be one of {RETURN_POLICIES}, got {on_return!r}')
+        if not handover_timeout > 0.0:
+            raise HandoverConfigError(f'handover_timeout must be > 0, got {handover_timeout!r}')
+        successors = [s for s in successors if s]
+        if original in successors:
+            raise HandoverConfigError(f'successors must not name the leader {original!r}')
+        if len(set(successors)) != len(successors):
+            raise HandoverConfigError(f'successors has duplicates: {successors}')
+        self.original = original
+        self.successors = successors
+        self.handover_timeout = float(handover_timeout)
+        self.on_return = on_return
+        self.leader = original
+        self.changes = []
+
+    def _fresh(self, name, now_s, last_heard):
+        stamp = last_heard.get(name)
+        return stamp is not None and now_s - stamp <= self.handover_timeout
+
+    def update(self, now_s, last_heard):
+        """The leader at ``now_s`` given the latest broadcast stamp of each robot.
+
+        Parameters
+        ----------
+        now_s : float
+            Clock time (s).
+        last_heard : mapping of str to float
+            Latest broadcast stamp (s) per robot name.
+
+        Returns
+        -------
+        LeaderChange or None
+            The change made by this call, if any (also appended to ``changes``).
+        """
+        if not self.successors:
+            return None
+        if self.leader != self.original and self.on_return == 'resume' \
+                and self._fresh(self.original, now_s, last_heard):
+            return self._change(now_s, self.original, 'leader is back')
+        if last_heard.get(self.leader) is None or self._fresh(self.leader, now_s, last_heard):
+            return None
+        age = now_s - last_heard[self.leader]
+        for candidate in [self.original] + self.successors:
+            if candidate != self.leader and self._fresh(candidate, now_s, last_heard):
+                if candidate == self.original and self.on_return == 'stay':
+                    continue
+                return self._change(now_s, candidate, f'{self.leader} silent for {age:.2f} s')
+        return None
+
+    def _change(self, now_s, leader, reason):
+        change = LeaderChange(now_s, self.leader, leader, reason)
+        self.leader = leader
+        self.changes.append(change)
+        return change
