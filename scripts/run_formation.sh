@@ -4,7 +4,11 @@
 #   scripts/run_formation.sh --scenario circle|daisy|line|figure_eight|waypoints|FILE.yaml
 #                            [--duration S] [--noise on|off] [--out DIR] [--seed N]
 #                            [--tuner on|fixed|off] [--artifact FILE] [--record on|off]
+#                            [--loss P] [--delay S] [--jitter S] [--reorder on|off]
+#                            [--handover on|off] [--network on|off]
 #
+# --loss/--delay/--jitter/--reorder put a seeded fault relay on the broadcast. Discovery stays
+# on this host (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST) unless --network on (SUBNET).
 # Writes DIR/logs/<node>.log, DIR/params/, DIR/pids.tsv, DIR/metrics.json,
 # DIR/ground_truth.npz, the bag DIR/bag/ and its report DIR/report/, and prints a summary.
 # Stops every child with SIGINT at the end or on Ctrl-C and waits for it; exits
@@ -12,9 +16,10 @@
 set -euo pipefail
 
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
-usage() { sed -n '2,13p' "$0" | sed 's/^# \{0,1\}//'; }
+usage() { sed -n '2,15p' "$0" | sed 's/^# \{0,1\}//'; }
 
 scenario="circle"; duration=""; noise=""; out=""; seed=0; tuner="on"; artifact=""; record="on"
+fault_args=(); handover="on"; network="off"
 
 while [[ $# -gt 0 ]]; do
     case "$1" in
@@ -26,12 +31,16 @@ while [[ $# -gt 0 ]]; do
         --tuner) tuner="${2:?--tuner needs on, fixed or off}"; shift 2 ;;
         --artifact) artifact="${2:?--artifact needs a file}"; shift 2 ;;
         --record) record="${2:?--record needs on or off}"; shift 2 ;;
+        --loss|--delay|--jitter|--reorder) fault_args+=("$1" "${2:?$1 needs a value}"); shift 2 ;;
+        --handover) handover="${2:?--handover needs on or off}"; shift 2 ;;
+        --network) network="${2:?--network needs on or off}"; shift 2 ;;
         -h|--help) usage; exit 0 ;;
         *) echo "run_formation: unknown argument '$1'" >&2; usage >&2; exit 2 ;;
     esac
 done
 [[ -z "$noise" || "$noise" == on || "$noise" == off ]] || { echo "run_formation: --noise must be on or off" >&2; exit 2; }
 [[ "$record" == on || "$record" == off ]] || { echo "run_formation: --record must be on or off" >&2; exit 2; }
+[[ "$network" == on || "$network" == off ]] || { echo "run_formation: --network must be on or off" >&2; exit 2; }
 out="${out:-$ROOT/runs/$(date +%Y%m%d-%H%M%S)-$scenario}"
 if [[ "$record" == on && -n "$(ls -A "$out/bag" 2>/dev/null)" ]]; then
     echo "run_formation: $out/bag already holds a bag; choose another --out" >&2; exit 2
@@ -41,10 +50,17 @@ if [[ ! -f "$ROOT/ros_ws/install/setup.bash" ]]; then "$ROOT/scripts/setup.sh"; 
 # shellcheck disable=SC1091
 source "$ROOT/scripts/env.sh"
 export ROS_DOMAIN_ID="${ROS_DOMAIN_ID:-0}"
+# Anyone who can reach the DDS domain can publish a fake leader pose: stay on this host unless
+# the run is meant to span machines.
+if [[ "$network" == on ]]; then
+    export ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET
+else
+    export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
+fi
 
 mkdir -p "$out/logs"; : > "$out/pids.tsv"
 plan_args=(plan --scenario "$scenario" --out "$out" --seed "$seed" --tuner "$tuner"
-           --artifact "$artifact" --record "$record")
+           --artifact "$artifact" --record "$record" --handover "$handover" ${fault_args[@]+"${fault_args[@]}"})
 [[ -n "$duration" ]] && plan_args+=(--duration "$duration")
 [[ -n "$noise" ]] && plan_args+=(--noise "$noise")
 run_seconds="$(python -m formation_broadcast.run_tools "${plan_args[@]}")"
@@ -71,7 +87,8 @@ on_signal() { echo "[run] interrupted: stopping nodes"; interrupted=1; }
 interrupted=0
 trap on_signal INT TERM
 
-echo "[run] scenario $scenario for $run_seconds s, ROS_DOMAIN_ID=$ROS_DOMAIN_ID, output $out"
+echo "[run] scenario $scenario for $run_seconds s, ROS_DOMAIN_ID=$ROS_DOMAIN_ID" \
+     "(discovery $ROS_AUTOMATIC_DISCOVERY_RANGE), output $out"
 # Before the trajectory's clock can start, the observers must hear every robot: DDS matching
 # of a new publisher can take seconds on a loaded machine (bounded wait on their logs).
 wait_until_observed() {

@@ -30,6 +30,7 @@ setup(
             'replayer = formation_broadcast.replayer_node:main',
             'bag_recover = formation_broadcast.bag_recover:main',
             'report = formation_broadcast.report:main',
+            'fault_relay = formation_broadcast.fault_relay_node:main',
         ],
     },
 )

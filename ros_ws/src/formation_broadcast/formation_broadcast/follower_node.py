@@ -35,11 +35,11 @@ from std_msgs.msg import Float64MultiArray, Header, String
 from formation_broadcast.formation import (FRAMES, FormationConfigError, follower_reference,
                                            formation_error, offset_from_list)
 from formation_broadcast.handover import LeaderSuccession
-from formation_broadcast.leader_trajectory_node import (LATCHED_QOS, TRAJECTORY_CLOCK_TOPIC,
-                                                        load_trajectory_config)
+from formation_broadcast.prediction import BroadcastPredictor
+from formation_broadcast.leader_trajectory_node import LATCHED_QOS, load_trajectory_config
+from formation_broadcast.scenario import HANDOVER_TOPIC, TRAJECTORY_CLOCK_TOPIC
 from formation_broadcast.trajectories import trajectory_from_config
 from omni_robot.diagnostics import OK, WARN, DiagnosticsReporter, Health, rejected_values
-from omni_robot.kinematics import predict_pose
 from omni_robot.messages import (MessageRejected, fill_odometry, pose_velocity_from_odometry,
                                  stamp_to_seconds)
 from omni_robot.node_runner import run_node
@@ -55,6 +55,9 @@ PARAMETERS = [
     ParamSpec('leader_timeout', 0.5, 'Hold when the leader broadcast is older than this (s)',
               (0.01, 60.0)),
     ParamSpec('predict_leader', True, 'Move the leader pose forward to now with its twist'),
+    ParamSpec('acceleration_window', 0.3, 'Velocity history (s) whose slope adds the '
+              'acceleration to the prediction; 0 = constant velocity', (0.0, 10.0),
+              read_only=True),
     ParamSpec('rate_hz', 50.0, 'Staleness check rate (and reference rate without '
               'publish_on_broadcast)', (0.1, 1000.0), read_only=True),
     ParamSpec('publish_on_broadcast', True, "Publish the reference as soon as the leader's "
@@ -68,7 +71,6 @@ PARAMETERS = [
     ParamSpec('scenario_file', '', 'Scenario whose trajectory this robot follows when it takes '
               'over (default: the installed circle)', read_only=True),
 ]
-HANDOVER_TOPIC = '/formation/handover'
 
 
 class FollowerNode(Node):
@@ -181,7 +183,10 @@ class FollowerNode(Node):
             self.get_logger().warning(f'rejected broadcast from {name!r}: {error}',
                                       throttle_duration_sec=2.0)
             return
-        self.latest[name] = (pose, velocity, stamp_to_seconds(msg.header.stamp))
+        if name not in self.latest:
+            self.latest[name] = BroadcastPredictor(self.params['acceleration_window'])
+        if not self.latest[name].add(pose, velocity, stamp_to_seconds(msg.header.stamp)):
+            return  # older than one already received (reordered)
         if self.params['publish_on_broadcast'] and name == self.leader and not self.leading:
             self._on_tick()
 
@@ -195,10 +200,10 @@ class FollowerNode(Node):
     def leader_age(self, now_s):
         """Age (s) of the leader's latest broadcast by its stamp, or None if never heard."""
         leader = self.latest.get(self.leader)
-        return None if leader is None else now_s - leader[2]
+        return None if leader is None else now_s - leader.stamp
 
     def _update_leader(self, now_s):
-        change = self.succession.update(now_s, {n: v[2] for n, v in self.latest.items()})
+        change = self.succession.update(now_s, {n: p.stamp for n, p in self.latest.items()})
         if change is None:
             return
         self.holding = False
@@ -208,11 +213,10 @@ class FollowerNode(Node):
 
     def _predicted(self, name, now_s):
         """Latest broadcast pose of ``name`` moved forward to ``now_s`` (if predict_leader)."""
-        pose, velocity, stamp = self.latest[name]
+        predictor = self.latest[name]
         if not self.params['predict_leader']:
-            return pose, velocity
-        horizon = min(max(now_s - stamp, 0.0), self.params['leader_timeout'])
-        return predict_pose(pose, velocity, horizon), velocity
+            return predictor.latest[0], predictor.latest[1]
+        return predictor.predict(now_s, self.params['leader_timeout'])
 
     def _on_timer(self):
         """Staleness check; with ``publish_on_broadcast`` the leader's broadcasts drive
@@ -280,7 +284,8 @@ class FollowerNode(Node):
         age = self.leader_age(self.get_clock().now().nanoseconds * 1e-9)
         state = 'leading' if self.leading else 'holding' if self.holding else 'following'
         values = {'state': state, 'leader': self.leader, 'leader_age_s': age,
-                  'handovers': len(self.succession.changes), **rejected_values(self.rejected)}
+                  'handovers': len(self.succession.changes), **rejected_values(self.rejected),
+                  'out_of_order': sum(p.out_of_order for p in self.latest.values())}
         if self.holding:
             return Health(WARN, f'holding: leader {self.leader!r} silent', values)
         if self.leading:

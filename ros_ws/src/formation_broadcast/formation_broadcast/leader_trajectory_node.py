@@ -23,13 +23,13 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profi
 from rclpy.time import Time
 from std_msgs.msg import Header
 
+from formation_broadcast.scenario import TRAJECTORY_CLOCK_TOPIC
 from formation_broadcast.trajectories import TrajectoryConfigError, trajectory_from_config
 from omni_robot.diagnostics import OK, WARN, DiagnosticsReporter, Health
 from omni_robot.messages import fill_odometry
 from omni_robot.node_runner import run_node
 from omni_robot.ros_params import ParamSpec, declare_all
 
-TRAJECTORY_CLOCK_TOPIC = '/formation/trajectory_clock'
 LATCHED_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
 

@@ -10,6 +10,7 @@ import json
 import os
 import sys
 
+from formation_broadcast.link_faults import LinkFaultError, LinkFaults
 from formation_broadcast.scenario import ScenarioError, load_scenario, node_plan, write_parameter_file
 
 
@@ -33,8 +34,10 @@ def plan(args):
     params_dir = os.path.join(args.out, 'params')
     os.makedirs(params_dir, exist_ok=True)
     rows = []
+    faults = LinkFaults(args.loss, args.delay, args.jitter, args.reorder == 'on')
     for spec in node_plan(scenario, args.out, seed=args.seed, tuner=args.tuner,
-                          artifact=args.artifact, record=args.record == 'on'):
+                          artifact=args.artifact, record=args.record == 'on', faults=faults,
+                          handover=args.handover == 'on'):
         path = os.path.join(params_dir, f'{spec.node_name}.yaml')
         write_parameter_file(spec, path)
         rows.append('\t'.join([spec.node_name, spec.package, spec.executable, path]))
@@ -79,6 +82,14 @@ def main(argv=None):
     p.add_argument('--artifact', default='', help='tuner artifact (default: the shipped one)')
     p.add_argument('--record', choices=['on', 'off'], default='on',
                    help='record every topic into DIR/bag')
+    p.add_argument('--loss', type=float, default=0.0,
+                   help='broadcast drop probability (a fault relay is started)')
+    p.add_argument('--delay', type=float, default=0.0, help='broadcast delay (s)')
+    p.add_argument('--jitter', type=float, default=0.0, help='extra broadcast delay U(0, J) (s)')
+    p.add_argument('--reorder', choices=['on', 'off'], default='off',
+                   help='let the jitter reorder broadcasts')
+    p.add_argument('--handover', choices=['on', 'off'], default='on',
+                   help="use the scenario's leader handover section")
     p.set_defaults(handler=plan)
     s = sub.add_parser('summary', help='print a metrics.json as a table')
     s.add_argument('metrics')
@@ -86,7 +97,7 @@ def main(argv=None):
     args = parser.parse_args(argv)
     try:
         args.handler(args)
-    except (ScenarioError, OSError) as error:
+    except (ScenarioError, LinkFaultError, OSError) as error:
         print(f'run_tools: {error}', file=sys.stderr)
         return 2
     return 0

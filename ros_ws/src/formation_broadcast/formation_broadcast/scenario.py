@@ -13,12 +13,18 @@ import yaml
 
 from formation_broadcast.formation import (FRAMES, FormationConfigError, Offset,
                                            follower_reference, offset_from_list, shape_offsets)
+from formation_broadcast.handover import RETURN_POLICIES
+from formation_broadcast.link_faults import LinkFaults
 from formation_broadcast.trajectories import TrajectoryConfigError, trajectory_from_config
 
 LEADER = 'leader'
 #: Latched description of a run (scenario, offsets, rates): published by the monitor,
 #: recorded into the bag, read by the report.
 RUN_INFO_TOPIC = '/formation/run_info'
+#: Latched clock time of the leader trajectory's t = 0 (a successor leads on it).
+TRAJECTORY_CLOCK_TOPIC = '/formation/trajectory_clock'
+#: Latched leader changes, one line per follower and change.
+HANDOVER_TOPIC = '/formation/handover'
 #: Noise applied when a run asks for ``--noise on`` and the scenario gives none (documented).
 DEFAULT_NOISE = {'sensor_sigma_xy': 0.01, 'sensor_sigma_theta': 0.01,
                  'wheel_speed_noise_std': 0.2}
@@ -46,6 +52,8 @@ class Scenario:
     noise: dict
     robot_parameters: dict = field(default_factory=dict)
     leader_timeout: float = 0.5
+    acceleration_window_s: float = 0.3
+    handover: dict = field(default_factory=dict)
 
     @property
     def robots(self):
@@ -90,6 +98,27 @@ def _offsets(formation, where):
     if LEADER in offsets:
         raise ScenarioError(f'{where}: {LEADER!r} cannot be a follower')
     return offsets
+
+
+def _handover(data, followers, leader_timeout, where):
+    """Follower parameters of the ``handover`` section ({} = no handover)."""
+    section = data.get('handover')
+    if section is None:
+        return {}
+    if not isinstance(section, dict):
+        raise ScenarioError(f'{where}: handover must be a mapping')
+    successors = section.get('successors', [])
+    if not isinstance(successors, list) or not successors \
+            or not set(successors) <= set(followers):
+        raise ScenarioError(f'{where}: handover.successors must list followers of the '
+                            f'formation {followers}, got {successors!r}')
+    timeout = _number(section, 'timeout_s', f'{where}: handover', 1.0, low=leader_timeout)
+    policy = section.get('leader_return', 'resume')
+    if policy not in RETURN_POLICIES:
+        raise ScenarioError(f'{where}: handover.leader_return must be one of '
+                            f'{RETURN_POLICIES}, got {policy!r}')
+    return {'successors': [str(s) for s in successors], 'handover_timeout': timeout,
+            'leader_return': policy}
 
 
 def load_scenario(path, noise=None, duration=None):
@@ -157,7 +186,9 @@ def load_scenario(path, noise=None, duration=None):
         noise=noise_values if noise_enabled else {k: 0.0 for k in NOISE_KEYS},
         robot_parameters=robot_parameters,
         leader_timeout=_number(data, 'leader_timeout', where, 0.5, low=0.0),
+        acceleration_window_s=_number(data, 'acceleration_window_s', where, 0.3, low=-1e-12),
     )
+    scenario.handover = _handover(data, list(offsets), scenario.leader_timeout, where)
     _fill_initial_poses(scenario, poses, where)
     return scenario
 
@@ -188,10 +219,19 @@ class NodeSpec:
 TUNER_MODES = ('on', 'fixed', 'off')
 
 
-def formation_topics(robots, tuned):
+#: Where robots broadcast when a fault relay sits between them and ``/formation/odom``.
+SENT_TOPIC = '/formation/odom_sent'
+
+
+def formation_topics(robots, tuned, relayed=False):
     """``'topic type'`` of every topic a formation run publishes (for the recorder)."""
     topics = ['/formation/odom nav_msgs/msg/Odometry',
-              f'{RUN_INFO_TOPIC} std_msgs/msg/String latched']
+              f'{RUN_INFO_TOPIC} std_msgs/msg/String latched',
+              f'{TRAJECTORY_CLOCK_TOPIC} std_msgs/msg/Header latched',
+              f'{HANDOVER_TOPIC} std_msgs/msg/String latched',
+              '/diagnostics diagnostic_msgs/msg/DiagnosticArray']
+    if relayed:
+        topics.append(f'{SENT_TOPIC} nav_msgs/msg/Odometry')
     for robot in robots:
         topics += [f'/{robot}/reference nav_msgs/msg/Odometry',
                    f'/{robot}/ground_truth nav_msgs/msg/Odometry',
@@ -204,7 +244,8 @@ def formation_topics(robots, tuned):
     return topics
 
 
-def node_plan(scenario, output_dir, seed=0, tuner='on', artifact='', record=True):
+def node_plan(scenario, output_dir, seed=0, tuner='on', artifact='', record=True,
+              faults=LinkFaults(), handover=True):
     """Processes of a formation run, in start order: recorder and monitor first (the run
     script waits until each says it is ready), then robots, trajectory, followers, tuner.
 
@@ -223,6 +264,11 @@ def node_plan(scenario, output_dir, seed=0, tuner='on', artifact='', record=True
         Artifact file for the tuner ('' = the shipped one).
     record : bool
         Start the recorder first, into ``output_dir/bag``.
+    faults : LinkFaults
+        Faults of the broadcast; when active, the robots broadcast on ``SENT_TOPIC``
+        and a fault relay (seeded with ``seed``) forwards to ``/formation/odom``.
+    handover : bool
+        Give the followers the scenario's ``handover`` section (if it has one).
 
     Returns
     -------
@@ -235,7 +281,8 @@ def node_plan(scenario, output_dir, seed=0, tuner='on', artifact='', record=True
     if record:
         specs.append(NodeSpec('recorder', 'formation_broadcast', 'recorder', {
             'output': os.path.join(output_dir, 'bag'),
-            'expected_topics': formation_topics(scenario.robots, tuner != 'off')}))
+            'expected_topics': formation_topics(scenario.robots, tuner != 'off',
+                                                faults.active)}))
     specs.append(NodeSpec('formation_monitor', 'formation_broadcast', 'formation_monitor', {
         'scenario_file': scenario.source, 'scenario_name': scenario.name,
         'followers': list(scenario.offsets),
@@ -245,9 +292,15 @@ def node_plan(scenario, output_dir, seed=0, tuner='on', artifact='', record=True
         'noise': any(v > 0 for v in scenario.noise.values()),
         'output': os.path.join(output_dir, 'metrics.json'),
         'timeseries_output': os.path.join(output_dir, 'ground_truth.npz')}))
+    if faults.active:
+        specs.append(NodeSpec('fault_relay', 'formation_broadcast', 'fault_relay', {
+            'input_topic': SENT_TOPIC, 'drop': faults.drop, 'delay': faults.delay_s,
+            'jitter': faults.jitter_s, 'reorder': faults.reorder, 'seed': seed}))
     for index, name in enumerate(robots):
         params = {'name': name, 'initial_pose': scenario.initial_poses[name],
                   'rate_hz': scenario.rate_hz, 'seed': seed + index}
+        if faults.active:
+            params['broadcast_topic'] = SENT_TOPIC
         params.update(scenario.noise)
         params.update(scenario.robot_parameters)
         specs.append(NodeSpec(name, 'omni_robot', 'robot', params))
@@ -257,10 +310,15 @@ def node_plan(scenario, output_dir, seed=0, tuner='on', artifact='', record=True
         'scenario_file': scenario.source, 'rate_hz': scenario.rate_hz, 'robot': LEADER,
         'wait_for_subscribers': listeners}))
     for name, offset in scenario.offsets.items():
-        specs.append(NodeSpec(f'{name}_formation', 'formation_broadcast', 'formation_follower', {
-            'name': name, 'leader_name': LEADER, 'robots': robots,
-            'offset': [offset.dx, offset.dy, offset.dtheta], 'offset_frame': offset.frame,
-            'leader_timeout': scenario.leader_timeout, 'rate_hz': scenario.rate_hz}))
+        params = {'name': name, 'leader_name': LEADER, 'robots': robots,
+                  'offset': [offset.dx, offset.dy, offset.dtheta], 'offset_frame': offset.frame,
+                  'leader_timeout': scenario.leader_timeout, 'rate_hz': scenario.rate_hz,
+                  'acceleration_window': scenario.acceleration_window_s,
+                  'scenario_file': scenario.source}
+        if handover:
+            params.update(scenario.handover)
+        specs.append(NodeSpec(f'{name}_formation', 'formation_broadcast', 'formation_follower',
+                              params))
     if tuner != 'off':
         specs.append(NodeSpec('tuner', 'gakf_tuner', 'tuner', {
             'params_file': artifact, 'robots': robots, 'adapt': tuner == 'on',

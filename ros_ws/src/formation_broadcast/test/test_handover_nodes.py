@@ -13,8 +13,9 @@ from rclpy.qos import qos_profile_sensor_data
 from rclpy.time import Time
 from std_msgs.msg import Header, String
 
-from formation_broadcast.follower_node import HANDOVER_TOPIC, FollowerNode
-from formation_broadcast.leader_trajectory_node import LATCHED_QOS, TRAJECTORY_CLOCK_TOPIC
+from formation_broadcast.follower_node import FollowerNode
+from formation_broadcast.leader_trajectory_node import LATCHED_QOS
+from formation_broadcast.scenario import HANDOVER_TOPIC, TRAJECTORY_CLOCK_TOPIC
 from omni_robot.messages import make_odometry, pose_velocity_from_odometry
 
 pytestmark = pytest.mark.ros

@@ -4,7 +4,8 @@
 
 Subscribes ``/<name>/reference`` (nav_msgs/Odometry: desired pose + feedforward
 world velocity) and ``/<name>/gains`` (std_msgs/Float64MultiArray, 9 gains).
-Publishes ``/formation/odom`` (its Kalman estimate and covariance),
+Publishes ``/formation/odom`` (its Kalman estimate and covariance; the
+``broadcast_topic`` parameter moves it for a fault relay),
 ``/<name>/cmd``, ``/<name>/wheel_speeds`` and ``/<name>/ground_truth``.
 """
 
@@ -81,6 +82,8 @@ PARAMETERS = [
     ParamSpec('speed_limit', 5.0, 'Largest reference speed accepted (m/s)', (0.0, 1e3)),
     ParamSpec('rate_limit', 10.0, 'Largest reference turn rate accepted (rad/s)', (0.0, 1e3)),
     ParamSpec('seed', 0, 'Seed of the noise generator', (0, 2**31 - 1), read_only=True),
+    ParamSpec('broadcast_topic', BROADCAST_TOPIC, 'Where the estimate is broadcast (a fault '
+              'relay in between publishes it on /formation/odom)', read_only=True),
 ]
 
 
@@ -128,7 +131,8 @@ class RobotNode(Node):
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
         prefix = f'/{self.robot_name}'
-        self.odom_pub = self.create_publisher(Odometry, BROADCAST_TOPIC, qos_profile_sensor_data)
+        self.odom_pub = self.create_publisher(Odometry, self.params['broadcast_topic'],
+                                              qos_profile_sensor_data)
         self.cmd_pub = self.create_publisher(TwistStamped, f'{prefix}/cmd', qos_profile_sensor_data)
         self.wheel_pub = self.create_publisher(JointState, f'{prefix}/wheel_speeds',
                                                qos_profile_sensor_data)

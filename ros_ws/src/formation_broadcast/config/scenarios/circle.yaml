@@ -23,3 +23,7 @@ noise:                       # used with --noise on
   sensor_sigma_xy: 0.01      # m
   sensor_sigma_theta: 0.01   # rad
   wheel_speed_noise_std: 0.2 # rad/s on each wheel
+handover:                    # when the leader is silent this long, the first fresh successor leads
+  successors: [follower_1, follower_2]
+  timeout_s: 1.0             # s, > leader_timeout: the followers hold first, then re-form
+  leader_return: resume      # the returning leader leads again (or: stay)

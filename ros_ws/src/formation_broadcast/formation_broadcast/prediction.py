@@ -1,0 +1,87 @@
+"""Predicting a robot's broadcast forward over the network delay.
+
+Pure core (numpy). A follower sees the leader as it was one hop ago; at 100 ms
+of delay on the paper's circle, moving the pose forward with the stamped twist
+alone still leaves the feedforward velocity pointing where the leader went
+100 ms ago (0.035 rad, 21 mm/s at 0.61 m/s), which the follower's PID turns into
+millimetres of error. :class:`BroadcastPredictor` adds the acceleration, the
+least-squares slope of the broadcast linear velocity over the last
+``window_s`` seconds:
+
+    v(t0 + tau) = v0 + a tau,    p(t0 + tau) = p0 + v0 tau + a tau^2 / 2,
+
+(the heading moves with the broadcast turn rate, as in ``predict_pose``). A
+broadcast older than the newest one (reordered by the network) is ignored.
+"""
+
+from collections import deque
+
+import numpy as np
+
+from omni_robot.kinematics import predict_pose
+
+
+class BroadcastPredictor:
+    """One robot's latest broadcast, with its velocity history for the acceleration.
+
+    Parameters
+    ----------
+    window_s : float
+        Length of the velocity history fitted for the acceleration (s); 0 turns
+        the acceleration off (constant-velocity prediction).
+    """
+
+    def __init__(self, window_s=0.3):
+        if not window_s >= 0.0:
+            raise ValueError(f'acceleration window must be >= 0 s, got {window_s!r}')
+        self.window_s = float(window_s)
+        self.history = deque()
+        self.latest = None
+        self.out_of_order = 0
+
+    @property
+    def stamp(self):
+        """Stamp (s) of the newest broadcast, or None."""
+        return None if self.latest is None else self.latest[2]
+
+    def add(self, pose, velocity, stamp_s):
+        """Record a broadcast; returns False (and counts it) if older than the newest."""
+        if self.latest is not None and stamp_s <= self.latest[2]:
+            self.out_of_order += 1
+            return False
+        pose = np.asarray(pose, dtype=float)
+        velocity = np.asarray(velocity, dtype=float)
+        self.latest = (pose, velocity, stamp_s)
+        self.history.append((stamp_s, velocity[:2].copy()))
+        while self.history and self.history[0][0] < stamp_s - self.window_s:
+            self.history.popleft()
+        return True
+
+    def acceleration(self):
+        """Least-squares slope of the linear velocity over the window (m/s^2), shape (2,)."""
+        if len(self.history) < 3:
+            return np.zeros(2)
+        t = np.array([h[0] for h in self.history])
+        v = np.array([h[1] for h in self.history])
+        t = t - t.mean()
+        denominator = float(t @ t)
+        if denominator <= 0.0:
+            return np.zeros(2)
+        return (t @ (v - v.mean(axis=0))) / denominator
+
+    def predict(self, now_s, max_horizon_s):
+        """Pose and velocity at ``now_s``, horizon clipped to ``[0, max_horizon_s]``.
+
+        Returns
+        -------
+        tuple of numpy.ndarray
+            ``(pose, velocity)``, each shape (3,).
+        """
+        pose, velocity, stamp = self.latest
+        tau = min(max(now_s - stamp, 0.0), max_horizon_s)
+        acceleration = self.acceleration() if self.window_s > 0.0 else np.zeros(2)
+        predicted = predict_pose(pose, velocity, tau)
+        predicted[:2] += 0.5 * acceleration * tau * tau
+        moved = velocity.copy()
+        moved[:2] += acceleration * tau
+        return predicted, moved

@@ -1,0 +1,92 @@
+"""Fault-injection link and broadcast prediction: hand-checked sequences and seeded statistics."""
+
+import math
+
+import numpy as np
+import pytest
+
+from formation_broadcast.link_faults import FaultyLink, LinkFaultError, LinkFaults
+from formation_broadcast.prediction import BroadcastPredictor
+
+
+def test_fixed_delay_delivers_each_message_exactly_late_and_in_order():
+    link = FaultyLink(LinkFaults(delay_s=0.1), np.random.default_rng(0))
+    for k in range(5):
+        assert link.send(0.02 * k, k)
+    assert link.receive(0.0999) == []
+    assert link.receive(0.1) == [0]
+    assert link.receive(0.1399) == [1]
+    assert link.receive(1.0) == [2, 3, 4]
+    assert (link.offered, link.dropped, link.delivered, link.queued) == (5, 0, 5, 0)
+
+
+def test_drop_rate_matches_the_probability_and_is_reproducible():
+    def dropped(seed):
+        link = FaultyLink(LinkFaults(drop=0.2), np.random.default_rng(seed))
+        return [not link.send(0.0, k) for k in range(20000)]
+    first = dropped(3)
+    assert first == dropped(3)
+    assert np.mean(first) == pytest.approx(0.2, abs=0.01)  # 3.5 sigma of a binomial
+
+
+def test_jitter_is_fifo_unless_reordering_is_allowed():
+    def order(reorder):
+        link = FaultyLink(LinkFaults(delay_s=0.05, jitter_s=0.1, reorder=reorder),
+                          np.random.default_rng(1))
+        for k in range(200):
+            link.send(0.01 * k, k)
+        return link.receive(100.0)
+    fifo, shuffled = order(False), order(True)
+    assert fifo == list(range(200))
+    assert sorted(shuffled) == list(range(200)) and shuffled != fifo
+
+
+@pytest.mark.parametrize('kwargs, message', [
+    (dict(drop=1.5), 'drop must be a probability in \\[0, 1\\], got 1.5'),
+    (dict(delay_s=-0.1), 'delay_s must be a finite number >= 0, got -0.1'),
+    (dict(jitter_s=math.nan), 'jitter_s must be a finite number >= 0, got nan'),
+])
+def test_bad_fault_settings_name_the_field(kwargs, message):
+    with pytest.raises(LinkFaultError, match=message):
+        LinkFaults(**kwargs)
+
+
+def test_inactive_faults_are_recognised():
+    assert not LinkFaults().active
+    assert LinkFaults(drop=0.01).active and LinkFaults(delay_s=0.01).active
+
+
+def circle(t, radius=1.75, omega=0.35):
+    pose = np.array([radius * math.cos(omega * t), radius * math.sin(omega * t), math.pi / 4])
+    velocity = np.array([-radius * omega * math.sin(omega * t),
+                         radius * omega * math.cos(omega * t), 0.0])
+    return pose, velocity
+
+
+def test_acceleration_term_cuts_the_prediction_error_on_the_circle():
+    with_accel, velocity_only = BroadcastPredictor(0.3), BroadcastPredictor(0.0)
+    for k in range(30):
+        for predictor in (with_accel, velocity_only):
+            predictor.add(*circle(0.02 * k), 0.02 * k)
+    now = 0.58 + 0.1
+    truth_pose, truth_velocity = circle(now)
+    pose_a, velocity_a = with_accel.predict(now, 0.5)
+    pose_v, velocity_v = velocity_only.predict(now, 0.5)
+    # Constant velocity misses a tau^2/2 = 1.07 mm and a tau = 21 mm/s (a = r omega^2).
+    assert np.linalg.norm(pose_v[:2] - truth_pose[:2]) == pytest.approx(1.07e-3, rel=0.02)
+    assert np.linalg.norm(velocity_v[:2] - truth_velocity[:2]) == pytest.approx(0.0214, rel=0.02)
+    # What is left: the fitted slope lags by half the window (0.15 s, 0.056 mm) and the
+    # jerk term tau^3 r omega^3 / 6 (0.013 mm).
+    assert np.linalg.norm(pose_a[:2] - truth_pose[:2]) < 0.1e-3
+    assert np.linalg.norm(velocity_a[:2] - truth_velocity[:2]) < 2e-3
+
+
+def test_horizon_is_clipped_and_reordered_broadcasts_are_ignored():
+    predictor = BroadcastPredictor(0.0)
+    assert predictor.add((0.0, 0.0, 0.0), (1.0, 0.0, 0.0), 1.0)
+    assert not predictor.add((5.0, 5.0, 0.0), (0.0, 0.0, 0.0), 0.9)
+    assert predictor.out_of_order == 1
+    pose, _ = predictor.predict(10.0, 0.4)
+    np.testing.assert_allclose(pose, (0.4, 0.0, 0.0))
+    pose, _ = predictor.predict(0.5, 0.4)  # a clock behind the stamp does not move it back
+    np.testing.assert_allclose(pose, (0.0, 0.0, 0.0))
