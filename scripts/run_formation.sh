@@ -5,10 +5,12 @@
 #                            [--duration S] [--noise on|off] [--out DIR] [--seed N]
 #                            [--tuner on|fixed|off] [--artifact FILE] [--record on|off]
 #                            [--loss P] [--delay S] [--jitter S] [--reorder on|off]
-#                            [--handover on|off] [--network on|off]
+#                            [--handover on|off] [--network on|off] [--respawn on|off]
 #
 # --loss/--delay/--jitter/--reorder put a seeded fault relay on the broadcast. Discovery stays
 # on this host (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST) unless --network on (SUBNET).
+# --respawn on restarts a follower, tuner, trajectory or relay process that dies (the robots
+# and the observers are never restarted); DIR/exits.tsv lists how every process ended.
 # Writes DIR/logs/<node>.log, DIR/params/, DIR/pids.tsv, DIR/metrics.json,
 # DIR/ground_truth.npz, the bag DIR/bag/ and its report DIR/report/, and prints a summary.
 # Stops every child with SIGINT at the end or on Ctrl-C and waits for it; exits
@@ -16,10 +18,10 @@
 set -euo pipefail
 
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
-usage() { sed -n '2,15p' "$0" | sed 's/^# \{0,1\}//'; }
+usage() { sed -n '2,17p' "$0" | sed 's/^# \{0,1\}//'; }
 
 scenario="circle"; duration=""; noise=""; out=""; seed=0; tuner="on"; artifact=""; record="on"
-fault_args=(); handover="on"; network="off"
+fault_args=(); handover="on"; network="off"; respawn="off"
 
 while [[ $# -gt 0 ]]; do
     case "$1" in
@@ -34,6 +36,7 @@ while [[ $# -gt 0 ]]; do
         --loss|--delay|--jitter|--reorder) fault_args+=("$1" "${2:?$1 needs a value}"); shift 2 ;;
         --handover) handover="${2:?--handover needs on or off}"; shift 2 ;;
         --network) network="${2:?--network needs on or off}"; shift 2 ;;
+        --respawn) respawn="${2:?--respawn needs on or off}"; shift 2 ;;
         -h|--help) usage; exit 0 ;;
         *) echo "run_formation: unknown argument '$1'" >&2; usage >&2; exit 2 ;;
     esac
@@ -41,6 +44,7 @@ done
 [[ -z "$noise" || "$noise" == on || "$noise" == off ]] || { echo "run_formation: --noise must be on or off" >&2; exit 2; }
 [[ "$record" == on || "$record" == off ]] || { echo "run_formation: --record must be on or off" >&2; exit 2; }
 [[ "$network" == on || "$network" == off ]] || { echo "run_formation: --network must be on or off" >&2; exit 2; }
+[[ "$respawn" == on || "$respawn" == off ]] || { echo "run_formation: --respawn must be on or off" >&2; exit 2; }
 out="${out:-$ROOT/runs/$(date +%Y%m%d-%H%M%S)-$scenario}"
 if [[ "$record" == on && -n "$(ls -A "$out/bag" 2>/dev/null)" ]]; then
     echo "run_formation: $out/bag already holds a bag; choose another --out" >&2; exit 2
@@ -50,6 +54,9 @@ if [[ ! -f "$ROOT/ros_ws/install/setup.bash" ]]; then "$ROOT/scripts/setup.sh"; 
 # shellcheck disable=SC1091
 source "$ROOT/scripts/env.sh"
 export ROS_DOMAIN_ID="${ROS_DOMAIN_ID:-0}"
+# A restarted node is found again within about a second (more initial announcements), not
+# after the 3 s periodic one; a profile of the user's own wins.
+export FASTRTPS_DEFAULT_PROFILES_FILE="${FASTRTPS_DEFAULT_PROFILES_FILE:-$ROOT/ros_ws/src/formation_broadcast/config/fastdds_discovery.xml}"
 # Anyone who can reach the DDS domain can publish a fake leader pose: stay on this host unless
 # the run is meant to span machines.
 if [[ "$network" == on ]]; then
@@ -58,7 +65,7 @@ else
     export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
 fi
 
-mkdir -p "$out/logs"; : > "$out/pids.tsv"
+mkdir -p "$out/logs"; : > "$out/pids.tsv"; : > "$out/exits.tsv"
 plan_args=(plan --scenario "$scenario" --out "$out" --seed "$seed" --tuner "$tuner"
            --artifact "$artifact" --record "$record" --handover "$handover" ${fault_args[@]+"${fault_args[@]}"})
 [[ -n "$duration" ]] && plan_args+=(--duration "$duration")
@@ -78,7 +85,7 @@ start_node() {
 # Job control: background nodes get their own process group and do not ignore SIGINT
 # (non-interactive bash starts background jobs with SIGINT ignored).
 set -m
-pids=(); names=()
+pids=(); names=(); packages=(); executables=(); param_files=()
 stop_all() {
     local pid
     for pid in "${pids[@]}"; do kill -INT "$pid" 2>/dev/null || true; done
@@ -107,12 +114,38 @@ wait_until_observed() {
     echo "[run] warning: observers did not hear every robot within 30 s" >&2
 }
 
+# Start node $1 (package $2, executable $3, parameter file $4, extra ROS arguments after);
+# its output is appended to DIR/logs/<node>.log and its pid to DIR/pids.tsv.
+launch() {
+    local node="$1" pkg="$2" exe="$3" params="$4"; shift 4
+    start_node "$pkg" "$exe" --ros-args -r "__node:=$node" --params-file "$params" "$@" \
+        >> "$out/logs/$node.log" 2>&1 &
+    printf '%s\t%s\n' "$node" "$!" >> "$out/pids.tsv"
+}
+
+# Reap process $1 of node $2 into $reaped_status and append it to DIR/exits.tsv (not in a
+# subshell: only this shell can wait for its children).
+reap() {
+    reaped_status=0
+    wait "$1" || reaped_status=$?
+    printf '%s\t%s\t%s\n' "$2" "$1" "$reaped_status" >> "$out/exits.tsv"
+}
+
+# A respawned trajectory generator keeps the original clock (its log says when it started).
+respawn_args() {
+    local origin
+    if [[ "$1" == leader_trajectory ]]; then
+        origin="$(grep -o 'trajectory clock started at [0-9.]*' "$out/logs/$2.log" | head -1 | awk '{print $5}')"
+        [[ -n "$origin" ]] && echo "-p time_origin:=$origin"
+    fi
+}
+
 while IFS=$'\t' read -r node pkg exe params; do
     [[ "$exe" == leader_trajectory ]] && wait_until_observed
-    start_node "$pkg" "$exe" --ros-args -r "__node:=$node" --params-file "$params" \
-        > "$out/logs/$node.log" 2>&1 &
-    pids+=($!); names+=("$node")
-    printf '%s\t%s\n' "$node" "$!" >> "$out/pids.tsv"
+    : > "$out/logs/$node.log"
+    launch "$node" "$pkg" "$exe" "$params"
+    pids+=($!); names+=("$node"); packages+=("$pkg"); executables+=("$exe")
+    param_files+=("$params")
     if [[ "$node" == recorder || "$node" == formation_monitor ]]; then
         # Start the others once the observers have subscribed (bounded wait on the log).
         for _ in $(seq 100); do
@@ -133,10 +166,20 @@ for _ in $(seq 300); do
 done
 deadline=$(( $(date +%s%N) + ${run_seconds%.*} * 1000000000 + 500000000 ))
 declare -A reported=()
+respawnable=" formation_follower tuner leader_trajectory fault_relay "
 while [[ $interrupted -eq 0 && $(date +%s%N) -lt $deadline ]]; do
     for i in "${!pids[@]}"; do
         if [[ -z "${reported[$i]:-}" ]] && ! kill -0 "${pids[$i]}" 2>/dev/null; then
-            echo "[run] node ${names[$i]} exited early" >&2; reported[$i]=1
+            if [[ "$respawn" == on && "$respawnable" == *" ${executables[$i]} "* ]]; then
+                reap "${pids[$i]}" "${names[$i]}"
+                echo "[run] node ${names[$i]} exited (status $reaped_status): restarting" >&2
+                # shellcheck disable=SC2046
+                launch "${names[$i]}" "${packages[$i]}" "${executables[$i]}" "${param_files[$i]}" \
+                    $(respawn_args "${executables[$i]}" "${names[$i]}")
+                pids[$i]=$!
+            else
+                echo "[run] node ${names[$i]} exited early" >&2; reported[$i]=1
+            fi
         fi
     done
     sleep 0.2
@@ -148,8 +191,8 @@ for i in "${!pids[@]}"; do
     # A node that ignores SIGINT for 10 s is killed and counts as failed.
     for _ in $(seq 100); do kill -0 "${pids[$i]}" 2>/dev/null || break; sleep 0.1; done
     if kill -0 "${pids[$i]}" 2>/dev/null; then kill -KILL "${pids[$i]}" 2>/dev/null || true; fi
-    status=0; wait "${pids[$i]}" || status=$?
-    [[ $status -eq 0 ]] || failed+=("${names[$i]} (exit $status)")
+    reap "${pids[$i]}" "${names[$i]}"
+    [[ $reaped_status -eq 0 ]] || failed+=("${names[$i]} (exit $reaped_status)")
 done
 
 if [[ -f "$out/metrics.json" ]]; then

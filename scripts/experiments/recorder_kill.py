@@ -46,11 +46,17 @@ def main():
     run.wait(timeout=args.duration + 60.0)
     saved = recover(os.path.join(args.out, 'bag'), os.path.join(args.out, 'recovered'))
     times = [m[2] for m in read_messages(os.path.join(args.out, 'recovered'))]
+    with open(os.path.join(args.out, 'metrics.json'), encoding='utf-8') as stream:
+        metrics = json.load(stream)  # the monitor's, over the whole run: the formation ran on
     result = {'kill_after_s': args.kill_at, 'messages_saved': saved,
               'recorded_span_s': (times[-1] - times[0]) * 1e-9,
               'loss_window_s': (killed_ns - times[-1]) * 1e-9,
               'message_rate_per_s': saved / max((times[-1] - times[0]) * 1e-9, 1e-9),
-              'run_exit_code': run.returncode}
+              'run_exit_code': run.returncode,
+              'run_duration_s': metrics['duration_s'],
+              'follower_rms_m': {n: f['rms_formation_error_m']
+                                 for n, f in metrics['followers'].items()},
+              'missed_ticks': {n: t['missed'] for n, t in metrics['ticks'].items()}}
     print(json.dumps(result, indent=2))
     if args.json:
         with open(args.json, 'w', encoding='utf-8') as stream:

@@ -29,7 +29,7 @@ import numpy as np
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
-from rclpy.qos import qos_profile_sensor_data
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from std_msgs.msg import Float64MultiArray, Header, String
 
 from formation_broadcast.formation import (FRAMES, FormationConfigError, follower_reference,
@@ -71,6 +71,12 @@ PARAMETERS = [
     ParamSpec('scenario_file', '', 'Scenario whose trajectory this robot follows when it takes '
               'over (default: the installed circle)', read_only=True),
 ]
+#: Latched with room for several changes: each is an event a late subscriber should see.
+HANDOVER_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
+                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
+#: A leader never heard since start counts as heard this long after the start (s): DDS
+#: discovery can take seconds on a loaded machine, and a wrong handover is worse than a late one.
+STARTUP_GRACE_S = 5.0
 
 
 class FollowerNode(Node):
@@ -89,7 +95,7 @@ class FollowerNode(Node):
         self.trajectory = self._successor_trajectory()
         self.trajectory_origin_s = None
         self.add_on_set_parameters_callback(self._on_set_parameters)
-        self.handover_pub = self.create_publisher(String, HANDOVER_TOPIC, LATCHED_QOS)
+        self.handover_pub = self.create_publisher(String, HANDOVER_TOPIC, HANDOVER_QOS)
         self.create_subscription(Header, TRAJECTORY_CLOCK_TOPIC, self._on_trajectory_clock,
                                  LATCHED_QOS)
         self.reference_pub = self.create_publisher(
@@ -125,7 +131,9 @@ class FollowerNode(Node):
                 f'handover_timeout ({self.params["handover_timeout"]:g} s) must exceed '
                 f'leader_timeout ({self.params["leader_timeout"]:g} s)')
         return LeaderSuccession(leader, self.params['successors'],
-                                self.params['handover_timeout'], self.params['leader_return'])
+                                self.params['handover_timeout'], self.params['leader_return'],
+                                started_s=self.get_clock().now().nanoseconds * 1e-9,
+                                startup_grace_s=STARTUP_GRACE_S)
 
     def _successor_trajectory(self):
         """The trajectory this robot would lead on, if it is a successor."""
@@ -162,9 +170,7 @@ class FollowerNode(Node):
             self.get_logger().info(f'now following {leader!r} at {list(merged["offset"])} '
                                    f'({offset.frame} frame)')
         if leader != self.params['leader_name']:
-            self.succession = LeaderSuccession(leader, self.succession.successors,
-                                               self.succession.handover_timeout,
-                                               self.succession.on_return)
+            self.succession = self._make_succession(leader)
         self.offset = offset
         self.params.update(updates)
         return SetParametersResult(successful=True)

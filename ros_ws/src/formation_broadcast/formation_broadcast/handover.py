@@ -13,8 +13,10 @@ without talking to each other:
   the lead back (the successor returns to its slot) and ``'stay'`` keeps the
   successor leading.
 
-A robot that was never heard cannot be handed over from (start-up is not a
-fault) and never becomes leader.
+A robot that was never heard never becomes leader. A leader that was never
+heard counts as heard at ``started_s + startup_grace_s`` (start-up and DDS
+discovery are not faults, but a follower restarted after its leader died must
+still find the new one).
 """
 
 from dataclasses import dataclass
@@ -53,9 +55,14 @@ class LeaderSuccession:
         Silence (s, by broadcast stamp) after which the leader is replaced.
     on_return : str
         ``'resume'`` or ``'stay'`` (see the module docstring).
+    started_s : float, optional
+        When the observer started; None: a never-heard leader is never replaced.
+    startup_grace_s : float
+        Time after ``started_s`` that a never-heard leader counts as last heard.
     """
 
-    def __init__(self, original, successors, handover_timeout, on_return='resume'):
+    def __init__(self, original, successors, handover_timeout, on_return='resume',
+                 started_s=None, startup_grace_s=5.0):
         if on_return not in RETURN_POLICIES:
             raise HandoverConfigError(
                 f'leader_return must be one of {RETURN_POLICIES}, got {on_return!r}')
@@ -72,6 +79,7 @@ class LeaderSuccession:
         self.on_return = on_return
         self.leader = original
         self.changes = []
+        self.assumed_heard_s = None if started_s is None else started_s + startup_grace_s
 
     def _fresh(self, name, now_s, last_heard):
         stamp = last_heard.get(name)
@@ -97,9 +105,12 @@ class LeaderSuccession:
         if self.leader != self.original and self.on_return == 'resume' \
                 and self._fresh(self.original, now_s, last_heard):
             return self._change(now_s, self.original, 'leader is back')
-        if last_heard.get(self.leader) is None or self._fresh(self.leader, now_s, last_heard):
+        last = last_heard.get(self.leader)
+        if last is None and self.leader == self.original:
+            last = self.assumed_heard_s
+        if last is None or now_s - last <= self.handover_timeout:
             return None
-        age = now_s - last_heard[self.leader]
+        age = now_s - last
         for candidate in [self.original] + self.successors:
             if candidate != self.leader and self._fresh(candidate, now_s, last_heard):
                 if candidate == self.original and self.on_return == 'stay':

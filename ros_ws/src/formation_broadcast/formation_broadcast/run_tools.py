@@ -46,6 +46,22 @@ def plan(args):
     print(f'{scenario.duration_s:g}')
 
 
+def probability(text):
+    """argparse type: a number in [0, 1]."""
+    value = float(text)
+    if not 0.0 <= value <= 1.0:
+        raise argparse.ArgumentTypeError(f'must be a probability in [0, 1], got {text}')
+    return value
+
+
+def seconds(text):
+    """argparse type: a finite number of seconds >= 0."""
+    value = float(text)
+    if not (value >= 0.0 and value < float('inf')):
+        raise argparse.ArgumentTypeError(f'must be a finite number of seconds >= 0, got {text}')
+    return value
+
+
 def _fmt(value, unit='', scale=1.0):
     return 'never' if value is None else f'{value * scale:.3g}{unit}'
 
@@ -82,10 +98,10 @@ def main(argv=None):
     p.add_argument('--artifact', default='', help='tuner artifact (default: the shipped one)')
     p.add_argument('--record', choices=['on', 'off'], default='on',
                    help='record every topic into DIR/bag')
-    p.add_argument('--loss', type=float, default=0.0,
+    p.add_argument('--loss', type=probability, default=0.0,
                    help='broadcast drop probability (a fault relay is started)')
-    p.add_argument('--delay', type=float, default=0.0, help='broadcast delay (s)')
-    p.add_argument('--jitter', type=float, default=0.0, help='extra broadcast delay U(0, J) (s)')
+    p.add_argument('--delay', type=seconds, default=0.0, help='broadcast delay (s)')
+    p.add_argument('--jitter', type=seconds, default=0.0, help='extra broadcast delay U(0, J) (s)')
     p.add_argument('--reorder', choices=['on', 'off'], default='off',
                    help='let the jitter reorder broadcasts')
     p.add_argument('--handover', choices=['on', 'off'], default='on',

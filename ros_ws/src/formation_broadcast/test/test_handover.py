@@ -16,6 +16,13 @@ def test_no_handover_while_the_leader_is_fresh_or_was_never_heard():
     assert s.leader == 'leader' and s.changes == []
 
 
+def test_a_never_heard_leader_is_replaced_after_the_start_up_grace():
+    s = LeaderSuccession('leader', ['f1'], 1.0, started_s=100.0, startup_grace_s=5.0)
+    assert s.update(105.9, heard(f1=105.9)) is None  # 0.9 s after the grace
+    change = s.update(106.1, heard(f1=106.1))
+    assert (change.leader, change.reason) == ('f1', 'leader silent for 1.10 s')
+
+
 def test_silent_leader_goes_to_the_first_fresh_successor_in_order():
     s = LeaderSuccession('leader', ['f1', 'f2'], 1.0)
     change = s.update(10.0, heard(leader=8.9, f1=9.98, f2=9.99))

@@ -13,7 +13,7 @@ from rclpy.qos import qos_profile_sensor_data
 from rclpy.time import Time
 from std_msgs.msg import Header, String
 
-from formation_broadcast.follower_node import FollowerNode
+from formation_broadcast.follower_node import HANDOVER_QOS, FollowerNode
 from formation_broadcast.leader_trajectory_node import LATCHED_QOS
 from formation_broadcast.scenario import HANDOVER_TOPIC, TRAJECTORY_CLOCK_TOPIC
 from omni_robot.messages import make_odometry, pose_velocity_from_odometry
@@ -48,7 +48,7 @@ class Formation:
                                           qos_profile_sensor_data)
         self.changes = []
         self.peer.create_subscription(String, HANDOVER_TOPIC,
-                                      lambda m: self.changes.append(m.data), LATCHED_QOS)
+                                      lambda m: self.changes.append(m.data), HANDOVER_QOS)
         self.diagnostics = {}
         self.peer.create_subscription(DiagnosticArray, '/diagnostics', self._on_diagnostics, 10)
         self.leader_alive = True

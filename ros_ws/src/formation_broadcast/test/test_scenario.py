@@ -4,6 +4,7 @@ import pytest
 import yaml
 
 from formation_broadcast.formation import Offset
+from formation_broadcast.link_faults import LinkFaults
 from formation_broadcast.scenario import (ScenarioError, load_scenario, node_plan,
                                           write_parameter_file)
 
@@ -48,6 +49,22 @@ def test_node_plan_and_parameter_files(tmp_path):
     assert data['/**']['ros__parameters']['offset'] == [-1.0, 0.6, 0.0]
 
 
+def test_handover_and_fault_relay_in_the_plan(tmp_path):
+    scenario = load_scenario(os.path.join(CONFIG, 'circle.yaml'))
+    plan = {s.node_name: s for s in node_plan(scenario, str(tmp_path), seed=2,
+                                              faults=LinkFaults(drop=0.2, delay_s=0.1))}
+    assert plan['follower_2_formation'].parameters['successors'] == ['follower_1', 'follower_2']
+    assert plan['follower_2_formation'].parameters['handover_timeout'] == 1.0
+    relay = plan['fault_relay'].parameters
+    assert (relay['drop'], relay['delay'], relay['seed']) == (0.2, 0.1, 2)
+    assert plan['leader'].parameters['broadcast_topic'] == '/formation/odom_sent'
+    assert '/formation/odom_sent nav_msgs/msg/Odometry' in plan['recorder'].parameters[
+        'expected_topics']
+    plain = {s.node_name: s for s in node_plan(scenario, str(tmp_path), handover=False)}
+    assert 'fault_relay' not in plain and 'broadcast_topic' not in plain['leader'].parameters
+    assert 'successors' not in plain['follower_1_formation'].parameters
+
+
 def write(tmp_path, text):
     path = tmp_path / 'bad.yaml'
     path.write_text(text)
@@ -70,6 +87,12 @@ BASE = ('trajectory: {type: circle}\nformation: {shape: triangle}\n'
     (BASE.replace('triangle', 'triangle, frame: body'), r'bad.yaml: formation.frame must be'),
     (BASE.replace('leader: [0, 0, 0]', 'leader: [0, 0, 0], robot_7: [0, 0, 0]'),
      r"initial_poses names unknown robots \['robot_7'\]"),
+    (BASE + 'handover: {successors: [follower_9]}\n',
+     r"handover.successors must list followers of the formation \['follower_1', 'follower_2'\]"),
+    (BASE + 'leader_timeout: 0.4\nhandover: {successors: [follower_1], timeout_s: 0.3}\n',
+     r'bad.yaml: handover: timeout_s must be > 0.4, got 0.3'),
+    (BASE + 'handover: {successors: [follower_1], leader_return: later}\n',
+     r"handover.leader_return must be one of \('resume', 'stay'\), got 'later'"),
 ])
 def test_bad_scenarios_name_the_field(tmp_path, text, message):
     with pytest.raises(ScenarioError, match=message):

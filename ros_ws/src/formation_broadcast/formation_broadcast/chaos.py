@@ -1,0 +1,245 @@
+"""Chaos run: a formation under seeded node kills and broadcast faults, judged from its bag.
+
+``scripts/chaos.sh [--scenario circle] [--duration 60] [--seed 1] [--kills 4]
+[--kill-leader on|off] [--loss 0.2] [--delay 0.1] [--jitter 0] [--bound 0.05] [--out DIR]``
+
+Runs ``scripts/run_formation.sh --respawn on`` (optionally through the fault relay) and,
+once the trajectory clock started, SIGKILLs ``--kills`` processes picked with the seed
+among the follower logic nodes, the tuner and the trajectory generator, one per slot of
+``--spacing`` seconds after a ``--warmup``; the run script restarts each. With
+``--kill-leader on`` the leader robot is killed last and not restarted: a follower takes
+over. At the end the bag is checked (:mod:`formation_broadcast.bag_checks`): no NaN, no
+robot faster than its wheels allow, each restarted node publishing again within
+``--rejoin-limit`` s, every robot back within ``--bound`` of its slot within the fault's
+limit, the bag complete, and every process that was not killed exited cleanly. Writes
+``DIR/chaos.json``; exits 0 only if every check passed.
+"""
+
+import argparse
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import yaml
+
+from formation_broadcast import bag_checks
+from formation_broadcast.bag_checks import Check
+from formation_broadcast.scenario import LEADER
+
+ROOT_ENV = 'OMNI_FORMATION_ROOT'
+#: Executables the chaos run may kill (the run script restarts them).
+VICTIM_EXECUTABLES = ('formation_follower', 'tuner', 'leader_trajectory')
+
+
+def schedule(rng, victims, kills, warmup_s, spacing_s):
+    """``[(time_s, node)]``: one kill per slot of ``spacing_s`` after ``warmup_s``, at a
+    seeded time in the slot's first half, of a seeded victim."""
+    return [(warmup_s + k * spacing_s + float(rng.uniform(0.0, 0.5 * spacing_s)),
+             str(rng.choice(victims))) for k in range(kills)]
+
+
+def rejoin_times(node, data):
+    """Receive times of the messages that show ``node`` is back: the leader's gains for the
+    tuner, the leader's reference for the trajectory, the follower's own reference."""
+    if node == 'tuner':
+        return data.gains[LEADER].times
+    if node == 'leader_trajectory':
+        return data.references[LEADER].times
+    return data.references[node[:-len('_formation')]].times
+
+
+def rejoin_time(times, kill_s, gap_s=0.2):
+    """Seconds from ``kill_s`` to the first message after the silence that the kill caused."""
+    after = np.flatnonzero(times > kill_s)
+    for k in after:
+        if k > 0 and times[k] - times[k - 1] > gap_s:
+            return float(times[k] - kill_s)
+    return None
+
+
+def read_table(path):
+    """Rows of a tab-separated file (missing file: no rows)."""
+    if not os.path.exists(path):
+        return []
+    with open(path, encoding='utf-8') as stream:
+        return [line.rstrip('\n').split('\t') for line in stream if line.strip()]
+
+
+def wait_for(condition, timeout_s, process):
+    """Poll ``condition`` every 0.1 s until true, the run ended, or the timeout."""
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline and process.poll() is None:
+        if condition():
+            return True
+        time.sleep(0.1)
+    return condition()
+
+
+def kill_node(out, node):
+    """SIGKILL the newest process of ``node``; returns ``(clock time s, pid)``."""
+    pid = int([row for row in read_table(os.path.join(out, 'pids.tsv')) if row[0] == node][-1][1])
+    os.kill(pid, signal.SIGKILL)
+    return time.time(), pid
+
+
+def start_run(args):
+    """Start the run script (its own process group) for the chaos run."""
+    root = os.environ.get(ROOT_ENV) or os.getcwd()
+    command = [os.path.join(root, 'scripts', 'run_formation.sh'), '--scenario', args.scenario,
+               '--duration', str(args.duration), '--seed', str(args.seed), '--out', args.out,
+               '--respawn', 'on', '--loss', str(args.loss), '--delay', str(args.delay),
+               '--jitter', str(args.jitter)]
+    log = open(os.path.join(args.out, 'run.log'), 'w', encoding='utf-8')
+    return subprocess.Popen(command, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+
+
+def clock_started(out):
+    """Whether the trajectory clock started (its log says so)."""
+    path = os.path.join(out, 'logs', 'leader_trajectory.log')
+    return os.path.exists(path) and 'trajectory clock started' in open(path).read()
+
+
+def inject(args, process, rng):
+    """Kill nodes on the seeded schedule; returns the faults ``[(time_s, node, pid)]``."""
+    if not wait_for(lambda: clock_started(args.out), 90.0, process):
+        raise RuntimeError(f'the run did not start (see {args.out}/run.log)')
+    start = time.monotonic()
+    victims = [row[0] for row in read_table(os.path.join(args.out, 'nodes.tsv'))
+               if row[2] in VICTIM_EXECUTABLES]
+    plan = schedule(rng, victims, args.kills, args.warmup, args.spacing)
+    if args.kill_leader == 'on':
+        plan.append((args.warmup + args.kills * args.spacing, LEADER))
+    faults = []
+    for at_s, node in plan:
+        if at_s > args.duration - args.tail:
+            break
+        wait_for(lambda: time.monotonic() - start >= at_s, at_s + 5.0, process)
+        if process.poll() is not None:
+            break
+        clock_s, pid = kill_node(args.out, node)
+        print(f'[chaos] t = {at_s:5.1f} s: killed {node} (pid {pid})', flush=True)
+        faults.append((clock_s, node, pid))
+    return faults
+
+
+def check_exits(out, killed_pids):
+    """``exits``: every process not killed by the chaos run exited with status 0."""
+    bad = [row for row in read_table(os.path.join(out, 'exits.tsv'))
+           if int(row[2]) != 0 and int(row[1]) not in killed_pids]
+    killed = [row for row in read_table(os.path.join(out, 'exits.tsv'))
+              if int(row[1]) in killed_pids]
+    return Check('exits', not bad and len(killed) == len(killed_pids),
+                 {'unclean': bad, 'killed_and_reaped': len(killed)})
+
+
+def robot_limits(out, robots):
+    """``{robot: (max body speed, max wheel speed)}`` from the run's robot parameter files."""
+    limits = {}
+    for robot in robots:
+        with open(os.path.join(out, 'params', f'{robot}.yaml'), encoding='utf-8') as stream:
+            p = yaml.safe_load(stream)['/**']['ros__parameters']
+        wheel = p.get('max_wheel_speed', 30.0)
+        radius = p.get('wheel_radius', 0.0508) * p.get('plant_wheel_radius_scale', 1.0)
+        limits[robot] = (bag_checks.max_body_speed(radius, p.get('half_length', 0.25), wheel),
+                         wheel)
+    return limits
+
+
+def judge(args, faults):
+    """Every check of the chaos run."""
+    data = bag_checks.load_bag(os.path.join(args.out, 'bag'))
+    robots = list(data.truth)
+    checks = [bag_checks.check_finite(data.non_finite),
+              bag_checks.check_speed(data.truth, data.wheels, robot_limits(args.out, robots))]
+    rejoins, ok = [], True
+    for clock_s, node, _ in faults:
+        if node == LEADER:
+            continue
+        after = rejoin_time(rejoin_times(node, data), clock_s)
+        ok &= after is not None and after <= args.rejoin_limit
+        rejoins.append({'node': node, 'rejoined_after_s': after})
+    checks.append(Check('rejoin', ok, {'limit_s': args.rejoin_limit, 'faults': rejoins}))
+    start = data.references[LEADER].times[0] + args.warmup
+    end = min(s.times[-1] for r, s in data.truth.items() if r != LEADER)
+    grid = np.arange(start, end, 0.05)
+    timeline = bag_checks.leader_timeline(data.changes)
+    errors = bag_checks.slot_errors(data.truth, data.references,
+                                    bag_checks.offsets_of(data.run_info), timeline, grid)
+    limits = [(c, n, args.handover_limit if n == LEADER else args.recovery_limit)
+              for c, n, _ in faults]
+    checks.append(bag_checks.check_recovery(limits, grid, errors, args.bound))
+    leader_end = {LEADER: c for c, n, _ in faults if n == LEADER}
+    checks.append(bag_checks.check_complete(data.message_counts, data.metadata_counts,
+                                            data.truth, leader_end))
+    checks.append(check_exits(args.out, {pid for _, _, pid in faults}))
+    return checks, timeline
+
+
+def parse_args(argv):
+    parser = argparse.ArgumentParser(prog='chaos', description=__doc__.split('\n')[0])
+    parser.add_argument('--scenario', default='circle')
+    parser.add_argument('--duration', type=float, default=60.0, help='run time (s)')
+    parser.add_argument('--seed', type=int, default=1, help='seed of the kills and the relay')
+    parser.add_argument('--kills', type=int, default=4, help='restarted-node kills')
+    parser.add_argument('--kill-leader', choices=['on', 'off'], default='on',
+                        help='kill the leader robot last (handover)')
+    parser.add_argument('--warmup', type=float, default=10.0, help='first kill after (s)')
+    parser.add_argument('--spacing', type=float, default=8.0, help='one kill per slot (s)')
+    parser.add_argument('--tail', type=float, default=8.0,
+                        help='no kill in the last TAIL seconds (recovery is judged there)')
+    parser.add_argument('--loss', type=float, default=0.0, help='broadcast drop probability')
+    parser.add_argument('--delay', type=float, default=0.0, help='broadcast delay (s)')
+    parser.add_argument('--jitter', type=float, default=0.0, help='broadcast jitter (s)')
+    parser.add_argument('--bound', type=float, default=0.05,
+                        help='formation bound after a fault (m)')
+    parser.add_argument('--rejoin-limit', type=float, default=3.0,
+                        help='a restarted node publishes again within (s)')
+    parser.add_argument('--recovery-limit', type=float, default=5.0,
+                        help='back within the bound after a restart within (s)')
+    parser.add_argument('--handover-limit', type=float, default=8.0,
+                        help='back within the bound after the leader died within (s)')
+    parser.add_argument('--out', required=True, help='run folder')
+    args = parser.parse_args(argv)
+    if not args.warmup + args.kills * args.spacing <= args.duration - args.tail:
+        parser.error(f'{args.kills} kills every {args.spacing:g} s after {args.warmup:g} s do '
+                     f'not fit a {args.duration:g} s run with a {args.tail:g} s tail')
+    return args
+
+
+def main(argv=None):
+    """Command-line entry point; returns 0 if every check passed."""
+    args = parse_args(argv)
+    if os.path.exists(os.path.join(args.out, 'bag')):
+        print(f'chaos: {args.out}/bag exists; choose another --out', file=sys.stderr)
+        return 2
+    os.makedirs(args.out, exist_ok=True)
+    process = start_run(args)
+    try:
+        faults = inject(args, process, np.random.default_rng(args.seed))
+        process.wait(timeout=args.duration + 180.0)
+    finally:
+        if process.poll() is None:
+            os.killpg(process.pid, signal.SIGINT)
+            process.wait(timeout=60.0)
+    checks, timeline = judge(args, faults)
+    report = {'settings': vars(args), 'faults': [{'clock_s': c, 'node': n, 'pid': p}
+                                                 for c, n, p in faults],
+              'leaders': [[t if math.isfinite(t) else None, n] for t, n in timeline],
+              'checks': {c.name: {'passed': c.passed, **c.details} for c in checks}}
+    with open(os.path.join(args.out, 'chaos.json'), 'w', encoding='utf-8') as stream:
+        json.dump(report, stream, indent=2, default=float)
+    for c in checks:
+        print(f'[chaos] {c.name:<9} {"pass" if c.passed else "FAIL"}  '
+              f'{json.dumps(c.details, default=float)[:300]}')
+    passed = all(c.passed for c in checks)
+    print(f'[chaos] {"PASSED" if passed else "FAILED"}; report {args.out}/chaos.json')
+    return 0 if passed else 1
+
+
+if __name__ == '__main__':
+    sys.exit(main())
