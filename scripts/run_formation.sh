@@ -73,12 +73,13 @@ plan_args=(plan --scenario "$scenario" --out "$out" --seed "$seed" --tuner "$tun
 run_seconds="$(python -m formation_broadcast.run_tools "${plan_args[@]}")"
 
 # `ros2 run PKG EXE` where ros2 exists; otherwise the same installed executable it would run.
+# Nodes named in OMNI_NETNS_NODES run in network namespace OMNI_NETNS (scripts/netns_formation.sh).
 start_node() {
     local pkg="$1" exe="$2"; shift 2
     if command -v ros2 >/dev/null 2>&1; then
-        exec ros2 run "$pkg" "$exe" "$@"
+        exec "${netns_prefix[@]}" ros2 run "$pkg" "$exe" "$@"
     else
-        exec "$ROOT/ros_ws/install/$pkg/lib/$pkg/$exe" "$@"
+        exec "${netns_prefix[@]}" "$ROOT/ros_ws/install/$pkg/lib/$pkg/$exe" "$@"
     fi
 }
 
@@ -118,6 +119,10 @@ wait_until_observed() {
 # its output is appended to DIR/logs/<node>.log and its pid to DIR/pids.tsv.
 launch() {
     local node="$1" pkg="$2" exe="$3" params="$4"; shift 4
+    netns_prefix=(env)
+    if [[ -n "${OMNI_NETNS:-}" && " ${OMNI_NETNS_NODES:-} " == *" $node "* ]]; then
+        netns_prefix=(ip netns exec "$OMNI_NETNS")
+    fi
     start_node "$pkg" "$exe" --ros-args -r "__node:=$node" --params-file "$params" "$@" \
         >> "$out/logs/$node.log" 2>&1 &
     printf '%s\t%s\n' "$node" "$!" >> "$out/pids.tsv"

@@ -91,6 +91,7 @@ class FollowerNode(Node):
         self.rejected = Counter()
         self.holding = False
         self.hold_pose = None
+        self.last_published_s = -math.inf
         self.succession = self._make_succession(self.params['leader_name'])
         self.trajectory = self._successor_trajectory()
         self.trajectory_origin_s = None
@@ -235,7 +236,10 @@ class FollowerNode(Node):
             return
         if self.params['publish_on_broadcast']:
             age = self.leader_age(now_s)
-            if age is not None and age <= self.params['leader_timeout']:
+            # A lost broadcast leaves a gap: fill it with the prediction instead of letting
+            # the robot extrapolate the last reference at constant velocity.
+            if age is not None and age <= self.params['leader_timeout'] \
+                    and now_s - self.last_published_s < 1.5 / self.params['rate_hz']:
                 return
         self._on_tick()
 
@@ -299,6 +303,7 @@ class FollowerNode(Node):
         return Health(OK, f'following {self.leader!r}', values)
 
     def _publish_reference(self, now, pose, velocity):
+        self.last_published_s = now.nanoseconds * 1e-9
         fill_odometry(self.reference_msg, now.to_msg(), self.robot_name, pose, velocity)
         self.reference_pub.publish(self.reference_msg)
 

@@ -93,3 +93,10 @@ def test_rejoin_is_the_first_message_after_the_silence():
     times = np.array([0.0, 0.02, 0.04, 1.5, 1.52])
     assert rejoin_time(times, 0.03) == pytest.approx(1.47)
     assert rejoin_time(times[:3], 0.03) is None
+
+
+def test_hop_latency_pairs_each_reference_with_the_newest_leader_broadcast():
+    from formation_broadcast.hop_latency import hop_latencies, summary
+    hops = hop_latencies([0.0, 0.02, 0.04], [-0.01, 0.002, 0.023, 0.041, 0.5])
+    np.testing.assert_allclose(hops, [0.002, 0.003, 0.001])  # -0.01 has no leader, 0.5 holds
+    assert summary(hops)['p50_ms'] == pytest.approx(2.0) and summary(hops)['count'] == 3

@@ -36,6 +36,9 @@ from omni_robot.ros_params import ParamSpec, declare_all
 RELIABLE_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 #: Samples kept per robot while waiting for the matching estimate or command.
 PAIRING_DEPTH = 10
+#: References kept per robot: the broadcast estimate may arrive late (network delay), and is
+#: compared with the reference that was current at its own stamp, not the newest one.
+REFERENCE_DEPTH = 50
 
 
 def default_artifact():
@@ -68,10 +71,20 @@ class RobotTuning:
         self.adapter = GainAdapter(parameters, adapt=adapt)
         self.estimates = deque(maxlen=PAIRING_DEPTH)
         self.commands = {}
-        self.reference = None
+        self.references = deque(maxlen=REFERENCE_DEPTH)
         self.last_stamp = None
         self.steps = 0
         self.last_step_ns = None
+
+    def reference_at(self, stamp):
+        """``(pose, velocity, stamp)`` of the newest reference stamped at or before ``stamp``
+        (the oldest one kept if all are newer), or None before the first."""
+        if not self.references:
+            return None
+        for reference in reversed(self.references):
+            if reference[2] <= stamp:
+                return reference
+        return self.references[0]
 
     def newest_pair(self):
         """The newest (stamp, pose) whose command arrived too, newer than the last step."""
@@ -160,14 +173,14 @@ class TunerNode(Node):
     def _on_reference(self, robot, msg):
         parsed = self._parse(msg, f'/{robot}/reference')
         if parsed is not None:
-            self.tuning[robot].reference = (*parsed, stamp_ns(msg.header.stamp))
+            self.tuning[robot].references.append((*parsed, stamp_ns(msg.header.stamp)))
 
     def _adapt(self, tuning):
         pair = tuning.newest_pair()
-        if pair is None or tuning.reference is None:
+        if pair is None or not tuning.references:
             return
         stamp, pose, command = pair
-        ref_pose, ref_velocity, ref_stamp = tuning.reference
+        ref_pose, ref_velocity, ref_stamp = tuning.reference_at(stamp)
         age = (stamp - ref_stamp) * 1e-9
         previous, tuning.last_stamp = tuning.last_stamp, stamp
         if previous is None or abs(age) > self.params['reference_timeout']:

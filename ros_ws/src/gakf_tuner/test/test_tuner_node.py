@@ -16,7 +16,7 @@ from std_msgs.msg import Float64MultiArray
 
 from gakf_tuner.artifact import save_artifact
 from gakf_tuner.training import Encoding
-from gakf_tuner.tuner_node import TunerNode
+from gakf_tuner.tuner_node import RobotTuning, TunerNode
 from formation_broadcast.trajectories import Circle
 from omni_robot.messages import make_odometry
 from omni_robot.robot_node import RobotNode
@@ -127,3 +127,14 @@ def test_bad_artifact_exits_non_zero_naming_the_field(tmp_path):
                           capture_output=True, text=True, timeout=60)
     assert done.returncode == 2
     assert 'format_version: must be 1, got 7' in done.stderr
+
+
+def test_a_late_estimate_is_compared_with_the_reference_of_its_own_stamp(tmp_path):
+    params = write_artifact(tmp_path / 'a.yaml')
+    tuning = RobotTuning(params, adapt=True)
+    assert tuning.reference_at(100) is None
+    for stamp in (100, 120, 140, 160):
+        tuning.references.append((np.full(3, stamp), np.zeros(3), stamp))
+    assert tuning.reference_at(145)[2] == 140  # a late estimate: not the newest (160)
+    assert tuning.reference_at(160)[2] == 160
+    assert tuning.reference_at(50)[2] == 100  # older than every reference kept: the oldest

@@ -1,0 +1,82 @@
+"""Broadcast hop latency from a bag: leader broadcast stamp -> follower reference stamp.
+
+``python -m formation_broadcast.hop_latency BAG [--json FILE]``
+
+A follower publishes its reference when the leader's broadcast arrives, stamped
+with its own clock; the hop is that stamp minus the stamp of the newest leader
+broadcast before it. On one machine (or namespaces of one machine) both clocks
+are the same clock; across real machines they need to be synchronised (chrony/PTP)
+for this number to mean anything.
+"""
+
+import argparse
+import json
+import sys
+
+import numpy as np
+
+from formation_broadcast.bag import BagError, read_messages
+from formation_broadcast.scenario import LEADER
+
+
+def hop_latencies(leader_stamps, reference_stamps, longest_s=0.1):
+    """Per reference, its stamp minus the newest leader stamp at or before it (s).
+
+    References with no leader stamp before them, or further than ``longest_s`` from it
+    (holding, or filling a lost broadcast), are not hops and are left out.
+    """
+    leader = np.sort(np.asarray(leader_stamps, dtype=float))
+    reference = np.asarray(reference_stamps, dtype=float)
+    index = np.searchsorted(leader, reference, side='right') - 1
+    valid = index >= 0
+    hops = reference[valid] - leader[index[valid]]
+    return hops[hops <= longest_s]
+
+
+def summary(hops):
+    """p50, p99 and count of hop latencies in ms."""
+    if hops.size == 0:
+        return {'count': 0, 'p50_ms': None, 'p99_ms': None}
+    return {'count': int(hops.size), 'p50_ms': float(np.percentile(hops, 50) * 1e3),
+            'p99_ms': float(np.percentile(hops, 99) * 1e3)}
+
+
+def stamps_from_bag(path):
+    """``(leader broadcast stamps, {follower: reference stamps})`` in seconds."""
+    from rclpy.serialization import deserialize_message
+    from nav_msgs.msg import Odometry
+    leader, references = [], {}
+    for topic, _, _, _, data in read_messages(path):
+        if topic != '/formation/odom' and not topic.endswith('/reference'):
+            continue
+        msg = deserialize_message(data, Odometry)
+        stamp = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+        if topic == '/formation/odom':
+            if msg.child_frame_id == LEADER:
+                leader.append(stamp)
+        elif topic != f'/{LEADER}/reference':
+            references.setdefault(topic.split('/')[1], []).append(stamp)
+    return leader, references
+
+
+def main(argv=None):
+    """Command-line entry point."""
+    parser = argparse.ArgumentParser(prog='hop_latency', description=__doc__.split('\n')[0])
+    parser.add_argument('bag')
+    parser.add_argument('--json', help='write the result here')
+    args = parser.parse_args(argv)
+    try:
+        leader, references = stamps_from_bag(args.bag)
+    except BagError as error:
+        print(f'hop_latency: {error}', file=sys.stderr)
+        return 2
+    result = {name: summary(hop_latencies(leader, stamps)) for name, stamps in references.items()}
+    print(json.dumps(result, indent=2))
+    if args.json:
+        with open(args.json, 'w', encoding='utf-8') as stream:
+            json.dump(result, stream, indent=2)
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
