@@ -10,17 +10,40 @@ rules:
 * A bad parameter or file (``ValueError`` from a core validator, or rclpy's
   ``ParameterException``) prints a message naming it and exits 2 before
   anything is published.
+* Teardown is bounded: rclpy's ``destroy_node`` hung in about 1 of 40 runs
+  on two cores, after ``on_shutdown`` had saved the node's outputs. From then
+  on, after ``TEARDOWN_LIMIT_S``, a watchdog prints where it hangs and ends the process
+  with the node's exit code; nothing is lost, and the log says so.
 """
 
 import faulthandler
+import gc
 import os
 import signal
 import sys
+import threading
 
 import rclpy
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.signals import SignalHandlerOptions
+
+
+#: Seconds the teardown (executor and node destruction) may take before the watchdog exits.
+TEARDOWN_LIMIT_S = 5.0
+
+
+def _teardown_watchdog(program, code):
+    """A daemon timer that ends a hung teardown with ``code`` and says why."""
+    def expire():
+        print(f'{program}: teardown hung for {TEARDOWN_LIMIT_S:g} s in rclpy (traceback '
+              'below); outputs were already saved, exiting without it', file=sys.stderr)
+        faulthandler.dump_traceback(all_threads=True)
+        sys.stderr.flush()
+        os._exit(code)
+    timer = threading.Timer(TEARDOWN_LIMIT_S, expire)
+    timer.daemon = True
+    return timer
 
 
 class StopFlag:
@@ -69,6 +92,7 @@ def run_node(node_factory, program, args=None):
     signal.signal(signal.SIGTERM, stop)
     node = None
     executor = None
+    code = 0
     try:
         node = node_factory()
         executor = make_executor()
@@ -79,19 +103,22 @@ def run_node(node_factory, program, args=None):
         pass
     except (ValueError, ParameterException) as error:
         print(f'{program}: invalid configuration: {error}', file=sys.stderr)
-        return 2
+        code = 2
     finally:
-        # If teardown ever hangs, say where in the log.
-        faulthandler.dump_traceback_later(5.0, exit=False)
+        if node is not None and hasattr(node, 'on_shutdown'):
+            node.on_shutdown()
+        watchdog = _teardown_watchdog(program, code)
+        watchdog.start()
         if node is not None:
-            if hasattr(node, 'on_shutdown'):
-                node.on_shutdown()
             # The executor must let go of the node first: destroy_node() waits until its
             # handle is no longer in use, and an executor that still holds it hangs it for good
             # (seen twice in about forty 9-process runs on two cores).
             if executor is not None:
                 executor.shutdown()
+                # The executor's wait generator holds the node's handles until it is
+                # finalised; a reference cycle would keep it alive until the next collection.
+                gc.collect()
             node.destroy_node()
         rclpy.try_shutdown()
-        faulthandler.cancel_dump_traceback_later()
-    return 0
+        watchdog.cancel()
+    return code
