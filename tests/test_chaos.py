@@ -15,8 +15,8 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 def test_short_chaos_run_passes_every_invariant(tmp_path):
     out = str(tmp_path / 'chaos')
     done = subprocess.run(
-        [os.path.join(ROOT, 'scripts', 'chaos.sh'), '--duration', '34', '--kills', '2',
-         '--warmup', '8', '--spacing', '7', '--tail', '8', '--seed', '3', '--loss', '0.2',
+        [os.path.join(ROOT, 'scripts', 'chaos.sh'), '--duration', '32', '--kills', '2',
+         '--warmup', '8', '--spacing', '7', '--tail', '10', '--seed', '3', '--loss', '0.2',
          '--delay', '0.1', '--out', out], capture_output=True, text=True, timeout=300)
     with open(os.path.join(out, 'chaos.json'), encoding='utf-8') as stream:
         report = json.load(stream)

@@ -6,7 +6,8 @@
 Runs ``scripts/run_formation.sh`` in the background, sends SIGKILL to the
 leader robot at ``--kill-at`` seconds after the start, then reads the run's ``ground_truth.npz`` and reports, per
 follower, the time from the kill to the first ground-truth sample after which
-its speed stays below 0.03 m/s (5 % of the circle's 0.61 m/s) and below 0.01 m/s.
+its speed stays below 0.03 m/s (5 % of the circle's 0.61 m/s) and below 0.01 m/s. Leader
+handover is off: this measures the hold (with handover the formation moves on after 1 s).
 """
 
 import argparse
@@ -54,7 +55,8 @@ def main():
     shutil.rmtree(args.out, ignore_errors=True)  # this experiment owns its run folder
     run = subprocess.Popen([os.path.join(ROOT, 'scripts', 'run_formation.sh'), '--scenario',
                             'circle', '--duration', str(args.duration), '--noise', 'off',
-                            '--out', args.out], stdout=subprocess.PIPE, text=True)
+                            '--handover', 'off', '--out', args.out],
+                           stdout=subprocess.PIPE, text=True)
     deadline = time.monotonic() + 60.0
     while 'leader' not in read_pids(pids_file) and time.monotonic() < deadline:
         time.sleep(0.05)

@@ -36,10 +36,14 @@ ROOT_ENV = 'OMNI_FORMATION_ROOT'
 VICTIM_EXECUTABLES = ('formation_follower', 'tuner', 'leader_trajectory')
 
 
-def schedule(rng, victims, kills, warmup_s, spacing_s):
+#: A recovery counts once the formation stayed inside the bound this long (s).
+HOLD_S = 1.0
+
+
+def schedule(rng, victims, kills, warmup_s, spacing_s, jitter_s):
     """``[(time_s, node)]``: one kill per slot of ``spacing_s`` after ``warmup_s``, at a
-    seeded time in the slot's first half, of a seeded victim."""
-    return [(warmup_s + k * spacing_s + float(rng.uniform(0.0, 0.5 * spacing_s)),
+    seeded time in the slot's first ``jitter_s`` seconds, of a seeded victim."""
+    return [(warmup_s + k * spacing_s + float(rng.uniform(0.0, jitter_s)),
              str(rng.choice(victims))) for k in range(kills)]
 
 
@@ -111,7 +115,9 @@ def inject(args, process, rng):
     start = time.monotonic()
     victims = [row[0] for row in read_table(os.path.join(args.out, 'nodes.tsv'))
                if row[2] in VICTIM_EXECUTABLES]
-    plan = schedule(rng, victims, args.kills, args.warmup, args.spacing)
+    # Each fault gets its full recovery time (plus the hold) before the next one.
+    jitter = args.spacing - args.recovery_limit - HOLD_S
+    plan = schedule(rng, victims, args.kills, args.warmup, args.spacing, jitter)
     if args.kill_leader == 'on':
         plan.append((args.warmup + args.kills * args.spacing, LEADER))
     faults = []
@@ -190,7 +196,7 @@ def parse_args(argv):
                         help='kill the leader robot last (handover)')
     parser.add_argument('--warmup', type=float, default=10.0, help='first kill after (s)')
     parser.add_argument('--spacing', type=float, default=8.0, help='one kill per slot (s)')
-    parser.add_argument('--tail', type=float, default=8.0,
+    parser.add_argument('--tail', type=float, default=10.0,
                         help='no kill in the last TAIL seconds (recovery is judged there)')
     parser.add_argument('--loss', type=float, default=0.0, help='broadcast drop probability')
     parser.add_argument('--delay', type=float, default=0.0, help='broadcast delay (s)')
@@ -208,6 +214,12 @@ def parse_args(argv):
     if not args.warmup + args.kills * args.spacing <= args.duration - args.tail:
         parser.error(f'{args.kills} kills every {args.spacing:g} s after {args.warmup:g} s do '
                      f'not fit a {args.duration:g} s run with a {args.tail:g} s tail')
+    if args.spacing < args.recovery_limit + HOLD_S:
+        parser.error(f'--spacing must leave a fault its --recovery-limit plus {HOLD_S:g} s, '
+                     f'got {args.spacing:g} s for {args.recovery_limit:g} s')
+    if args.tail < args.handover_limit + HOLD_S:
+        parser.error(f'--tail must leave the last fault its --handover-limit plus {HOLD_S:g} s, '
+                     f'got {args.tail:g} s for {args.handover_limit:g} s')
     return args
 
 

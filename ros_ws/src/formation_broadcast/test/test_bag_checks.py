@@ -83,10 +83,10 @@ def test_complete_check_needs_matching_counts_and_no_long_gap():
 
 def test_schedule_is_seeded_and_one_kill_per_slot():
     victims = ['f1_formation', 'tuner', 'leader_trajectory']
-    first = schedule(np.random.default_rng(5), victims, 3, 10.0, 8.0)
-    assert first == schedule(np.random.default_rng(5), victims, 3, 10.0, 8.0)
+    first = schedule(np.random.default_rng(5), victims, 3, 10.0, 8.0, 2.0)
+    assert first == schedule(np.random.default_rng(5), victims, 3, 10.0, 8.0, 2.0)
     for k, (at, node) in enumerate(first):
-        assert 10.0 + 8.0 * k <= at <= 14.0 + 8.0 * k and node in victims
+        assert 10.0 + 8.0 * k <= at <= 12.0 + 8.0 * k and node in victims
 
 
 def test_rejoin_is_the_first_message_after_the_silence():
