@@ -5,11 +5,16 @@
 
 All in one run, each peer its own process (same host, Fast DDS shared memory):
 
-* floor: this process publishes a stamped message, an echo process republishes it at once;
-  one-hop floor = round trip / 2;
+* floor: this process publishes a message, an echo process republishes it at once (raw bytes,
+  no decoding); floor round trip = its receipt minus its publish time, one hop = half of it;
 * broadcast hop: this process broadcasts a leader pose on /formation/odom (x encodes a
-  sequence number) and a real ``formation_follower`` process publishes /f1/reference; the hop
-  latency is reference receipt minus the publish time of the broadcast it was computed from;
+  sequence number) and a real ``formation_follower`` process publishes /f1/reference; the hop's
+  round trip is reference receipt minus the publish time of the broadcast it was computed from.
+
+Both paths cross two transports (here -> peer -> here): the ratio ``hop_vs_floor`` compares
+them like for like, so it measures what the follower's work adds to a raw relay. (Until
+2026-12-12 it divided the hop's round trip by the floor's one-way half, which charged the
+follower for a transport the hop does not contain: 2.6x p50 then, for the same samples.)
 * jitter: deviation of a real ``robot`` process's tick period (its ground-truth stamps) from
   20 ms.
 """
@@ -143,11 +148,13 @@ def main():
                 peer.wait(timeout=10)
             except subprocess.TimeoutExpired:
                 peer.kill()
-    floor = percentiles(np.asarray(bench.round_trips) / 2.0)
+    floor = percentiles(bench.round_trips)
     hop = percentiles(bench.hops)
     periods = np.diff(np.asarray(bench.robot_stamps))
     jitter = percentiles(np.abs(periods - 0.02))
-    report = {'floor_one_hop': floor, 'broadcast_hop': hop,
+    report = {'floor_round_trip': floor,
+              'floor_one_hop': percentiles(np.asarray(bench.round_trips) / 2.0),
+              'broadcast_hop_round_trip': hop,
               'hop_vs_floor_p50': hop['p50_ms'] / floor['p50_ms'],
               'hop_vs_floor_p99': hop['p99_ms'] / floor['p99_ms'],
               'robot_period_jitter': jitter, 'target_hop_vs_floor': 1.5,

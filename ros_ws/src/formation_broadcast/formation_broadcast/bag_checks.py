@@ -10,8 +10,10 @@ numpy on those arrays, so they are tested on synthetic data.
 * ``recovery``: after each fault, every follower back within ``bound_m`` of its
   slot (on the leader of the moment, from ``/formation/handover``) and the
   leading robot within ``bound_m`` of its reference, within the fault's time limit;
-* ``complete``: the messages in the file match its metadata.yaml counts, and each
-  living robot's ground truth has no gap longer than ``max_gap_s``.
+* ``complete``: the messages in the file match its metadata.yaml counts, and the
+  bag holds every ground-truth message each robot says (on ``/diagnostics``) it
+  published between its first and last report. Ground-truth gaps (a robot that
+  did not tick: an overloaded machine) are reported, not judged here.
 """
 
 from dataclasses import dataclass, field
@@ -177,18 +179,28 @@ def check_recovery(faults, times, errors, bound_m):
     return Check('recovery', passed, {'bound_m': bound_m, 'faults': results})
 
 
-def check_complete(message_counts, metadata_counts, truth, end_times, max_gap_s=0.5):
-    """``complete``: messages read == metadata.yaml counts; no long ground-truth gap."""
-    gaps = {}
+def check_complete(message_counts, metadata_counts, truth, published, max_loss=0.005):
+    """``complete``: messages read == metadata.yaml counts, and per robot the ground-truth
+    messages recorded between its first and last ``/diagnostics`` report == the increase of
+    its ``published`` count (``published``: robot -> [(stamp_s, count)]), within ``max_loss``."""
+    details = {}
+    passed = message_counts == metadata_counts
     for robot, series in truth.items():
-        times = series.times[series.times <= end_times.get(robot, math.inf)]
-        gaps[robot] = float(np.diff(times).max()) if times.size > 1 else math.inf
-    counts_match = message_counts == metadata_counts
-    passed = counts_match and all(g <= max_gap_s for g in gaps.values())
-    return Check('complete', passed, {'counts_match_metadata': counts_match,
-                                      'messages': sum(message_counts.values()),
-                                      'largest_ground_truth_gap_s': gaps,
-                                      'max_gap_s': max_gap_s})
+        reports = published.get(robot, [])
+        gap = float(np.diff(series.times).max()) if series.times.size > 1 else 0.0
+        entry = {'largest_ground_truth_gap_s': gap}
+        if len(reports) >= 2:
+            (first_s, first), (last_s, last) = reports[0], reports[-1]
+            recorded = int(np.sum((series.times > first_s) & (series.times <= last_s)))
+            entry.update({'published': last - first, 'recorded': recorded})
+            passed &= recorded >= (1.0 - max_loss) * (last - first)
+        else:
+            passed = False
+        details[robot] = entry
+    return Check('complete', bool(passed), {'counts_match_metadata':
+                                            message_counts == metadata_counts,
+                                            'messages': sum(message_counts.values()),
+                                            'max_loss': max_loss, 'robots': details})
 
 
 @dataclass
@@ -200,6 +212,7 @@ class BagData:
     wheels: dict
     references: dict
     gains: dict
+    published: dict
     changes: list
     non_finite: dict
     message_counts: dict
@@ -224,7 +237,7 @@ def load_bag(path):
     rows = {}
     non_finite = {t: 0 for t in channels}
     counts = {t: 0 for t in channels}
-    info, changes = {}, []
+    info, changes, published = {}, [], {}
     for topic, _, log_time, _, data in read_messages(path):
         msg = deserialize_message(data, classes[topic])
         counts[topic] += 1
@@ -233,6 +246,12 @@ def load_bag(path):
         robot = topic.split('/')[1]
         if topic == RUN_INFO_TOPIC:
             info = yaml.safe_load(msg.data)
+        elif topic == '/diagnostics':
+            for status in msg.status:
+                if status.name.endswith(': robot'):
+                    values = {kv.key: kv.value for kv in status.values}
+                    published.setdefault(status.hardware_id, []).append(
+                        (_stamp(msg), int(values['published'])))
         elif topic == HANDOVER_TOPIC:
             match = HANDOVER_LINE.search(msg.data)
             if match:
@@ -256,7 +275,7 @@ def load_bag(path):
     metadata_counts = {t['topic_metadata']['name']: t['message_count']
                        for t in metadata['topics_with_message_count']}
     return BagData(info, series('ground_truth'), series('wheel_speeds'), series('reference'),
-                   series('gains'), changes, non_finite, counts, metadata_counts)
+                   series('gains'), published, changes, non_finite, counts, metadata_counts)
 
 
 def offsets_of(run_info):

@@ -179,9 +179,8 @@ def judge(args, faults):
     limits = [(c, n, args.handover_limit if n == LEADER else args.recovery_limit)
               for c, n, _ in faults]
     checks.append(bag_checks.check_recovery(limits, grid, errors, args.bound))
-    leader_end = {LEADER: c for c, n, _ in faults if n == LEADER}
     checks.append(bag_checks.check_complete(data.message_counts, data.metadata_counts,
-                                            data.truth, leader_end))
+                                            data.truth, data.published))
     checks.append(check_exits(args.out, {pid for _, _, pid in faults}))
     return checks, timeline
 

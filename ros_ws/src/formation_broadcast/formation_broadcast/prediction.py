@@ -11,7 +11,10 @@ least-squares slope of the broadcast linear velocity over the last
     v(t0 + tau) = v0 + a tau,    p(t0 + tau) = p0 + v0 tau + a tau^2 / 2,
 
 (the heading moves with the broadcast turn rate, as in ``predict_pose``). A
-broadcast older than the newest one (reordered by the network) is ignored.
+broadcast older than the newest one (reordered by the network) is ignored. The
+acceleration is only fitted over a history spanning at least half the window (a
+gap or a restart leaves too few points for a slope) and is clipped to
+``max_acceleration``: a commanded velocity can jump, a robot cannot.
 """
 
 from collections import deque
@@ -29,12 +32,17 @@ class BroadcastPredictor:
     window_s : float
         Length of the velocity history fitted for the acceleration (s); 0 turns
         the acceleration off (constant-velocity prediction).
+    max_acceleration : float
+        Largest acceleration magnitude used (m/s^2).
     """
 
-    def __init__(self, window_s=0.3):
+    def __init__(self, window_s=0.3, max_acceleration=3.0):
         if not window_s >= 0.0:
             raise ValueError(f'acceleration window must be >= 0 s, got {window_s!r}')
+        if not max_acceleration >= 0.0:
+            raise ValueError(f'max_acceleration must be >= 0, got {max_acceleration!r}')
         self.window_s = float(window_s)
+        self.max_acceleration = float(max_acceleration)
         self.history = deque()
         self.latest = None
         self.out_of_order = 0
@@ -58,16 +66,19 @@ class BroadcastPredictor:
         return True
 
     def acceleration(self):
-        """Least-squares slope of the linear velocity over the window (m/s^2), shape (2,)."""
-        if len(self.history) < 3:
+        """Least-squares slope of the linear velocity over the window (m/s^2), shape (2,),
+        clipped to ``max_acceleration``; zero over a history shorter than half the window."""
+        if len(self.history) < 3 or \
+                self.history[-1][0] - self.history[0][0] < 0.5 * self.window_s:
             return np.zeros(2)
         t = np.array([h[0] for h in self.history])
         v = np.array([h[1] for h in self.history])
         t = t - t.mean()
-        denominator = float(t @ t)
-        if denominator <= 0.0:
-            return np.zeros(2)
-        return (t @ (v - v.mean(axis=0))) / denominator
+        slope = (t @ (v - v.mean(axis=0))) / float(t @ t)
+        magnitude = float(np.hypot(*slope))
+        if magnitude > self.max_acceleration:
+            slope *= self.max_acceleration / magnitude
+        return slope
 
     def predict(self, now_s, max_horizon_s):
         """Pose and velocity at ``now_s``, horizon clipped to ``[0, max_horizon_s]``.

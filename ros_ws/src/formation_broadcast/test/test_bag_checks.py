@@ -74,11 +74,16 @@ def test_recovery_needs_the_error_to_stay_inside_the_bound():
     assert not result.passed
 
 
-def test_complete_check_needs_matching_counts_and_no_long_gap():
-    truth = {'r': Series(np.array([0.0, 0.02, 0.7, 0.72]), np.zeros((4, 3)))}
-    assert not check_complete({'/a': 4}, {'/a': 4}, truth, {}).passed
-    assert check_complete({'/a': 4}, {'/a': 4}, truth, {'r': 0.1}).passed  # died at 0.1 s
-    assert not check_complete({'/a': 4}, {'/a': 3}, truth, {'r': 0.1}).passed
+def test_complete_check_compares_the_bag_with_what_each_robot_published():
+    times = np.arange(0.0, 10.0, 0.02)
+    truth = {'r': Series(times, np.zeros((times.size, 3)))}
+    said = {'r': [(1.0, 50), (9.0, 450)]}  # 400 published in (1, 9]
+    result = check_complete({'/a': 4}, {'/a': 4}, truth, said)
+    assert result.passed and result.details['robots']['r']['recorded'] == 400
+    lossy = {'r': Series(times[::2], np.zeros((times[::2].size, 3)))}
+    assert not check_complete({'/a': 4}, {'/a': 4}, lossy, said).passed
+    assert not check_complete({'/a': 4}, {'/a': 3}, truth, said).passed
+    assert not check_complete({'/a': 4}, {'/a': 4}, truth, {}).passed  # no report: unknown
 
 
 def test_schedule_is_seeded_and_one_kill_per_slot():

@@ -81,6 +81,17 @@ def test_acceleration_term_cuts_the_prediction_error_on_the_circle():
     assert np.linalg.norm(velocity_a[:2] - truth_velocity[:2]) < 2e-3
 
 
+def test_acceleration_needs_half_a_window_of_history_and_is_clipped():
+    predictor = BroadcastPredictor(0.3, max_acceleration=3.0)
+    predictor.add((0, 0, 0), (0.0, 0.0, 0.0), 10.0)
+    predictor.add((0, 0, 0), (1.0, 0.0, 0.0), 10.02)
+    predictor.add((0, 0, 0), (2.0, 0.0, 0.0), 10.04)  # 50 m/s^2 over 40 ms: too short to fit
+    np.testing.assert_array_equal(predictor.acceleration(), (0.0, 0.0))
+    for k in range(3, 10):
+        predictor.add((0, 0, 0), (k * 1.0, 0.0, 0.0), 10.0 + 0.02 * k)
+    np.testing.assert_allclose(predictor.acceleration(), (3.0, 0.0))  # 50 m/s^2 clipped
+
+
 def test_horizon_is_clipped_and_reordered_broadcasts_are_ignored():
     predictor = BroadcastPredictor(0.0)
     assert predictor.add((0.0, 0.0, 0.0), (1.0, 0.0, 0.0), 1.0)

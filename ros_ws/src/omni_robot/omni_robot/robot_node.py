@@ -250,7 +250,7 @@ class RobotNode(Node):
             (now - self.reference_received_at).nanoseconds * 1e-9
         controller = self.core.controller
         values = {'state': 'holding' if self.was_holding else 'tracking',
-                  'reference_age_s': age, 'ticks': self.ticks,
+                  'reference_age_s': age, 'ticks': self.ticks, 'published': self.published,
                   'missed_ticks': self.missed_ticks, 'gain_updates': self.gain_updates,
                   **rejected_values(self.rejected),
                   'kp': np.round(controller.kp, 4).tolist(),
