@@ -22,8 +22,10 @@ def test_short_chaos_run_passes_every_invariant(tmp_path):
         report = json.load(stream)
     assert done.returncode == 0, done.stdout + done.stderr
     checks = report['checks']
-    assert set(checks) == {'finite', 'speed', 'rejoin', 'recovery', 'complete', 'exits'}
-    assert all(c['passed'] for c in checks.values())
+    assert set(checks) == {'finite', 'speed', 'rejoin', 'recovery', 'complete', 'ticking',
+                           'exits'}
+    assert all(c['passed'] for c in checks.values() if c['judged'])
+    assert not checks['ticking']['judged']  # reported only (docs/RELIABILITY.md)
     assert [f['node'] for f in report['faults']][-1] == 'leader'
     assert len(report['faults']) == 3
     # The leader died: a successor led for the rest of the run, as the bag's handover says.

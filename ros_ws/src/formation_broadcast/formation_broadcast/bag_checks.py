@@ -12,8 +12,9 @@ numpy on those arrays, so they are tested on synthetic data.
   leading robot within ``bound_m`` of its reference, within the fault's time limit;
 * ``complete``: the messages in the file match its metadata.yaml counts, and the
   bag holds every ground-truth message each robot says (on ``/diagnostics``) it
-  published between its first and last report. Ground-truth gaps (a robot that
-  did not tick: an overloaded machine) are reported, not judged here.
+  published between its first and last report;
+* ``ticking``: no living robot's ground truth has a gap longer than ``max_gap_s``
+  (its control loop never stalled, whatever else died).
 """
 
 from dataclasses import dataclass, field
@@ -179,6 +180,16 @@ def check_recovery(faults, times, errors, bound_m):
     return Check('recovery', passed, {'bound_m': bound_m, 'faults': results})
 
 
+def check_ticking(truth, end_times, max_gap_s=0.5):
+    """``ticking``: the largest ground-truth gap of each robot (until it died) <= ``max_gap_s``."""
+    gaps = {}
+    for robot, series in truth.items():
+        times = series.times[series.times <= end_times.get(robot, math.inf)]
+        gaps[robot] = float(np.diff(times).max()) if times.size > 1 else math.inf
+    return Check('ticking', all(g <= max_gap_s for g in gaps.values()),
+                 {'largest_gap_s': gaps, 'max_gap_s': max_gap_s})
+
+
 def check_complete(message_counts, metadata_counts, truth, published, max_loss=0.005):
     """``complete``: messages read == metadata.yaml counts, and per robot the ground-truth
     messages recorded between its first and last ``/diagnostics`` report == the increase of
@@ -187,8 +198,7 @@ def check_complete(message_counts, metadata_counts, truth, published, max_loss=0
     passed = message_counts == metadata_counts
     for robot, series in truth.items():
         reports = published.get(robot, [])
-        gap = float(np.diff(series.times).max()) if series.times.size > 1 else 0.0
-        entry = {'largest_ground_truth_gap_s': gap}
+        entry = {}
         if len(reports) >= 2:
             (first_s, first), (last_s, last) = reports[0], reports[-1]
             recorded = int(np.sum((series.times > first_s) & (series.times <= last_s)))

@@ -32,6 +32,9 @@ from formation_broadcast.bag_checks import Check
 from formation_broadcast.scenario import LEADER
 
 ROOT_ENV = 'OMNI_FORMATION_ROOT'
+#: Reported but not judged: robot control-loop stalls of 0.3-2.4 s were seen around kills and
+#: restarts on two cores (docs/RELIABILITY.md); their cause is not understood yet.
+INFORMATIONAL = ('ticking',)
 #: Executables the chaos run may kill (the run script restarts them).
 VICTIM_EXECUTABLES = ('formation_follower', 'tuner', 'leader_trajectory')
 
@@ -181,6 +184,8 @@ def judge(args, faults):
     checks.append(bag_checks.check_recovery(limits, grid, errors, args.bound))
     checks.append(bag_checks.check_complete(data.message_counts, data.metadata_counts,
                                             data.truth, data.published))
+    leader_end = {LEADER: c for c, n, _ in faults if n == LEADER}
+    checks.append(bag_checks.check_ticking(data.truth, leader_end))
     checks.append(check_exits(args.out, {pid for _, _, pid in faults}))
     return checks, timeline
 
@@ -241,13 +246,15 @@ def main(argv=None):
     report = {'settings': vars(args), 'faults': [{'clock_s': c, 'node': n, 'pid': p}
                                                  for c, n, p in faults],
               'leaders': [[t if math.isfinite(t) else None, n] for t, n in timeline],
-              'checks': {c.name: {'passed': c.passed, **c.details} for c in checks}}
+              'checks': {c.name: {'passed': c.passed, 'judged': c.name not in INFORMATIONAL,
+                                  **c.details} for c in checks}}
     with open(os.path.join(args.out, 'chaos.json'), 'w', encoding='utf-8') as stream:
         json.dump(report, stream, indent=2, default=float)
     for c in checks:
-        print(f'[chaos] {c.name:<9} {"pass" if c.passed else "FAIL"}  '
-              f'{json.dumps(c.details, default=float)[:300]}')
-    passed = all(c.passed for c in checks)
+        verdict = ('info' if c.name in INFORMATIONAL else 'pass') if c.passed else \
+            ('INFO' if c.name in INFORMATIONAL else 'FAIL')
+        print(f'[chaos] {c.name:<9} {verdict}  {json.dumps(c.details, default=float)[:300]}')
+    passed = all(c.passed for c in checks if c.name not in INFORMATIONAL)
     print(f'[chaos] {"PASSED" if passed else "FAILED"}; report {args.out}/chaos.json')
     return 0 if passed else 1
 

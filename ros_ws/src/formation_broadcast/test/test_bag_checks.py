@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from formation_broadcast.bag_checks import (Series, check_complete, check_finite,
-                                            check_recovery, check_speed, leader_at,
+                                            check_recovery, check_speed, check_ticking, leader_at,
                                             leader_timeline, max_body_speed, recovery_time,
                                             slot_errors)
 from formation_broadcast.chaos import rejoin_time, schedule
@@ -84,6 +84,12 @@ def test_complete_check_compares_the_bag_with_what_each_robot_published():
     assert not check_complete({'/a': 4}, {'/a': 4}, lossy, said).passed
     assert not check_complete({'/a': 4}, {'/a': 3}, truth, said).passed
     assert not check_complete({'/a': 4}, {'/a': 4}, truth, {}).passed  # no report: unknown
+
+
+def test_ticking_check_catches_a_stalled_robot_but_not_a_dead_one():
+    truth = {'r': Series(np.array([0.0, 0.02, 0.7, 0.72]), np.zeros((4, 3)))}
+    assert not check_ticking(truth, {}).passed
+    assert check_ticking(truth, {'r': 0.1}).passed  # it died at 0.1 s
 
 
 def test_schedule_is_seeded_and_one_kill_per_slot():
