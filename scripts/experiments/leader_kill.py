@@ -4,9 +4,9 @@
     scripts/experiments/leader_kill.py [--kill-at 15] [--duration 25] [--out DIR] [--json FILE]
 
 Runs ``scripts/run_formation.sh`` in the background, sends SIGKILL to the
-leader robot at ``--kill-at`` seconds after the start, then reads the run's ``ground_truth.npz`` and reports, per
-follower, the time from the kill to the first ground-truth sample after which
-its speed stays below 0.03 m/s (5 % of the circle's 0.61 m/s) and below 0.01 m/s. Leader
+leader robot at ``--kill-at`` seconds after the start, then reads the run's
+``ground_truth.npz`` and reports, per follower, the time from the kill to the first
+ground-truth sample after which its speed stays below 0.03 m/s (5 % of the circle's 0.61 m/s) and below 0.01 m/s. Leader
 handover is off: this measures the hold (with handover the formation moves on after 1 s).
 """
 

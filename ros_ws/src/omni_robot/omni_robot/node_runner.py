@@ -74,8 +74,8 @@ def run_node(node_factory, program, args=None):
     Parameters
     ----------
     node_factory : callable
-        Returns the node (whose optional ``on_shutdown()`` runs after spinning); may raise ``ValueError`` or ``ParameterException`` for bad
-        configuration.
+        Returns the node (whose optional ``on_shutdown()`` runs after spinning); may
+        raise ``ValueError`` or ``ParameterException`` for bad configuration.
     program : str
         Name used in the error message.
     args : list of str, optional
@@ -84,7 +84,8 @@ def run_node(node_factory, program, args=None):
     Returns
     -------
     int
-        Process exit code: 0 on a clean stop, 2 on a configuration error.
+        Process exit code: 0 on a clean stop, 2 on a configuration error (the same code
+        when the watchdog cuts a hung teardown short).
     """
     stop = StopFlag()
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
