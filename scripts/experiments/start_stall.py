@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Do other processes starting and dying stall the robots' control loops?
 
-    scripts/experiments/start_stall.py [--starts 8] [--out DIR] [--json FILE]
+    scripts/experiments/start_stall.py [--starts 8] [--transport shm|udp] [--out DIR] [--json FILE]
 
 Runs a formation (``scripts/run_formation.sh``, no recorder, no tuner) and, once its
 trajectory clock started, starts an extra recorder process every 4 s, SIGKILLs it 3 s later,
@@ -40,29 +40,35 @@ def wait_for_clock(out, run, timeout_s=90.0):
 def main():
     parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
     parser.add_argument('--starts', type=int, default=8)
+    parser.add_argument('--transport', choices=['shm', 'udp'], default='shm',
+                        help="the run script's --transport (the extra recorders use the same)")
     parser.add_argument('--out', default=os.path.join(ROOT, 'runs', 'start_stall'))
     parser.add_argument('--json')
     args = parser.parse_args()
     shutil.rmtree(args.out, ignore_errors=True)  # this experiment owns its run folder
     run = subprocess.Popen([os.path.join(ROOT, 'scripts', 'run_formation.sh'), '--duration',
                             str(10 + 4 * args.starts), '--record', 'off', '--tuner', 'off',
-                            '--handover', 'off', '--out', args.out],
+                            '--handover', 'off', '--transport', args.transport, '--out', args.out],
                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     wait_for_clock(args.out, run)
+    env = dict(os.environ)
+    if args.transport == 'udp':
+        env.update(ROS_AUTOMATIC_DISCOVERY_RANGE='SUBNET', FASTRTPS_DEFAULT_PROFILES_FILE=os.path.join(
+            ROOT, 'ros_ws', 'src', 'formation_broadcast', 'config', 'fastdds_udp_localhost.xml'))
     time.sleep(3.0)
     started = []
     for k in range(args.starts):
         started.append(time.time())
         extra = subprocess.Popen([RECORDER, '--ros-args', '-p',
                                   f'output:={args.out}/extra_bag_{k}'],
-                                 stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+                                 stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env)
         time.sleep(3.0)
         extra.send_signal(signal.SIGKILL)
         extra.wait()
         time.sleep(1.0)
     run.wait(timeout=120.0)
     series = np.load(os.path.join(args.out, 'ground_truth.npz'))
-    result = {'openblas_num_threads': os.environ.get('OPENBLAS_NUM_THREADS'),
+    result = {'transport': args.transport,
               'starts_at_s': [round(t - started[0], 2) for t in started], 'robots': {}}
     for robot in ('leader', 'follower_1', 'follower_2'):
         t = series[f'{robot}_t']

@@ -32,8 +32,8 @@ from formation_broadcast.bag_checks import Check
 from formation_broadcast.scenario import LEADER
 
 ROOT_ENV = 'OMNI_FORMATION_ROOT'
-#: Reported but not judged: robot control-loop stalls of 0.3-2.4 s were seen around kills and
-#: restarts on two cores (docs/RELIABILITY.md); their cause is not understood yet.
+#: Reported but not judged with shared memory: a process SIGKILLed while holding a Fast DDS
+#: shared-memory port stalls every writer pushing into it for 2-3 s (docs/RELIABILITY.md).
 INFORMATIONAL = ('ticking',)
 #: Executables the chaos run may kill (the run script restarts them).
 VICTIM_EXECUTABLES = ('formation_follower', 'tuner', 'leader_trajectory')
@@ -100,7 +100,7 @@ def start_run(args):
     command = [os.path.join(root, 'scripts', 'run_formation.sh'), '--scenario', args.scenario,
                '--duration', str(args.duration), '--seed', str(args.seed), '--out', args.out,
                '--respawn', 'on', '--loss', str(args.loss), '--delay', str(args.delay),
-               '--jitter', str(args.jitter)]
+               '--jitter', str(args.jitter), '--transport', args.transport]
     log = open(os.path.join(args.out, 'run.log'), 'w', encoding='utf-8')
     return subprocess.Popen(command, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
 
@@ -213,6 +213,8 @@ def parse_args(argv):
                         help='back within the bound after a restart within (s)')
     parser.add_argument('--handover-limit', type=float, default=8.0,
                         help='back within the bound after the leader died within (s)')
+    parser.add_argument('--transport', choices=['shm', 'udp'], default='shm',
+                        help="the run script's --transport (udp: no shared memory)")
     parser.add_argument('--out', required=True, help='run folder')
     args = parser.parse_args(argv)
     if not args.warmup + args.kills * args.spacing <= args.duration - args.tail:
