@@ -11,7 +11,8 @@ among the follower logic nodes, the tuner and the trajectory generator, one per 
 over. At the end the bag is checked (:mod:`formation_broadcast.bag_checks`): no NaN, no
 robot faster than its wheels allow, each restarted node publishing again within
 ``--rejoin-limit`` s, every robot back within ``--bound`` of its slot within the fault's
-limit, the bag complete, and every process that was not killed exited cleanly. Writes
+limit, the bag complete, every process that was not killed exited cleanly, and (judged with
+``--transport udp``, reported on shared memory) no robot's loop stalled over 0.5 s. Writes
 ``DIR/chaos.json``; exits 0 only if every check passed.
 """
 
@@ -32,9 +33,9 @@ from formation_broadcast.bag_checks import Check
 from formation_broadcast.scenario import LEADER
 
 ROOT_ENV = 'OMNI_FORMATION_ROOT'
-#: Reported but not judged with shared memory: a process SIGKILLed while holding a Fast DDS
-#: shared-memory port stalls every writer pushing into it for 2-3 s (docs/RELIABILITY.md).
-INFORMATIONAL = ('ticking',)
+#: Reported but not judged on shared memory, where a process SIGKILLed while holding a Fast DDS
+#: port stalls every writer pushing into it for 2-3 s (docs/RELIABILITY.md); judged on UDP.
+SHM_INFORMATIONAL = ('ticking',)
 #: Executables the chaos run may kill (the run script restarts them).
 VICTIM_EXECUTABLES = ('formation_follower', 'tuner', 'leader_trajectory')
 
@@ -245,18 +246,19 @@ def main(argv=None):
             os.killpg(process.pid, signal.SIGINT)
             process.wait(timeout=60.0)
     checks, timeline = judge(args, faults)
+    informational = SHM_INFORMATIONAL if args.transport == 'shm' else ()
     report = {'settings': vars(args), 'faults': [{'clock_s': c, 'node': n, 'pid': p}
                                                  for c, n, p in faults],
               'leaders': [[t if math.isfinite(t) else None, n] for t, n in timeline],
-              'checks': {c.name: {'passed': c.passed, 'judged': c.name not in INFORMATIONAL,
+              'checks': {c.name: {'passed': c.passed, 'judged': c.name not in informational,
                                   **c.details} for c in checks}}
     with open(os.path.join(args.out, 'chaos.json'), 'w', encoding='utf-8') as stream:
         json.dump(report, stream, indent=2, default=float)
     for c in checks:
-        verdict = ('info' if c.name in INFORMATIONAL else 'pass') if c.passed else \
-            ('INFO' if c.name in INFORMATIONAL else 'FAIL')
+        verdict = ('info' if c.name in informational else 'pass') if c.passed else \
+            ('INFO' if c.name in informational else 'FAIL')
         print(f'[chaos] {c.name:<9} {verdict}  {json.dumps(c.details, default=float)[:300]}')
-    passed = all(c.passed for c in checks if c.name not in INFORMATIONAL)
+    passed = all(c.passed for c in checks if c.name not in informational)
     print(f'[chaos] {"PASSED" if passed else "FAILED"}; report {args.out}/chaos.json')
     return 0 if passed else 1
 
