@@ -186,8 +186,11 @@ def load_scenario(path, noise=None, duration=None):
         noise=noise_values if noise_enabled else {k: 0.0 for k in NOISE_KEYS},
         robot_parameters=robot_parameters,
         leader_timeout=_number(data, 'leader_timeout', where, 0.5, low=0.0),
-        acceleration_window_s=_number(data, 'acceleration_window_s', where, 0.3, low=-1e-12),
+        acceleration_window_s=_number(data, 'acceleration_window_s', where, 0.3),
     )
+    if scenario.acceleration_window_s < 0.0:
+        raise ScenarioError(f'{where}: acceleration_window_s must be >= 0, got '
+                            f'{scenario.acceleration_window_s!r}')
     scenario.handover = _handover(data, list(offsets), scenario.leader_timeout, where)
     _fill_initial_poses(scenario, poses, where)
     return scenario

@@ -87,6 +87,8 @@ BASE = ('trajectory: {type: circle}\nformation: {shape: triangle}\n'
     (BASE.replace('triangle', 'triangle, frame: body'), r'bad.yaml: formation.frame must be'),
     (BASE.replace('leader: [0, 0, 0]', 'leader: [0, 0, 0], robot_7: [0, 0, 0]'),
      r"initial_poses names unknown robots \['robot_7'\]"),
+    (BASE + 'acceleration_window_s: -0.1\n',
+     r'bad.yaml: acceleration_window_s must be >= 0, got -0.1'),
     (BASE + 'handover: {successors: [follower_9]}\n',
      r"handover.successors must list followers of the formation \['follower_1', 'follower_2'\]"),
     (BASE + 'leader_timeout: 0.4\nhandover: {successors: [follower_1], timeout_s: 0.3}\n',
