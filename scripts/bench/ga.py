@@ -14,7 +14,6 @@
 
 import argparse
 from dataclasses import replace
-import json
 import os
 import platform
 import resource
@@ -26,6 +25,7 @@ import numpy as np
 from gakf_tuner.ga import GASettings, run_ga
 from gakf_tuner.training import (Encoding, TrainingScenario, evaluate_individually,
                                  evaluate_population)
+from omni_robot.results import emit_json
 
 
 def main():
@@ -72,9 +72,7 @@ def main():
         'machine': {'cpus': os.cpu_count(), 'processor': platform.processor() or platform.machine(),
                     'python': platform.python_version(), 'numpy': np.__version__},
     }
-    with open(args.json, 'w', encoding='utf-8') as stream:
-        json.dump(report, stream, indent=2)
-    print(json.dumps(report, indent=2))
+    emit_json(report, args.json)
     return 0
 
 

@@ -20,7 +20,6 @@ follower for a transport the hop does not contain: 2.6x p50 then, for the same s
 """
 
 import argparse
-import json
 import os
 import platform
 import subprocess
@@ -35,6 +34,7 @@ from rclpy.node import Node
 from rclpy.qos import qos_profile_sensor_data
 
 from omni_robot.messages import make_odometry
+from omni_robot.results import emit_json
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 PREFIX = os.path.join(ROOT, 'ros_ws', 'install')
@@ -160,9 +160,7 @@ def main():
               'robot_period_jitter': jitter, 'target_hop_vs_floor': 1.5,
               'seconds': args.seconds,
               'machine': {'cpus': os.cpu_count(), 'python': platform.python_version()}}
-    with open(args.json, 'w', encoding='utf-8') as stream:
-        json.dump(report, stream, indent=2)
-    print(json.dumps(report, indent=2))
+    emit_json(report, args.json)
     return 0
 
 

@@ -8,7 +8,6 @@ with the GA-KF-RBFNN adapter (formation_sim), and reports x real time for each.
 """
 
 import argparse
-import json
 import os
 import platform
 import sys
@@ -20,6 +19,7 @@ from formation_broadcast.trajectories import Circle
 from gakf_tuner.artifact import load_artifact
 from gakf_tuner.formation_sim import FormationCase, simulate_formation
 from gakf_tuner.tuner_node import default_artifact
+from omni_robot.results import emit_json
 from omni_robot.robot_core import RobotConfig, RobotCore
 from omni_robot.simulation import simulate_tracking
 
@@ -54,9 +54,7 @@ def main():
               'formation_10_replications_ga_kf_rbfnn_x_realtime': 10 * d / batch,
               'machine': {'cpus': os.cpu_count(), 'python': platform.python_version(),
                           'numpy': np.__version__}}
-    with open(args.json, 'w', encoding='utf-8') as stream:
-        json.dump(report, stream, indent=2)
-    print(json.dumps(report, indent=2))
+    emit_json(report, args.json)
     return 0
 
 

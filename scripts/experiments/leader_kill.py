@@ -11,7 +11,6 @@ handover is off: this measures the hold (with handover the formation moves on af
 """
 
 import argparse
-import json
 import os
 import shutil
 import signal
@@ -20,6 +19,8 @@ import sys
 import time
 
 import numpy as np
+
+from omni_robot.results import emit_json
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
@@ -80,10 +81,7 @@ def main():
             'max_speed_after_stop_m_s': float(speed[t > kill_time + 1.0].max())
             if np.any(t > kill_time + 1.0) else None}
     result['run_exit_code'] = run.returncode
-    print(json.dumps(result, indent=2))
-    if args.json:
-        with open(args.json, 'w', encoding='utf-8') as stream:
-            json.dump(result, stream, indent=2)
+    emit_json(result, args.json)
     return 0
 
 

@@ -9,7 +9,6 @@ good), the position error at 4 s, and the RMS/max error over t >= 10 s.
 """
 
 import argparse
-import json
 import sys
 
 import numpy as np
@@ -17,6 +16,7 @@ import numpy as np
 from formation_broadcast.trajectories import Circle
 from omni_robot.metrics import error_summary, position_error
 from omni_robot.plant import PlantConfig
+from omni_robot.results import emit_json
 from omni_robot.robot_core import RobotConfig, RobotCore
 from omni_robot.sensor import PoseSensor
 from omni_robot.simulation import simulate_tracking
@@ -49,10 +49,7 @@ def main():
     parser.add_argument('--json', help='also write the result here')
     args = parser.parse_args()
     result = run(args.duration, args.noise, args.seed)
-    print(json.dumps(result, indent=2))
-    if args.json:
-        with open(args.json, 'w', encoding='utf-8') as stream:
-            json.dump(result, stream, indent=2)
+    emit_json(result, args.json)
     return 0
 
 

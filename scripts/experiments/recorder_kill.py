@@ -17,6 +17,7 @@ import sys
 import time
 
 from formation_broadcast.bag import read_messages, recover
+from omni_robot.results import emit_json
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
@@ -57,10 +58,7 @@ def main():
               'follower_rms_m': {n: f['rms_formation_error_m']
                                  for n, f in metrics['followers'].items()},
               'missed_ticks': {n: t['missed'] for n, t in metrics['ticks'].items()}}
-    print(json.dumps(result, indent=2))
-    if args.json:
-        with open(args.json, 'w', encoding='utf-8') as stream:
-            json.dump(result, stream, indent=2)
+    emit_json(result, args.json)
     return 0
 
 

@@ -11,7 +11,6 @@ project's environment (``source scripts/env.sh``); set ``OPENBLAS_NUM_THREADS`` 
 """
 
 import argparse
-import json
 import os
 import shutil
 import signal
@@ -20,6 +19,8 @@ import sys
 import time
 
 import numpy as np
+
+from omni_robot.results import emit_json
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 RECORDER = os.path.join(ROOT, 'ros_ws', 'install', 'formation_broadcast', 'lib',
@@ -76,10 +77,7 @@ def main():
         worst = np.argsort(gaps)[-3:][::-1]
         result['robots'][robot] = [{'at_s': float(t[i] - started[0]), 'gap_s': float(gaps[i])}
                                    for i in worst]
-    print(json.dumps(result, indent=2))
-    if args.json:
-        with open(args.json, 'w', encoding='utf-8') as stream:
-            json.dump(result, stream, indent=2)
+    emit_json(result, args.json)
     return 0
 
 

@@ -10,13 +10,13 @@ for this number to mean anything.
 """
 
 import argparse
-import json
 import sys
 
 import numpy as np
 
 from formation_broadcast.bag import BagError, read_messages
 from formation_broadcast.scenario import LEADER
+from omni_robot.results import emit_json
 
 
 def hop_latencies(leader_stamps, reference_stamps, longest_s=0.1):
@@ -71,10 +71,7 @@ def main(argv=None):
         print(f'hop_latency: {error}', file=sys.stderr)
         return 2
     result = {name: summary(hop_latencies(leader, stamps)) for name, stamps in references.items()}
-    print(json.dumps(result, indent=2))
-    if args.json:
-        with open(args.json, 'w', encoding='utf-8') as stream:
-            json.dump(result, stream, indent=2)
+    emit_json(result, args.json)
     return 0
 
 
