@@ -160,7 +160,11 @@ class GainAdapter:
         net.weights = np.where(axis_mask, fresh.weights, net.weights)
         net.weight_covariance = np.where(axis_mask[..., None], fresh.weight_covariance,
                                          net.weight_covariance)
-        net._previous = (net.centres, net.widths, net.weights)
+        # A reset individual forgets its eq. 9 momentum; the others keep theirs.
+        old_c, old_b, old_w = net._previous
+        net._previous = (np.where(axis_mask[..., None], net.centres, old_c),
+                         np.where(axis_mask, net.widths, old_b),
+                         np.where(axis_mask, net.weights, old_w))
         self.gains = np.where(mask[..., None, None], initial_gains, self.gains)
 
     @property

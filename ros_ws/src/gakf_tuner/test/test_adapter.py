@@ -89,3 +89,22 @@ def test_validation_names_the_field():
         GainAdapter(parameters(bounds={'kp': (0.5, 20), 'ki': (0, 5), 'kd': (1.0, 0.0)}))
     with pytest.raises(AdapterError, match='eta_gains must be 3 finite values >= 0'):
         GainAdapter(parameters(eta_gains=np.array([1.0, -1.0, 1.0])))
+
+
+@DIVERGING
+def test_a_reset_in_a_batch_leaves_the_others_as_if_they_ran_alone():
+    # The momentum memory of eq. 9 belongs to each individual: a reset of one must not touch it.
+    genes = Encoding().random(np.random.default_rng(3), 2)
+    batch = GainAdapter(Encoding().decode(genes))
+    alone = GainAdapter(Encoding().decode(genes[1]))
+    rng = np.random.default_rng(4)
+    samples = [rng.normal(0.0, 0.1, (3, 3)) for _ in range(6)]
+    for k, (pose, command, reference) in enumerate(samples):
+        diverging = 1e300 if k == 3 else 0.0
+        batch.step([pose + diverging, pose], [command + diverging, command],
+                   [reference, reference], 0.02)
+        alone.step(pose, command, reference, 0.02)
+    assert batch.resets >= 1 and alone.resets == 0  # individual 0 stays diverged a few steps
+    np.testing.assert_array_equal(batch.network.centres[1], alone.network.centres)
+    np.testing.assert_array_equal(batch.network.widths[1], alone.network.widths)
+    np.testing.assert_array_equal(batch.gains[1], alone.gains)
