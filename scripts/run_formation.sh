@@ -6,14 +6,14 @@
 #                            [--tuner on|fixed|off] [--artifact FILE] [--record on|off]
 #                            [--loss P] [--delay S] [--jitter S] [--reorder on|off]
 #                            [--handover on|off] [--network on|off] [--respawn on|off]
-#                            [--transport shm|udp]
+#                            [--transport udp|shm]
 #
 # --loss/--delay/--jitter/--reorder put a seeded fault relay on the broadcast. Discovery stays
 # on this host (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST) unless --network on (SUBNET).
 # --respawn on restarts a follower, tuner, trajectory or relay process that dies (the robots
 # and the observers are never restarted); DIR/exits.tsv lists how every process ended.
-# --transport udp: Fast DDS over UDP only, no shared memory (a killed process can leave a
-# shared-memory port locked for seconds); on the loopback unless --network on.
+# --transport udp (default): Fast DDS over UDP only, on the loopback unless --network on;
+# shm: its shared memory (faster, but a killed process can leave a port locked for seconds).
 # Writes DIR/logs/<node>.log, DIR/params/, DIR/pids.tsv, DIR/metrics.json,
 # DIR/ground_truth.npz, the bag DIR/bag/ and its report DIR/report/, and prints a summary.
 # Stops every child with SIGINT at the end or on Ctrl-C and waits for it; exits
@@ -24,7 +24,7 @@ ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 usage() { sed -n '2,20p' "$0" | sed 's/^# \{0,1\}//'; }
 
 scenario="circle"; duration=""; noise=""; out=""; seed=0; tuner="on"; artifact=""; record="on"
-fault_args=(); handover="on"; network="off"; respawn="off"; transport="shm"
+fault_args=(); handover="on"; network="off"; respawn="off"; transport="udp"
 
 while [[ $# -gt 0 ]]; do
     case "$1" in
@@ -40,7 +40,7 @@ while [[ $# -gt 0 ]]; do
         --handover) handover="${2:?--handover needs on or off}"; shift 2 ;;
         --network) network="${2:?--network needs on or off}"; shift 2 ;;
         --respawn) respawn="${2:?--respawn needs on or off}"; shift 2 ;;
-        --transport) transport="${2:?--transport needs shm or udp}"; shift 2 ;;
+        --transport) transport="${2:?--transport needs udp or shm}"; shift 2 ;;
         -h|--help) usage; exit 0 ;;
         *) echo "run_formation: unknown argument '$1'" >&2; usage >&2; exit 2 ;;
     esac
@@ -49,7 +49,7 @@ done
 [[ "$record" == on || "$record" == off ]] || { echo "run_formation: --record must be on or off" >&2; exit 2; }
 [[ "$network" == on || "$network" == off ]] || { echo "run_formation: --network must be on or off" >&2; exit 2; }
 [[ "$respawn" == on || "$respawn" == off ]] || { echo "run_formation: --respawn must be on or off" >&2; exit 2; }
-[[ "$transport" == shm || "$transport" == udp ]] || { echo "run_formation: --transport must be shm or udp" >&2; exit 2; }
+[[ "$transport" == shm || "$transport" == udp ]] || { echo "run_formation: --transport must be udp or shm" >&2; exit 2; }
 out="${out:-$ROOT/runs/$(date +%Y%m%d-%H%M%S)-$scenario}"
 if [[ "$record" == on && -n "$(ls -A "$out/bag" 2>/dev/null)" ]]; then
     echo "run_formation: $out/bag already holds a bag; choose another --out" >&2; exit 2
@@ -59,23 +59,12 @@ if [[ ! -f "$ROOT/ros_ws/install/setup.bash" ]]; then "$ROOT/scripts/setup.sh"; 
 # shellcheck disable=SC1091
 source "$ROOT/scripts/env.sh"
 export ROS_DOMAIN_ID="${ROS_DOMAIN_ID:-0}"
-# A restarted node is found again within about a second (more initial announcements), not
-# after the 3 s periodic one; a profile of the user's own wins.
-export FASTRTPS_DEFAULT_PROFILES_FILE="${FASTRTPS_DEFAULT_PROFILES_FILE:-$ROOT/ros_ws/src/formation_broadcast/config/fastdds_discovery.xml}"
-# Anyone who can reach the DDS domain can publish a fake leader pose: stay on this host unless
-# the run is meant to span machines.
-config="$ROOT/ros_ws/src/formation_broadcast/config"
-if [[ "$network" == on ]]; then
-    export ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET
-    [[ "$transport" == udp ]] && export FASTRTPS_DEFAULT_PROFILES_FILE="$config/fastdds_udp.xml"
-elif [[ "$transport" == udp ]]; then
-    # With LOCALHOST, rmw_fastrtps replaces the profile's transports (shared memory again): the
-    # loopback-only profile keeps everything on this host instead.
-    export ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET
-    export FASTRTPS_DEFAULT_PROFILES_FILE="$config/fastdds_udp_localhost.xml"
-else
-    export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
-fi
+# Fast DDS transport and discovery (formation_broadcast/transport.py): UDP on the loopback by
+# default; discovery stays on this host unless --network on. Anyone who can reach the DDS domain
+# can publish a fake leader pose. Both profiles make a restarted node found again within about
+# a second (more initial announcements), not after the 3 s periodic one.
+transport_env="$(python -m formation_broadcast.transport --transport "$transport" --network "$network")"
+eval "$transport_env"
 
 mkdir -p "$out/logs"; : > "$out/pids.tsv"; : > "$out/exits.tsv"
 plan_args=(plan --scenario "$scenario" --out "$out" --seed "$seed" --tuner "$tuner"

@@ -24,8 +24,7 @@ def test_short_chaos_run_passes_every_invariant(tmp_path):
     checks = report['checks']
     assert set(checks) == {'finite', 'speed', 'rejoin', 'recovery', 'complete', 'ticking',
                            'exits'}
-    assert all(c['passed'] for c in checks.values() if c['judged'])
-    assert not checks['ticking']['judged']  # reported only (docs/RELIABILITY.md)
+    assert all(c['judged'] and c['passed'] for c in checks.values())
     assert [f['node'] for f in report['faults']][-1] == 'leader'
     assert len(report['faults']) == 3
     # The leader died: a successor led for the rest of the run, as the bag's handover says.

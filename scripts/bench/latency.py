@@ -1,9 +1,10 @@
 #!/usr/bin/env python3
 """ROS latency benchmark: broadcast hop latency vs the rclpy floor, and 50 Hz loop jitter.
 
-    scripts/bench/latency.py --json FILE [--seconds 20]
+    scripts/bench/latency.py --json FILE [--seconds 20] [--transport udp|shm]
 
-All in one run, each peer its own process (same host, Fast DDS shared memory):
+All in one run, each peer its own process, on this host over the run script's Fast DDS
+transport (default UDP on the loopback; ``shm``: shared memory):
 
 * floor: this process publishes a message, an echo process republishes it at once (raw bytes,
   no decoding); floor round trip = its receipt minus its publish time, one hop = half of it;
@@ -33,6 +34,7 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import qos_profile_sensor_data
 
+from formation_broadcast import transport
 from omni_robot.messages import make_odometry
 from omni_robot.results import emit_json
 
@@ -111,7 +113,11 @@ def main():
     parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
     parser.add_argument('--json', required=True)
     parser.add_argument('--seconds', type=float, default=20.0)
+    parser.add_argument('--transport', choices=transport.TRANSPORTS, default='udp')
     args = parser.parse_args()
+    # Before rclpy.init: this process and its peers read the same settings.
+    os.environ.update(transport.environment(
+        args.transport, False, user_profile=os.environ.get(transport.PROFILE_VARIABLE)))
     follower = os.path.join(PREFIX, 'formation_broadcast', 'lib', 'formation_broadcast',
                             'formation_follower')
     robot = os.path.join(PREFIX, 'omni_robot', 'lib', 'omni_robot', 'robot')
@@ -158,7 +164,7 @@ def main():
               'hop_vs_floor_p50': hop['p50_ms'] / floor['p50_ms'],
               'hop_vs_floor_p99': hop['p99_ms'] / floor['p99_ms'],
               'robot_period_jitter': jitter, 'target_hop_vs_floor': 1.5,
-              'seconds': args.seconds,
+              'seconds': args.seconds, 'transport': args.transport,
               'machine': {'cpus': os.cpu_count(), 'python': platform.python_version()}}
     emit_json(report, args.json)
     return 0

@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Do other processes starting and dying stall the robots' control loops?
 
-    scripts/experiments/start_stall.py [--starts 8] [--transport shm|udp] [--out DIR] [--json FILE]
+    scripts/experiments/start_stall.py [--starts 8] [--transport udp|shm] [--out DIR] [--json FILE]
 
 Runs a formation (``scripts/run_formation.sh``, no recorder, no tuner) and, once its
 trajectory clock started, starts an extra recorder process every 4 s, SIGKILLs it 3 s later,
@@ -20,6 +20,7 @@ import time
 
 import numpy as np
 
+from formation_broadcast import transport
 from omni_robot.results import emit_json
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
@@ -41,7 +42,7 @@ def wait_for_clock(out, run, timeout_s=90.0):
 def main():
     parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
     parser.add_argument('--starts', type=int, default=8)
-    parser.add_argument('--transport', choices=['shm', 'udp'], default='shm',
+    parser.add_argument('--transport', choices=['udp', 'shm'], default='udp',
                         help="the run script's --transport (the extra recorders use the same)")
     parser.add_argument('--out', default=os.path.join(ROOT, 'runs', 'start_stall'))
     parser.add_argument('--json')
@@ -52,10 +53,9 @@ def main():
                             '--handover', 'off', '--transport', args.transport, '--out', args.out],
                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     wait_for_clock(args.out, run)
-    env = dict(os.environ)
-    if args.transport == 'udp':
-        env.update(ROS_AUTOMATIC_DISCOVERY_RANGE='SUBNET', FASTRTPS_DEFAULT_PROFILES_FILE=os.path.join(
-            ROOT, 'ros_ws', 'src', 'formation_broadcast', 'config', 'fastdds_udp_localhost.xml'))
+    user_profile = os.environ.get(transport.PROFILE_VARIABLE)
+    env = dict(os.environ, **transport.environment(args.transport, False,
+                                                   user_profile=user_profile))
     time.sleep(3.0)
     started = []
     for k in range(args.starts):

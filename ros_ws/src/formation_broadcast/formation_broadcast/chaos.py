@@ -214,8 +214,8 @@ def parse_args(argv):
                         help='back within the bound after a restart within (s)')
     parser.add_argument('--handover-limit', type=float, default=8.0,
                         help='back within the bound after the leader died within (s)')
-    parser.add_argument('--transport', choices=['shm', 'udp'], default='shm',
-                        help="the run script's --transport (udp: no shared memory)")
+    parser.add_argument('--transport', choices=['udp', 'shm'], default='udp',
+                        help="the run script's --transport (shm: shared memory)")
     parser.add_argument('--out', required=True, help='run folder')
     args = parser.parse_args(argv)
     if not args.warmup + args.kills * args.spacing <= args.duration - args.tail:

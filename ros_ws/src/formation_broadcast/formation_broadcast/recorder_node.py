@@ -177,7 +177,9 @@ class RecorderNode(Node):
 
 def main(args=None):
     """Entry point of ``ros2 run formation_broadcast recorder``."""
-    return run_node(RecorderNode, 'recorder', args)
+    # The recorder needs each message's receive time: rclpy's (7.1) EventsExecutor fails on a
+    # callback that takes the MessageInfo ("SystemError: null argument to internal routine").
+    return run_node(RecorderNode, 'recorder', args, executor_kind='single')
 
 
 if __name__ == '__main__':

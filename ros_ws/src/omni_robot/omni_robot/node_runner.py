@@ -56,19 +56,23 @@ class StopFlag:
         self.requested = True
 
 
-def make_executor():
-    """The executor named by ``OMNI_EXECUTOR``: ``single`` (default) or ``events``
-    (rclpy.experimental.EventsExecutor), for the scale benchmark's comparison."""
-    kind = os.environ.get('OMNI_EXECUTOR', 'single')
+def make_executor(kind=None, context=None):
+    """The executor ``kind``, else the one named by ``OMNI_EXECUTOR``: ``events`` (default,
+    rclpy.experimental.EventsExecutor) or ``single`` (SingleThreadedExecutor).
+
+    The events executor costs about a third less CPU per node at 50 Hz (docs/RELIABILITY.md):
+    on two cores shared by a dozen nodes that is the headroom a restarted node starts in.
+    """
+    kind = kind or os.environ.get('OMNI_EXECUTOR', 'events')
     if kind == 'events':
         from rclpy.experimental import EventsExecutor
-        return EventsExecutor()
+        return EventsExecutor(context=context)
     if kind != 'single':
         raise ValueError(f"OMNI_EXECUTOR must be 'single' or 'events', got {kind!r}")
-    return SingleThreadedExecutor()
+    return SingleThreadedExecutor(context=context)
 
 
-def run_node(node_factory, program, args=None):
+def run_node(node_factory, program, args=None, executor_kind=None):
     """Create the node with ``node_factory()``, spin it until Ctrl-C/SIGTERM, shut down.
 
     Parameters
@@ -80,6 +84,8 @@ def run_node(node_factory, program, args=None):
         Name used in the error message.
     args : list of str, optional
         Command line for ``rclpy.init``.
+    executor_kind : str, optional
+        ``'single'`` or ``'events'`` for this node whatever ``OMNI_EXECUTOR`` says.
 
     Returns
     -------
@@ -96,7 +102,7 @@ def run_node(node_factory, program, args=None):
     code = 0
     try:
         node = node_factory()
-        executor = make_executor()
+        executor = make_executor(executor_kind)
         executor.add_node(node)
         while not stop.requested and rclpy.ok():
             executor.spin_once(timeout_sec=0.1)

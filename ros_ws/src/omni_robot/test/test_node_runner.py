@@ -42,3 +42,26 @@ def test_hung_teardown_ends_after_the_limit_with_the_nodes_exit_code():
     assert 4.5 < time.monotonic() - stopped < 15.0
     assert 'outputs saved' in out
     assert 'hangs: teardown hung for 5 s in rclpy' in err and 'destroy_node' in err
+
+
+def test_executor_defaults_to_events_and_a_node_may_insist_on_single(monkeypatch):
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+
+    from omni_robot.node_runner import make_executor
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    try:
+        monkeypatch.delenv('OMNI_EXECUTOR', raising=False)
+        # rclpy.experimental.EventsExecutor is a factory of a pybind11 class of that name.
+        assert type(make_executor(context=context)).__name__ == 'EventsExecutor'
+        monkeypatch.setenv('OMNI_EXECUTOR', 'single')
+        assert isinstance(make_executor(context=context), SingleThreadedExecutor)
+        monkeypatch.setenv('OMNI_EXECUTOR', 'events')
+        assert isinstance(make_executor('single', context), SingleThreadedExecutor)
+        monkeypatch.setenv('OMNI_EXECUTOR', 'multi')
+        with pytest.raises(ValueError,
+                           match="OMNI_EXECUTOR must be 'single' or 'events', got 'multi'"):
+            make_executor(context=context)
+    finally:
+        rclpy.try_shutdown(context=context)
