@@ -8,7 +8,12 @@
   circle training scenario, 50 Hz over ``duration`` s (3000 closed-loop steps per
   evaluation at the defaults).
 * ``vectorized_vs_loop_speedup``: the same ``speedup-population`` chromosomes scored once
-  by :func:`evaluate_population` and once by :func:`evaluate_individually`, in this run.
+  by :func:`evaluate_population` (the GA's fitness: the compiled kernel, gakf_tuner/fused.py)
+  and once by :func:`evaluate_individually` (the node cores, one individual at a time), in
+  this run; ``numpy_batched_vs_loop_speedup`` the same for the node cores batched
+  (:func:`simulate`, the GA's fitness until the kernel).
+* ``first_call_s``: the kernel's first call in this process (compiling it, or loading it from
+  numba's cache on disk), outside the timings above.
 * ``peak_rss_mib``: the process's peak resident memory.
 """
 
@@ -22,10 +27,20 @@ import time
 
 import numpy as np
 
+from gakf_tuner import fused
 from gakf_tuner.ga import GASettings, run_ga
 from gakf_tuner.training import (Encoding, TrainingScenario, evaluate_individually,
-                                 evaluate_population)
+                                 evaluate_population, simulate)
 from omni_robot.results import emit_json
+
+
+def numba_version():
+    """numba's version, or None without it."""
+    try:
+        import numba
+    except ImportError:
+        return None
+    return numba.__version__
 
 
 def main():
@@ -43,12 +58,19 @@ def main():
     short = replace(TrainingScenario(), duration_s=args.speedup_duration)
     genes = encoding.random(np.random.default_rng(0), args.speedup_population)
     started = time.perf_counter()
+    evaluate_population(genes[:1], encoding, replace(short, duration_s=0.1))
+    first_call_s = time.perf_counter() - started
+    started = time.perf_counter()
     vectorised = evaluate_population(genes, encoding, short)
     vectorised_s = time.perf_counter() - started
+    started = time.perf_counter()
+    batched = simulate(encoding.decode(genes), short)
+    batched_s = time.perf_counter() - started
     started = time.perf_counter()
     looped = evaluate_individually(genes, encoding, short)
     loop_s = time.perf_counter() - started
     max_difference = float(np.max(np.abs(vectorised - looped)))
+    batched_difference = float(np.max(np.abs(batched - looped)))
 
     scenario = replace(TrainingScenario(), duration_s=args.duration)
     settings = GASettings(generations=args.generations, population=args.population)
@@ -64,13 +86,20 @@ def main():
                          'best_fitness_rmse_m': result.best_fitness},
         'closed_loop_steps_per_s': result.evaluations * steps / paper_s,
         'vectorized_vs_loop_speedup': loop_s / vectorised_s,
+        'numpy_batched_vs_loop_speedup': loop_s / batched_s,
+        'compiled_kernel': fused.supports(scenario, scenario.robot_config((1, 1, 1), (0, 0, 0),
+                                                                          (0, 0, 0))),
+        'first_call_s': first_call_s,
         'speedup_budget': {'population': args.speedup_population,
                            'duration_s': args.speedup_duration, 'vectorized_s': vectorised_s,
-                           'loop_s': loop_s, 'max_fitness_difference': max_difference},
+                           'numpy_batched_s': batched_s, 'loop_s': loop_s,
+                           'max_fitness_difference': max_difference,
+                           'numpy_batched_max_fitness_difference': batched_difference},
         'peak_rss_mib': resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
         'targets': {'paper_budget_wall_s': 20.0, 'vectorized_vs_loop_speedup': 30.0},
         'machine': {'cpus': os.cpu_count(), 'processor': platform.processor() or platform.machine(),
-                    'python': platform.python_version(), 'numpy': np.__version__},
+                    'python': platform.python_version(), 'numpy': np.__version__,
+                    'numba': numba_version()},
     }
     emit_json(report, args.json)
     return 0

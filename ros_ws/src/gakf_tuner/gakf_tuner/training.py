@@ -1,15 +1,18 @@
 """The GA's fitness: closed-loop tracking RMSE (eq. 11) of a robot tuned online by the adapter.
 
-Pure core (numpy only). A chromosome (eq. §2.4: ``{C_j, B, W}``, plus the
-initial gains and the gain learning rates, see docs/ALGORITHMS.md) decodes to
-:class:`gakf_tuner.adapter.AdapterParameters`. Its fitness is the RMSE of the
-pose error (position, and heading times the lever arm L) of a robot — the omni_robot :class:`RobotCore`, the same step the
-robot node runs — tracking the training trajectory while a
-:class:`GainAdapter` sets its gains every step.
+Pure core (numpy; numba for the compiled path). A chromosome (eq. §2.4:
+``{C_j, B, W}``, plus the initial gains and the gain learning rates, see
+docs/ALGORITHMS.md) decodes to :class:`gakf_tuner.adapter.AdapterParameters`.
+Its fitness is the RMSE of the pose error (position, and heading times the lever
+arm L) of a robot — the omni_robot :class:`RobotCore`, the same step the robot
+node runs — tracking the training trajectory while a :class:`GainAdapter` sets
+its gains every step.
 
-:func:`evaluate_population` simulates the whole population at once (batch
-shape ``(P,)``); :func:`evaluate_individually` runs the same code one
-individual at a time, the reference the vectorised path is tested against.
+:func:`simulate` runs the whole population through those cores at once (batch
+shape ``(P,)``); :func:`evaluate_individually` runs them one individual at a
+time, the reference the population paths are tested against;
+:func:`evaluate_population`, the GA's fitness, runs the compiled transcription
+of the same closed loop (:mod:`gakf_tuner.fused`) when it applies.
 """
 
 from dataclasses import dataclass, field, replace
@@ -18,6 +21,7 @@ import math
 import numpy as np
 
 from formation_broadcast.trajectories import trajectory_from_config
+from gakf_tuner import fused
 from gakf_tuner.adapter import DEFAULT_BOUNDS, AdapterParameters, GainAdapter
 from gakf_tuner.artifact import plain_dict
 from gakf_tuner.rbf import TrainingSettings
@@ -165,9 +169,8 @@ def simulate(parameters, scenario, adapt=True, record=False):
     """
     batch = np.shape(parameters.kp)[:-1]
     heading_length = OmniGeometry().half_length
-    steps = int(round(scenario.duration_s / scenario.dt))
-    trajectory = trajectory_from_config(scenario.trajectory)
-    reference_pose, reference_velocity = trajectory.sample(np.arange(steps + 1) * scenario.dt)
+    reference_pose, reference_velocity = reference(scenario)
+    steps = len(reference_pose) - 1
     adapter = GainAdapter(parameters, adapt=adapt)
     config = scenario.robot_config((1.0, 1.0, 1.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
     start = np.broadcast_to(np.asarray(scenario.start_pose, dtype=float), batch + (3,))
@@ -199,9 +202,24 @@ def take(parameters, index):
     return replace(parameters, **arrays)
 
 
-def evaluate_population(genes, encoding, scenario):
-    """Fitness (eq. 11 RMSE) of every chromosome at once; shape (P,)."""
-    return simulate(encoding.decode(genes), scenario)
+def reference(scenario):
+    """The training trajectory sampled at ``k dt``, ``k = 0 .. steps``: ``(pose, velocity)``."""
+    steps = int(round(scenario.duration_s / scenario.dt))
+    return trajectory_from_config(scenario.trajectory).sample(np.arange(steps + 1) * scenario.dt)
+
+
+def evaluate_population(genes, encoding, scenario, compiled=True):
+    """Fitness (eq. 11 RMSE) of every chromosome at once; shape (P,).
+
+    With ``compiled`` and a scenario the compiled kernel reproduces
+    (:func:`gakf_tuner.fused.supports`: noise off) the whole closed loop runs in
+    :mod:`gakf_tuner.fused`; otherwise :func:`simulate` runs the node cores batched.
+    """
+    parameters = encoding.decode(genes)
+    config = scenario.robot_config((1.0, 1.0, 1.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
+    if compiled and fused.supports(scenario, config):
+        return fused.fitness(parameters.validate(), scenario, config, *reference(scenario))[0]
+    return simulate(parameters, scenario)
 
 
 def evaluate_individually(genes, encoding, scenario):

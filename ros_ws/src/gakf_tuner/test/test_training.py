@@ -21,10 +21,12 @@ def test_encoding_round_trip_and_bounds():
     np.testing.assert_allclose(params.eta_gains, 10.0 ** genes[:, -3:])
 
 
-def test_vectorised_fitness_equals_per_individual_fitness():
+def test_batched_cores_score_as_per_individual():
+    # The GA's evaluate_population runs the compiled kernel (test_fused.py); this is the
+    # numpy path it falls back to.
     encoding = Encoding()
     genes = encoding.random(np.random.default_rng(11), 6)
-    batched = evaluate_population(genes, encoding, SHORT)
+    batched = simulate(encoding.decode(genes), SHORT)
     single = evaluate_individually(genes, encoding, SHORT)
     np.testing.assert_allclose(batched, single, rtol=1e-10, atol=0)
     assert len(set(np.round(batched, 6))) == 6  # six different individuals, six fitnesses

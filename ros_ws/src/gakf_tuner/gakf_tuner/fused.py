@@ -1,0 +1,367 @@
+"""The GA fitness's closed loop fused into one compiled kernel (numba), for the population.
+
+:func:`gakf_tuner.training.simulate` advances the robots with the cores the nodes run
+(:class:`omni_robot.robot_core.RobotCore`, :class:`gakf_tuner.adapter.GainAdapter`), one numpy
+call per operation per step: ~150 calls per closed-loop step whatever the population, so the
+Python overhead bounds it (the paper budget took 233 s). This module is the same step written
+out element by element and compiled, one individual per loop iteration and the population
+spread over the cores: eq. 17 (controller with the wheel limit and conditional integration),
+eq. 12-14 (plant with motor lag), the pose Kalman filter, eq. 3-4, 8-9 (RBF identification,
+Kalman-trained weights) and the gain step, the divergence guard, and eq. 11's squared error.
+
+It is a transcription, not a second design: ``test_fused.py`` holds it to the per-individual
+reference (:func:`gakf_tuner.training.evaluate_individually`, i.e. the node cores) at
+``rtol=1e-12`` on random chromosomes, on saturating and diverging ones, both weight trainings
+and with adaptation off. It covers the noise-free training scenario the GA scores (noise off
+makes the fitness deterministic); :func:`supports` says when, and
+:func:`gakf_tuner.training.evaluate_population` falls back to the numpy path otherwise.
+
+One simplification is exact: ``Q``, ``R`` and ``P(0)`` of the pose filter are diagonal
+(:class:`omni_robot.robot_core.RobotConfig` takes their diagonals), so its covariance stays
+diagonal and each axis is a scalar filter; numpy's solve and Joseph products of diagonal
+matrices give the same numbers.
+"""
+
+import math
+
+import numpy as np
+
+from gakf_tuner.rbf import MIN_WIDTH
+
+try:
+    from numba import njit, prange
+except ImportError:  # the numpy path still works without it
+    njit = None
+
+
+def available():
+    """Whether numba is installed (the kernel compiles on first use, cached on disk)."""
+    return njit is not None
+
+
+def supports(scenario, config):
+    """Whether the kernel reproduces ``scenario``: numba present, no noise, control on the
+    estimate (``config`` is the scenario's RobotConfig)."""
+    return (available() and scenario.sensor_sigma_xy == 0.0 and scenario.sensor_sigma_theta == 0.0
+            and scenario.wheel_speed_noise_std == 0.0 and config.control_on == 'estimate')
+
+
+def _jit(**options):
+    """``numba.njit``, cached on disk, or the plain function without numba.
+
+    ``error_model='numpy'``: a division by zero gives inf or nan as in the numpy path (which
+    the divergence guard then catches) instead of raising, and spares a check per division.
+    """
+    def decorate(function):
+        if njit is None:
+            return function
+        return njit(cache=True, error_model='numpy', **options)(function)
+    return decorate
+
+
+@_jit()
+def _wrap(angle):
+    # omni_robot.kinematics.wrap_angle: pi - mod(pi - a, 2 pi), Python's float % as numpy's.
+    return math.pi - ((math.pi - angle) % (2.0 * math.pi))
+
+
+@_jit()
+def _clip(value, low, high):
+    # numpy.clip: min(max(value, low), high)
+    return min(max(value, low), high)
+
+
+@_jit()
+def _rbf_activations(x, centres, widths, h):
+    """Eq. 4: the Gaussian activations of ``x`` into ``h``."""
+    for j in range(widths.shape[0]):
+        distance2 = 0.0
+        for n in range(3):
+            distance2 += (x[n] - centres[j, n]) ** 2
+        h[j] = math.exp(-distance2 / (2.0 * widths[j] ** 2))
+
+
+@_jit()
+def _train_axis(x, target, c, b, w, old_c, old_b, old_w, cov, h, scratch, settings):
+    """One eq. 8-9 step of one axis network (weights by the Kalman filter or eq. 9)."""
+    eta, momentum, q, r, kalman = settings[0], settings[1], settings[2], settings[3], settings[4]
+    m = b.shape[0]
+    _rbf_activations(x, c, b, h)
+    prediction = 0.0
+    for j in range(m):
+        prediction += w[j] * h[j]
+    error = target - prediction
+    new_c, new_b, new_w, ph = scratch[0], scratch[1, :, 0], scratch[2, :, 0], scratch[3, :, 0]
+    for j in range(m):
+        distance2 = 0.0
+        for n in range(3):
+            distance2 += (x[n] - c[j, n]) ** 2
+        common = error * w[j] * h[j]
+        for n in range(3):
+            new_c[j, n] = (c[j, n] + eta * (common * (x[n] - c[j, n]) / b[j] ** 2)
+                           + momentum * (c[j, n] - old_c[j, n]))
+        new_b[j] = b[j] + eta * (common * distance2 / b[j] ** 3) + momentum * (b[j] - old_b[j])
+    if kalman:
+        # P- = P + q I; K = P- h / (h' P- h + r); Joseph form expanded for a scalar
+        # measurement: (I - K h') P- (I - K h')' + r K K' = P- - K ph' - ph K' + (h'ph + r) K K'.
+        for i in range(m):
+            cov[i, i] += q
+        innovation_variance = 0.0
+        for i in range(m):
+            acc = 0.0
+            for j in range(m):
+                acc += cov[i, j] * h[j]
+            ph[i] = acc
+            innovation_variance += h[i] * acc
+        innovation_variance += r
+        for i in range(m):
+            new_w[i] = w[i] + ph[i] / innovation_variance * error
+        for i in range(m):
+            for j in range(i + 1):
+                gi, gj = ph[i] / innovation_variance, ph[j] / innovation_variance
+                value = (cov[i, j] - gi * ph[j] - ph[i] * gj
+                         + innovation_variance * gi * gj)
+                cov[i, j] = value
+                cov[j, i] = value
+    else:
+        for j in range(m):
+            new_w[j] = w[j] + eta * error * h[j] + momentum * (w[j] - old_w[j])
+    for j in range(m):
+        for n in range(3):
+            old_c[j, n] = c[j, n]
+            c[j, n] = new_c[j, n]
+        old_b[j] = b[j]
+        b[j] = max(new_b[j], MIN_WIDTH)
+        old_w[j] = w[j]
+        w[j] = new_w[j]
+
+
+@_jit()
+def _command_sensitivity(x, c, b, w, h):
+    """``d y_m / d u``: the first input's component of the network's input Jacobian."""
+    _rbf_activations(x, c, b, h)
+    total = 0.0
+    for j in range(b.shape[0]):
+        total += w[j] * h[j] / b[j] ** 2 * (c[j, 0] - x[0])
+    return total
+
+
+@_jit()
+def _diverged(c, b, w, gains, max_abs_weight):
+    """The adapter's divergence guard: a non-finite state or a weight above the limit."""
+    for a in range(3):
+        for j in range(b.shape[1]):
+            if not (math.isfinite(w[a, j]) and abs(w[a, j]) <= max_abs_weight
+                    and math.isfinite(b[a, j])):
+                return True
+            for n in range(3):
+                if not math.isfinite(c[a, j, n]):
+                    return True
+    for g in range(3):
+        for a in range(3):
+            if not math.isfinite(gains[g, a]):
+                return True
+    return False
+
+
+@_jit()
+def _closed_loop(reference_pose, reference_velocity, dt, start, centres, widths, weights, gains0,
+                 eta_gains, gain_low, gain_high, robot, filter_diagonals, settings, adapt):
+    """RMSE (eq. 11) and divergence resets of one robot over the reference, tuned online."""
+    nominal_radius, true_radius, lever, delta, max_wheel, lag, slip = robot
+    q_pose, r_pose = filter_diagonals[0], filter_diagonals[1]
+    p0_weights, input_scale, max_abs_weight = settings[5], settings[6], settings[7]
+    steps, m = reference_pose.shape[0] - 1, widths.shape[1]
+    blend = 1.0 - math.exp(-dt / lag) if lag > 0.0 else 0.0
+    pose = start.copy()
+    pose[2] = _wrap(pose[2])
+    estimate, variance = pose.copy(), filter_diagonals[2].copy()
+    wheel_state, wheels = np.zeros(4), np.zeros(4)
+    integral, last_error, has_last = np.zeros(3), np.zeros(3), False
+    error, derivative, candidate, command = np.zeros(3), np.zeros(3), np.zeros(3), np.zeros(3)
+    gains = gains0.copy()
+    c, b, w = centres.copy(), widths.copy(), weights.copy()
+    old_c, old_b, old_w = c.copy(), b.copy(), w.copy()
+    cov = np.zeros((3, m, m))
+    for a in range(3):
+        for j in range(m):
+            cov[a, j, j] = p0_weights
+    first = True
+    prev_pose, prev_command, prev_velocity = np.zeros(3), np.zeros(3), np.zeros(3)
+    prev_error, prev_integral, prev_derivative = np.zeros(3), np.zeros(3), np.zeros(3)
+    tracking, velocity, measured = np.zeros(3), np.zeros(3), np.zeros(3)
+    x, h, scratch = np.zeros(3), np.zeros(m), np.zeros((4, m, 3))
+    squared, resets = 0.0, 0
+    for k in range(steps):
+        # Eq. 17 on the estimate, wheel limit by common scaling, conditional integration.
+        for i in range(3):
+            error[i] = estimate[i] - reference_pose[k, i]
+        error[2] = _wrap(error[2])
+        for i in range(3):
+            derivative[i] = (error[i] - last_error[i]) / dt if has_last else 0.0
+        if has_last:
+            derivative[2] = _wrap(error[2] - last_error[2]) / dt
+        for i in range(3):
+            candidate[i] = integral[i] + error[i] * dt
+        s, co = math.sin(delta + estimate[2]), math.cos(delta + estimate[2])
+        for attempt in range(2):
+            for i in range(3):
+                command[i] = (-gains[0, i] * error[i] - gains[1, i] * candidate[i]
+                              - gains[2, i] * derivative[i] + reference_velocity[k, i])
+            wheels[0] = (-s * command[0] + co * command[1] + lever * command[2]) / nominal_radius
+            wheels[1] = (-co * command[0] - s * command[1] + lever * command[2]) / nominal_radius
+            wheels[2] = (s * command[0] - co * command[1] + lever * command[2]) / nominal_radius
+            wheels[3] = (co * command[0] + s * command[1] + lever * command[2]) / nominal_radius
+            peak = max(abs(wheels[0]), abs(wheels[1]), abs(wheels[2]), abs(wheels[3]))
+            scale = min(1.0, max_wheel / max(peak, 1e-300))
+            for i in range(3):
+                command[i] *= scale
+            for i in range(4):
+                wheels[i] *= scale
+            if scale < 1.0 and attempt == 0:
+                candidate[:] = integral  # saturated: the integral is not advanced
+            else:
+                break
+        integral[:] = candidate
+        last_error[:] = error
+        has_last = True
+        # Plant: wheel limit, first-order lag, eq. 14 integrated over dt.
+        for i in range(4):
+            # A non-finite command counts as zero (the robot stops rather than runs away).
+            limited = min(max(wheels[i], -max_wheel), max_wheel) if math.isfinite(wheels[i]) \
+                else 0.0
+            wheel_state[i] = wheel_state[i] + blend * (limited - wheel_state[i]) if lag > 0.0 \
+                else limited
+        s, co = math.sin(delta + pose[2]) / 2.0, math.cos(delta + pose[2]) / 2.0
+        l0, l1, l2, l3 = [true_radius * ((1.0 - slip) * min(max(wheel_state[i], -max_wheel),
+                                                            max_wheel)) for i in range(4)]
+        velocity[0] = -s * l0 - co * l1 + s * l2 + co * l3
+        velocity[1] = co * l0 - s * l1 - co * l2 + s * l3
+        spin = 1.0 / (4.0 * lever)
+        velocity[2] = spin * l0 + spin * l1 + spin * l2 + spin * l3
+        for i in range(3):
+            pose[i] += dt * velocity[i]
+        pose[2] = _wrap(pose[2])
+        # Pose Kalman filter, per axis (diagonal Q, R, P): predict with u(k), correct with z.
+        for i in range(3):
+            estimate[i] += dt * command[i]
+        estimate[2] = _wrap(estimate[2])
+        for i in range(3):
+            variance[i] += dt * q_pose[i]
+            innovation = pose[i] - estimate[i]
+            if i == 2:
+                innovation = _wrap(innovation)
+            gain = variance[i] / (variance[i] + r_pose[i])
+            estimate[i] += gain * innovation
+            variance[i] = (1.0 - gain) * variance[i] * (1.0 - gain) + gain * r_pose[i] * gain
+        estimate[2] = _wrap(estimate[2])
+        # Gain adapter on the new estimate, the applied command and s_r(k+1).
+        for i in range(3):
+            tracking[i] = reference_pose[k + 1, i] - estimate[i]
+        tracking[2] = _wrap(tracking[2])
+        if first:
+            first = False
+        else:
+            for i in range(3):
+                measured[i] = estimate[i] - prev_pose[i]
+            measured[2] = _wrap(measured[2])
+            for i in range(3):
+                measured[i] /= dt
+            for a in range(3):
+                x[0] = command[a] / input_scale
+                x[1] = prev_velocity[a] / input_scale
+                x[2] = prev_command[a] / input_scale
+                _train_axis(x, measured[a] / input_scale, c[a], b[a], w[a], old_c[a], old_b[a],
+                            old_w[a], cov[a], h, scratch, settings)
+            if adapt:
+                for a in range(3):
+                    x[0] = command[a] / input_scale
+                    x[1] = prev_velocity[a] / input_scale
+                    x[2] = prev_command[a] / input_scale
+                    step = tracking[a] * max(_command_sensitivity(x, c[a], b[a], w[a], h), 0.0)
+                    gains[0, a] = _clip(gains[0, a] + eta_gains[0] * (step * prev_error[a]),
+                                        gain_low[0], gain_high[0])
+                    gains[1, a] = _clip(gains[1, a] + eta_gains[1] * (step * prev_integral[a]),
+                                        gain_low[1], gain_high[1])
+                    gains[2, a] = _clip(gains[2, a] + eta_gains[2] * (step * prev_derivative[a]),
+                                        gain_low[2], gain_high[2])
+            if _diverged(c, b, w, gains, max_abs_weight):
+                resets += 1
+                c[:], b[:], w[:] = centres, widths, weights
+                old_c[:], old_b[:], old_w[:] = centres, widths, weights
+                cov[:] = 0.0
+                for a in range(3):
+                    for j in range(m):
+                        cov[a, j, j] = p0_weights
+                gains[:] = gains0
+            for i in range(3):
+                prev_derivative[i] = (tracking[i] - prev_error[i]) / dt
+            prev_derivative[2] = _wrap(tracking[2] - prev_error[2]) / dt
+            for i in range(3):
+                prev_integral[i] = prev_integral[i] + tracking[i] * dt
+            prev_velocity[:] = measured
+        prev_pose[:] = estimate
+        prev_command[:] = command
+        prev_error[:] = tracking
+        # Eq. 11: position error and heading error times the lever arm, on the true pose.
+        e0, e1 = pose[0] - reference_pose[k + 1, 0], pose[1] - reference_pose[k + 1, 1]
+        e2 = _wrap(pose[2] - reference_pose[k + 1, 2]) * lever
+        squared += e0 * e0 + e1 * e1 + e2 * e2
+    return math.sqrt(squared / steps), resets
+
+
+@_jit(parallel=True)
+def _population(reference_pose, reference_velocity, dt, start, centres, widths, weights, gains,
+                eta_gains, gain_low, gain_high, robot, filter_diagonals, settings, adapt):
+    rmse = np.empty(centres.shape[0])
+    resets = np.zeros(centres.shape[0], dtype=np.int64)
+    for i in prange(centres.shape[0]):
+        rmse[i], resets[i] = _closed_loop(
+            reference_pose, reference_velocity, dt, start, centres[i], widths[i], weights[i],
+            gains[i], eta_gains[i], gain_low, gain_high, robot, filter_diagonals, settings, adapt)
+    return rmse, resets
+
+
+def fitness(parameters, scenario, config, reference_pose, reference_velocity, adapt=True):
+    """Eq. 11 RMSE of each individual of ``parameters`` (batch shape ``(P,)``) and its resets.
+
+    Parameters
+    ----------
+    parameters : AdapterParameters
+        Validated, batch shape ``(P,)``.
+    scenario : TrainingScenario
+        Must satisfy :func:`supports`.
+    config : RobotConfig
+        The scenario's robot (:meth:`TrainingScenario.robot_config`).
+    reference_pose, reference_velocity : numpy.ndarray, shape (steps + 1, 3)
+        The trajectory sampled at ``k dt``.
+    adapt : bool
+        False keeps the initial gains.
+
+    Returns
+    -------
+    tuple of numpy.ndarray
+        ``(rmse (P,), resets (P,))``.
+    """
+    if not supports(scenario, config):
+        raise ValueError('the fused kernel needs numba and a noise-free scenario controlled on '
+                         'the estimate')
+    p, nominal, plant = parameters, config.nominal_geometry, config.plant
+    training = p.training
+    robot = (nominal.wheel_radius, plant.geometry.wheel_radius, nominal.half_length,
+             nominal.delta, plant.max_wheel_speed, plant.motor_time_constant, plant.slip)
+    filter_diagonals = np.array([config.kf_process_noise_density, config.kf_measurement_variance,
+                                 config.kf_initial_variance], dtype=float)
+    settings = np.array([training.eta, training.momentum, training.kf_process_noise,
+                         training.kf_measurement_noise, training.weight_training == 'kf',
+                         training.kf_initial_variance, p.input_scale, p.max_abs_weight])
+    bounds = np.array([p.bounds[g] for g in ('kp', 'ki', 'kd')], dtype=float)
+
+    def batch(array):
+        return np.ascontiguousarray(array, dtype=float)
+    return _population(batch(reference_pose), batch(reference_velocity), float(scenario.dt),
+                       np.asarray(scenario.start_pose, dtype=float), batch(p.centres),
+                       batch(p.widths), batch(p.weights),
+                       batch(np.stack([p.kp, p.ki, p.kd], axis=-2)), batch(p.eta_gains),
+                       bounds[:, 0].copy(), bounds[:, 1].copy(), robot, filter_diagonals,
+                       settings, bool(adapt))
