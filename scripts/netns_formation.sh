@@ -45,11 +45,11 @@ for side in a b; do
     ip -n "omni_$side" route add 224.0.0.0/4 dev "omni_veth_$side"
 done
 
-export FASTRTPS_DEFAULT_PROFILES_FILE="$ROOT/ros_ws/src/formation_broadcast/config/fastdds_udp.xml"
 export OMNI_NETNS=omni_a OMNI_NETNS_NODES="leader leader_trajectory"
 echo "[netns] leader + trajectory in omni_a (10.77.0.1), the rest in omni_b (10.77.0.2)," \
      "UDPv4"
 status=0
+# --network on with the default --transport udp: fastdds_udp.xml (UDPv4 only, subnet discovery).
 ip netns exec omni_b "$ROOT/scripts/run_formation.sh" --scenario circle --duration "$duration" \
     --network on --out "$out" || status=$?
 read -r sent received < <(veth_bytes)

@@ -3,7 +3,7 @@ scenario: daisy
 duration_s: 40.0
 rate_hz: 50.0
 steady_from_s: 10.0          # RMS and max errors are taken over t >= this
-leader_timeout: 0.4           # s; with one follower tick, one robot tick and the brake, a dead leader stops the followers within 0.5 s
+leader_timeout: 0.35          # s; plus a follower tick, a robot tick and the brake (0.08-0.1 s): stopped within 0.5 s
 trajectory:
   type: daisy
   a: 0.6                   # m
