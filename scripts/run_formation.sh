@@ -16,12 +16,14 @@
 # shm: its shared memory (faster, but a killed process can leave a port locked for seconds).
 # Writes DIR/logs/<node>.log, DIR/params/, DIR/pids.tsv, DIR/metrics.json,
 # DIR/ground_truth.npz, the bag DIR/bag/ and its report DIR/report/, and prints a summary.
-# Stops every child with SIGINT at the end or on Ctrl-C and waits for it; exits
-# non-zero if any node failed. ROS_DOMAIN_ID comes from the environment (default 0).
+# Stops every child with SIGINT at the end, on Ctrl-C or on SIGTERM and waits for it; exits
+# non-zero if any node failed (a shell started with SIGINT ignored, e.g. by nohup or as a
+# background job of a script, cannot trap it: send SIGTERM). ROS_DOMAIN_ID comes from the
+# environment (default 0).
 set -euo pipefail
 
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
-usage() { sed -n '2,20p' "$0" | sed 's/^# \{0,1\}//'; }
+usage() { sed -n '2,22p' "$0" | sed 's/^# \{0,1\}//'; }
 
 scenario="circle"; duration=""; noise=""; out=""; seed=0; tuner="on"; artifact=""; record="on"
 fault_args=(); handover="on"; network="off"; respawn="off"; transport="udp"

@@ -100,8 +100,11 @@ def check_bag_and_report(out, metrics):
 
 def test_sigint_stops_every_node(tmp_path):
     out = str(tmp_path / 'run')
+    # As from a terminal: a shell that starts with SIGINT ignored cannot trap it, and this
+    # process may have inherited that (a background job of a non-interactive shell, nohup).
     run = subprocess.Popen([SCRIPT, '--scenario', 'daisy', '--duration', '60', '--out', out],
-                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                           preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     try:
         deadline = time.monotonic() + 60
         while time.monotonic() < deadline:

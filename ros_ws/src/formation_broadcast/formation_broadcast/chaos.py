@@ -243,7 +243,7 @@ def main(argv=None):
         process.wait(timeout=args.duration + 180.0)
     finally:
         if process.poll() is None:
-            os.killpg(process.pid, signal.SIGINT)
+            os.killpg(process.pid, signal.SIGTERM)  # SIGINT may be ignored (nohup, CI)
             process.wait(timeout=60.0)
     checks, timeline = judge(args, faults)
     informational = SHM_INFORMATIONAL if args.transport == 'shm' else ()
