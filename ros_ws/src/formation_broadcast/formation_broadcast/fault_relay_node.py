@@ -84,7 +84,8 @@ class FaultRelayNode(Node):
 
 def main(args=None):
     """Entry point of ``ros2 run formation_broadcast fault_relay``."""
-    return run_node(FaultRelayNode, 'fault_relay', args)
+    return run_node(FaultRelayNode, 'fault_relay', args,
+                    parameters=PARAMETERS, summary=__doc__.split('\n')[0])
 
 
 if __name__ == '__main__':

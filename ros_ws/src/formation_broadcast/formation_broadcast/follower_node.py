@@ -310,7 +310,8 @@ class FollowerNode(Node):
 
 def main(args=None):
     """Entry point of ``ros2 run formation_broadcast formation_follower``."""
-    return run_node(FollowerNode, 'formation_follower', args)
+    return run_node(FollowerNode, 'formation_follower', args,
+                    parameters=PARAMETERS, summary=__doc__.split('\n')[0])
 
 
 if __name__ == '__main__':

@@ -153,7 +153,8 @@ class LeaderTrajectoryNode(Node):
 
 def main(args=None):
     """Entry point of ``ros2 run formation_broadcast leader_trajectory``."""
-    return run_node(LeaderTrajectoryNode, 'leader_trajectory', args)
+    return run_node(LeaderTrajectoryNode, 'leader_trajectory', args,
+                    parameters=PARAMETERS, summary=__doc__.split('\n')[0])
 
 
 if __name__ == '__main__':

@@ -141,7 +141,8 @@ class MonitorNode(Node):
 
 def main(args=None):
     """Entry point of ``ros2 run formation_broadcast formation_monitor``."""
-    return run_node(MonitorNode, 'formation_monitor', args)
+    return run_node(MonitorNode, 'formation_monitor', args,
+                    parameters=PARAMETERS, summary=__doc__.split('\n')[0])
 
 
 if __name__ == '__main__':

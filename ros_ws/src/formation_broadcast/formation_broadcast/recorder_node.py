@@ -179,7 +179,8 @@ def main(args=None):
     """Entry point of ``ros2 run formation_broadcast recorder``."""
     # The recorder needs each message's receive time: rclpy's (7.1) EventsExecutor fails on a
     # callback that takes the MessageInfo ("SystemError: null argument to internal routine").
-    return run_node(RecorderNode, 'recorder', args, executor_kind='single')
+    return run_node(RecorderNode, 'recorder', args, executor_kind='single',
+                    parameters=PARAMETERS, summary=__doc__.split('\n')[0])
 
 
 if __name__ == '__main__':

@@ -110,7 +110,8 @@ class ReplayerNode(Node):
 
 def main(args=None):
     """Entry point of ``ros2 run formation_broadcast replayer``."""
-    return run_node(ReplayerNode, 'replayer', args)
+    return run_node(ReplayerNode, 'replayer', args,
+                    parameters=PARAMETERS, summary=__doc__.split('\n')[0])
 
 
 if __name__ == '__main__':

@@ -225,7 +225,8 @@ class TunerNode(Node):
 
 def main(args=None):
     """Entry point of ``ros2 run gakf_tuner tuner``."""
-    return run_node(TunerNode, 'tuner', args)
+    return run_node(TunerNode, 'tuner', args,
+                    parameters=PARAMETERS, summary=__doc__.split('\n')[0])
 
 
 if __name__ == '__main__':

@@ -28,6 +28,8 @@ from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.signals import SignalHandlerOptions
 
+from omni_robot.ros_params import parameter_help
+
 
 #: Seconds the teardown (executor and node destruction) may take before the watchdog exits.
 TEARDOWN_LIMIT_S = 5.0
@@ -72,7 +74,27 @@ def make_executor(kind=None, context=None):
     return SingleThreadedExecutor(context=context)
 
 
-def run_node(node_factory, program, args=None, executor_kind=None):
+def print_help(program, summary, parameters):
+    """The ``--help`` text of a node: how to set its parameters, and each of them."""
+    print(f'usage: {program} [--ros-args [-p NAME:=VALUE ...] [--params-file FILE] '
+          '[-r __node:=NAME]]')
+    if summary:
+        print(f'\n{summary}')
+    if parameters:
+        print('\nparameters:')
+        print('\n'.join(parameter_help(parameters)))
+
+
+def wants_help(args):
+    """Whether the command line (program name first) asks for help before any ROS arguments."""
+    own = list(args[1:])
+    if '--ros-args' in own:
+        own = own[:own.index('--ros-args')]
+    return '-h' in own or '--help' in own
+
+
+def run_node(node_factory, program, args=None, executor_kind=None, parameters=None,
+             summary=None):
     """Create the node with ``node_factory()``, spin it until Ctrl-C/SIGTERM, shut down.
 
     Parameters
@@ -86,13 +108,20 @@ def run_node(node_factory, program, args=None, executor_kind=None):
         Command line for ``rclpy.init``.
     executor_kind : str, optional
         ``'single'`` or ``'events'`` for this node whatever ``OMNI_EXECUTOR`` says.
+    parameters : list of ParamSpec, optional
+        The node's declared parameters, listed by ``--help``.
+    summary : str, optional
+        One line saying what the node does, for ``--help``.
 
     Returns
     -------
     int
-        Process exit code: 0 on a clean stop, 2 on a configuration error (the same code
-        when the watchdog cuts a hung teardown short).
+        Process exit code: 0 on a clean stop or after ``--help``, 2 on a configuration error
+        (the same code when the watchdog cuts a hung teardown short).
     """
+    if wants_help(sys.argv if args is None else args):
+        print_help(program, summary, parameters)
+        return 0
     stop = StopFlag()
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     signal.signal(signal.SIGINT, stop)

@@ -283,7 +283,8 @@ class RobotNode(Node):
 
 def main(args=None):
     """Entry point of ``ros2 run omni_robot robot``."""
-    return run_node(RobotNode, 'robot', args)
+    return run_node(RobotNode, 'robot', args,
+                    parameters=PARAMETERS, summary=__doc__.split('\n')[0])
 
 
 if __name__ == '__main__':

@@ -30,7 +30,8 @@ def descriptor_for(spec):
         if isinstance(spec.default, bool):
             pass
         elif isinstance(spec.default, int):
-            descriptor.integer_range = [IntegerRange(from_value=int(low), to_value=int(high), step=0)]
+            descriptor.integer_range = [
+                IntegerRange(from_value=int(low), to_value=int(high), step=0)]
         elif isinstance(spec.default, float):
             descriptor.floating_point_range = [
                 FloatingPointRange(from_value=float(low), to_value=float(high), step=0.0)]
@@ -51,3 +52,17 @@ def declare_all(node, specs):
         parameter = node.declare_parameter(spec.name, spec.default, descriptor_for(spec))
         values[spec.name] = parameter.value
     return values
+
+
+def parameter_help(specs):
+    """Lines describing ``specs`` for a node's ``--help``: name, default, range, description."""
+    lines = []
+    for spec in specs:
+        facts = [f'default {spec.default!r}']
+        if spec.value_range is not None:
+            facts.append(f'range {spec.value_range[0]:g} to {spec.value_range[1]:g}')
+        if spec.read_only:
+            facts.append('read-only')
+        lines.append(f'  {spec.name} ({", ".join(facts)})')
+        lines.append(f'      {spec.description}')
+    return lines

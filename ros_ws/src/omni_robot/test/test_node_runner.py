@@ -65,3 +65,33 @@ def test_executor_defaults_to_events_and_a_node_may_insist_on_single(monkeypatch
             make_executor(context=context)
     finally:
         rclpy.try_shutdown(context=context)
+
+
+def test_help_lists_the_parameters_and_starts_nothing(capsys):
+    from omni_robot.node_runner import run_node
+    from omni_robot.ros_params import ParamSpec
+
+    def never():
+        raise AssertionError('--help must not create the node')
+    specs = [ParamSpec('rate', 50.0, 'Control rate (Hz)', (1.0, 500.0)),
+             ParamSpec('name', 'robot', 'Robot name', read_only=True)]
+    assert run_node(never, 'demo', ['demo', '--help'], parameters=specs,
+                    summary='A demo node.') == 0
+    assert capsys.readouterr().out.splitlines() == [
+        'usage: demo [--ros-args [-p NAME:=VALUE ...] [--params-file FILE] [-r __node:=NAME]]',
+        '', 'A demo node.', '', 'parameters:',
+        "  rate (default 50.0, range 1 to 500)", '      Control rate (Hz)',
+        "  name (default 'robot', read-only)", '      Robot name']
+
+
+def test_help_after_ros_args_is_not_ours():
+    from omni_robot.node_runner import wants_help
+    assert wants_help(['robot', '-h']) and wants_help(['robot', '--help', '--ros-args'])
+    assert not wants_help(['robot', '--ros-args', '--help'])  # rcl's own arguments
+
+
+def test_the_robot_executable_answers_help():
+    done = subprocess.run([sys.executable, '-m', 'omni_robot.robot_node', '--help'],
+                          capture_output=True, text=True, timeout=60)
+    assert done.returncode == 0, done.stderr
+    assert 'max_wheel_speed (default 30.0' in done.stdout
