@@ -83,7 +83,12 @@ def _rbf_activations(x, centres, widths, h):
 
 @_jit()
 def _train_axis(x, target, c, b, w, old_c, old_b, old_w, cov, h, scratch, settings):
-    """One eq. 8-9 step of one axis network (weights by the Kalman filter or eq. 9)."""
+    """One eq. 8-9 step of one axis network (weights by the Kalman filter or eq. 9), in place.
+
+    ``old_*`` hold the eq. 9 momentum memory, ``cov`` the weight covariance, ``h`` and
+    ``scratch`` are work space; ``settings`` is :func:`fitness`'s array (eta, momentum, q, r,
+    Kalman or not, ...).
+    """
     eta, momentum, q, r, kalman = settings[0], settings[1], settings[2], settings[3], settings[4]
     m = b.shape[0]
     _rbf_activations(x, c, b, h)
