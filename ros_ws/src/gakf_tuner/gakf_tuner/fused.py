@@ -72,82 +72,90 @@ def _clip(value, low, high):
 
 
 @_jit()
-def _rbf_activations(x, centres, widths, h):
-    """Eq. 4: the Gaussian activations of ``x`` into ``h``."""
-    for j in range(widths.shape[0]):
+def _rbf_activations(a, x, centres, widths, h):
+    """Eq. 4: the Gaussian activations of axis ``a``'s network at ``x`` into ``h``."""
+    for j in range(widths.shape[1]):
         distance2 = 0.0
         for n in range(3):
-            distance2 += (x[n] - centres[j, n]) ** 2
-        h[j] = math.exp(-distance2 / (2.0 * widths[j] ** 2))
+            distance2 += (x[n] - centres[a, j, n]) ** 2
+        h[j] = math.exp(-distance2 / (2.0 * widths[a, j] ** 2))
 
 
 @_jit()
-def _train_axis(x, target, c, b, w, old_c, old_b, old_w, cov, h, scratch, settings):
-    """One eq. 8-9 step of one axis network (weights by the Kalman filter or eq. 9), in place.
+def _train_axis(a, x, target, network, memory, cov, work, settings):
+    """One eq. 8-9 step of axis ``a``'s network (weights by the Kalman filter or eq. 9).
 
-    ``old_*`` hold the eq. 9 momentum memory, ``cov`` the weight covariance, ``h`` and
-    ``scratch`` are work space; ``settings`` is :func:`fitness`'s array (eta, momentum, q, r,
-    Kalman or not, ...).
+    ``network`` and ``memory`` are ``(centres, widths, weights)`` now and one step ago (eq. 9's
+    momentum), updated in place; ``cov`` the axis's weight covariance; ``work`` the arrays
+    ``(h, new_c, new_b, new_w, ph)``; ``settings`` is :func:`fitness`'s array (eta, momentum,
+    q, r, Kalman or not, ...). Indexing whole arrays, never slicing, keeps numba from creating
+    (and reference-counting) array views in the inner loop.
     """
+    c, b, w = network
+    old_c, old_b, old_w = memory
+    h, new_c, new_b, new_w, ph = work
     eta, momentum, q, r, kalman = settings[0], settings[1], settings[2], settings[3], settings[4]
-    m = b.shape[0]
-    _rbf_activations(x, c, b, h)
+    m = b.shape[1]
+    _rbf_activations(a, x, c, b, h)
     prediction = 0.0
     for j in range(m):
-        prediction += w[j] * h[j]
+        prediction += w[a, j] * h[j]
     error = target - prediction
-    new_c, new_b, new_w, ph = scratch[0], scratch[1, :, 0], scratch[2, :, 0], scratch[3, :, 0]
     for j in range(m):
         distance2 = 0.0
         for n in range(3):
-            distance2 += (x[n] - c[j, n]) ** 2
-        common = error * w[j] * h[j]
+            distance2 += (x[n] - c[a, j, n]) ** 2
+        common = error * w[a, j] * h[j]
         for n in range(3):
-            new_c[j, n] = (c[j, n] + eta * (common * (x[n] - c[j, n]) / b[j] ** 2)
-                           + momentum * (c[j, n] - old_c[j, n]))
-        new_b[j] = b[j] + eta * (common * distance2 / b[j] ** 3) + momentum * (b[j] - old_b[j])
+            new_c[j, n] = (c[a, j, n] + eta * (common * (x[n] - c[a, j, n]) / b[a, j] ** 2)
+                           + momentum * (c[a, j, n] - old_c[a, j, n]))
+        new_b[j] = (b[a, j] + eta * (common * distance2 / b[a, j] ** 3)
+                    + momentum * (b[a, j] - old_b[a, j]))
     if kalman:
         # P- = P + q I; K = P- h / (h' P- h + r); Joseph form expanded for a scalar
         # measurement: (I - K h') P- (I - K h')' + r K K' = P- - K ph' - ph K' + (h'ph + r) K K'.
         for i in range(m):
-            cov[i, i] += q
+            cov[a, i, i] += q
         innovation_variance = 0.0
         for i in range(m):
             acc = 0.0
             for j in range(m):
-                acc += cov[i, j] * h[j]
+                acc += cov[a, i, j] * h[j]
             ph[i] = acc
             innovation_variance += h[i] * acc
         innovation_variance += r
         for i in range(m):
-            new_w[i] = w[i] + ph[i] / innovation_variance * error
+            new_w[i] = w[a, i] + ph[i] / innovation_variance * error
         for i in range(m):
             for j in range(i + 1):
                 gi, gj = ph[i] / innovation_variance, ph[j] / innovation_variance
-                value = (cov[i, j] - gi * ph[j] - ph[i] * gj
+                value = (cov[a, i, j] - gi * ph[j] - ph[i] * gj
                          + innovation_variance * gi * gj)
-                cov[i, j] = value
-                cov[j, i] = value
+                cov[a, i, j] = value
+                cov[a, j, i] = value
     else:
         for j in range(m):
-            new_w[j] = w[j] + eta * error * h[j] + momentum * (w[j] - old_w[j])
+            new_w[j] = w[a, j] + eta * error * h[j] + momentum * (w[a, j] - old_w[a, j])
     for j in range(m):
         for n in range(3):
-            old_c[j, n] = c[j, n]
-            c[j, n] = new_c[j, n]
-        old_b[j] = b[j]
-        b[j] = max(new_b[j], MIN_WIDTH)
-        old_w[j] = w[j]
-        w[j] = new_w[j]
+            old_c[a, j, n] = c[a, j, n]
+            c[a, j, n] = new_c[j, n]
+        old_b[a, j] = b[a, j]
+        b[a, j] = max(new_b[j], MIN_WIDTH)
+        old_w[a, j] = w[a, j]
+        w[a, j] = new_w[j]
 
 
 @_jit()
-def _command_sensitivity(x, c, b, w, h):
-    """``d y_m / d u``: the first input's component of the network's input Jacobian."""
-    _rbf_activations(x, c, b, h)
+def _command_sensitivity(a, x, c, b, w):
+    """``d y_m / d u`` of axis ``a``: the first input's component of the input Jacobian."""
     total = 0.0
-    for j in range(b.shape[0]):
-        total += w[j] * h[j] / b[j] ** 2 * (c[j, 0] - x[0])
+    for j in range(b.shape[1]):
+        distance2 = 0.0
+        for n in range(3):
+            distance2 += (x[n] - c[a, j, n]) ** 2
+        activation = math.exp(-distance2 / (2.0 * b[a, j] ** 2))
+        total += w[a, j] * activation / b[a, j] ** 2 * (c[a, j, 0] - x[0])
     return total
 
 
@@ -195,7 +203,9 @@ def _closed_loop(reference_pose, reference_velocity, dt, start, centres, widths,
     prev_pose, prev_command, prev_velocity = np.zeros(3), np.zeros(3), np.zeros(3)
     prev_error, prev_integral, prev_derivative = np.zeros(3), np.zeros(3), np.zeros(3)
     tracking, velocity, measured = np.zeros(3), np.zeros(3), np.zeros(3)
-    x, h, scratch = np.zeros(3), np.zeros(m), np.zeros((4, m, 3))
+    x = np.zeros(3)
+    network, memory = (c, b, w), (old_c, old_b, old_w)
+    work = (np.zeros(m), np.zeros((m, 3)), np.zeros(m), np.zeros(m), np.zeros(m))
     squared, resets = 0.0, 0
     for k in range(steps):
         # Eq. 17 on the estimate, wheel limit by common scaling, conditional integration.
@@ -276,14 +286,14 @@ def _closed_loop(reference_pose, reference_velocity, dt, start, centres, widths,
                 x[0] = command[a] / input_scale
                 x[1] = prev_velocity[a] / input_scale
                 x[2] = prev_command[a] / input_scale
-                _train_axis(x, measured[a] / input_scale, c[a], b[a], w[a], old_c[a], old_b[a],
-                            old_w[a], cov[a], h, scratch, settings)
+                _train_axis(a, x, measured[a] / input_scale, network, memory, cov, work,
+                            settings)
             if adapt:
                 for a in range(3):
                     x[0] = command[a] / input_scale
                     x[1] = prev_velocity[a] / input_scale
                     x[2] = prev_command[a] / input_scale
-                    step = tracking[a] * max(_command_sensitivity(x, c[a], b[a], w[a], h), 0.0)
+                    step = tracking[a] * max(_command_sensitivity(a, x, c, b, w), 0.0)
                     gains[0, a] = _clip(gains[0, a] + eta_gains[0] * (step * prev_error[a]),
                                         gain_low[0], gain_high[0])
                     gains[1, a] = _clip(gains[1, a] + eta_gains[1] * (step * prev_integral[a]),
