@@ -16,10 +16,11 @@ and with adaptation off. It covers the noise-free training scenario the GA score
 makes the fitness deterministic); :func:`supports` says when, and
 :func:`gakf_tuner.training.evaluate_population` falls back to the numpy path otherwise.
 
-One simplification is exact: ``Q``, ``R`` and ``P(0)`` of the pose filter are diagonal
+Two rewritings are exact: ``Q``, ``R`` and ``P(0)`` of the pose filter are diagonal
 (:class:`omni_robot.robot_core.RobotConfig` takes their diagonals), so its covariance stays
-diagonal and each axis is a scalar filter; numpy's solve and Joseph products of diagonal
-matrices give the same numbers.
+diagonal and each axis is a scalar filter (numpy's solve and Joseph products of diagonal
+matrices give the same numbers); and the weight filter's Joseph form for a scalar measurement is
+expanded into outer products (:func:`_train_axis`).
 """
 
 import math
@@ -31,7 +32,7 @@ from gakf_tuner.rbf import MIN_WIDTH
 try:
     from numba import njit, prange
 except ImportError:  # the numpy path still works without it
-    njit = None
+    njit, prange = None, range
 
 
 def available():
