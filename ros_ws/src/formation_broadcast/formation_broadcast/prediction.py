@@ -10,7 +10,8 @@ least-squares slope of the broadcast linear velocity over the last
 
     v(t0 + tau) = v0 + a tau,    p(t0 + tau) = p0 + v0 tau + a tau^2 / 2,
 
-(the heading moves with the broadcast turn rate, as in ``predict_pose``). A
+(the heading moves with the broadcast turn rate, as in ``predict_pose``), with
+``v0`` the broadcast velocity moved from mid-step to the stamp (:meth:`predict`). A
 broadcast older than the newest one (reordered by the network) is ignored. The
 acceleration is only fitted over a history spanning at least half the window (a
 gap or a restart leaves too few points for a slope) and is clipped to
@@ -80,8 +81,21 @@ class BroadcastPredictor:
             slope *= self.max_acceleration / magnitude
         return slope
 
+    def half_period(self):
+        """Half the broadcaster's step (s): the median stamp spacing of the history / 2, or 0
+        with fewer than three broadcasts."""
+        if len(self.history) < 3:
+            return 0.0
+        stamps = np.array([h[0] for h in self.history])
+        return 0.5 * float(np.median(np.diff(stamps)))
+
     def predict(self, now_s, max_horizon_s):
         """Pose and velocity at ``now_s``, horizon clipped to ``[0, max_horizon_s]``.
+
+        The broadcast velocity is the one the robot applied over the step that ended at the
+        stamp, i.e. its velocity half a step earlier; with the acceleration it is moved to the
+        stamp first (``v0 = v + a dt / 2``). Without that, the path turns ``omega dt / 2`` too
+        little: 0.22 mm across track after 100 ms on the paper's circle.
 
         Returns
         -------
@@ -91,8 +105,10 @@ class BroadcastPredictor:
         pose, velocity, stamp = self.latest
         tau = min(max(now_s - stamp, 0.0), max_horizon_s)
         acceleration = self.acceleration() if self.window_s > 0.0 else np.zeros(2)
-        predicted = predict_pose(pose, velocity, tau)
+        at_stamp = velocity.copy()
+        at_stamp[:2] += acceleration * self.half_period()
+        predicted = predict_pose(pose, at_stamp, tau)
         predicted[:2] += 0.5 * acceleration * tau * tau
-        moved = velocity.copy()
+        moved = at_stamp.copy()
         moved[:2] += acceleration * tau
         return predicted, moved

@@ -63,22 +63,51 @@ def circle(t, radius=1.75, omega=0.35):
     return pose, velocity
 
 
+def broadcast(k, dt=0.02):
+    """What a robot node broadcasts at tick ``k`` on the circle: the pose at the stamp and the
+    velocity it applied over the step that ended there (the chord of that step)."""
+    pose, _ = circle(k * dt)
+    before, _ = circle((k - 1) * dt)
+    velocity = np.append((pose[:2] - before[:2]) / dt, 0.0)
+    return pose, velocity, k * dt
+
+
 def test_acceleration_term_cuts_the_prediction_error_on_the_circle():
     with_accel, velocity_only = BroadcastPredictor(0.3), BroadcastPredictor(0.0)
-    for k in range(30):
+    for k in range(1, 30):
         for predictor in (with_accel, velocity_only):
-            predictor.add(*circle(0.02 * k), 0.02 * k)
-    now = 0.58 + 0.1
+            predictor.add(*broadcast(k))
+    tau = 0.1
+    now = 29 * 0.02 + tau
     truth_pose, truth_velocity = circle(now)
     pose_a, velocity_a = with_accel.predict(now, 0.5)
     pose_v, velocity_v = velocity_only.predict(now, 0.5)
-    # Constant velocity misses a tau^2/2 = 1.07 mm and a tau = 21 mm/s (a = r omega^2).
-    assert np.linalg.norm(pose_v[:2] - truth_pose[:2]) == pytest.approx(1.07e-3, rel=0.02)
-    assert np.linalg.norm(velocity_v[:2] - truth_velocity[:2]) == pytest.approx(0.0214, rel=0.02)
+    # Constant velocity misses a tau^2 / 2 (a = r omega^2: 1.07 mm) and turns late by the
+    # velocity's half-step age (r omega tau omega dt / 2: 0.21 mm), both across track.
+    r, omega, dt = 1.75, 0.35, 0.02
+    expected = 0.5 * r * omega ** 2 * tau ** 2 + r * omega * tau * omega * dt / 2
+    assert np.linalg.norm(pose_v[:2] - truth_pose[:2]) == pytest.approx(expected, rel=0.03)
+    assert np.linalg.norm(velocity_v[:2] - truth_velocity[:2]) == pytest.approx(
+        r * omega ** 2 * (tau + dt / 2), rel=0.03)
     # What is left: the fitted slope lags by half the window (0.15 s, 0.056 mm) and the
     # jerk term tau^3 r omega^3 / 6 (0.013 mm).
     assert np.linalg.norm(pose_a[:2] - truth_pose[:2]) < 0.1e-3
     assert np.linalg.norm(velocity_a[:2] - truth_velocity[:2]) < 2e-3
+
+
+def test_the_broadcast_velocity_is_moved_from_mid_step_to_the_stamp(monkeypatch):
+    predictor = BroadcastPredictor(0.3)
+    for k in range(1, 30):
+        predictor.add(*broadcast(k))
+    assert predictor.half_period() == pytest.approx(0.01)
+    now = 29 * 0.02 + 0.1
+    truth, _ = circle(now)
+    shifted = np.linalg.norm(predictor.predict(now, 0.5)[0][:2] - truth[:2])
+    monkeypatch.setattr(predictor, 'half_period', lambda: 0.0)
+    unshifted = np.linalg.norm(predictor.predict(now, 0.5)[0][:2] - truth[:2])
+    # Without the shift the path turns omega dt / 2 late: r omega tau omega dt / 2 = 0.21 mm.
+    assert unshifted == pytest.approx(0.214e-3, abs=0.06e-3)
+    assert shifted < 0.1e-3 and shifted < 0.4 * unshifted  # what is left: the slope lag
 
 
 def test_acceleration_needs_half_a_window_of_history_and_is_clipped():
