@@ -8,8 +8,9 @@
 #                            [--handover on|off] [--network on|off] [--respawn on|off]
 #                            [--transport udp|shm]
 #
-# --loss/--delay/--jitter/--reorder put a seeded fault relay on the broadcast. Discovery stays
-# on this host (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST) unless --network on (SUBNET).
+# --loss/--delay/--jitter/--reorder put a seeded fault relay on the broadcast. DDS stays on
+# this host (UDP whitelisted to 127.0.0.1; with shm, ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST)
+# unless --network on.
 # --respawn on restarts a follower, tuner, trajectory or relay process that dies (the robots
 # and the observers are never restarted); DIR/exits.tsv lists how every process ended.
 # --transport udp (default): Fast DDS over UDP only, on the loopback unless --network on;
@@ -23,7 +24,7 @@
 set -euo pipefail
 
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
-usage() { sed -n '2,22p' "$0" | sed 's/^# \{0,1\}//'; }
+usage() { sed -n '2,23p' "$0" | sed 's/^# \{0,1\}//'; }
 
 scenario="circle"; duration=""; noise=""; out=""; seed=0; tuner="on"; artifact=""; record="on"
 fault_args=(); handover="on"; network="off"; respawn="off"; transport="udp"
