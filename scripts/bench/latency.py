@@ -116,8 +116,7 @@ def main():
     parser.add_argument('--transport', choices=transport.TRANSPORTS, default='udp')
     args = parser.parse_args()
     # Before rclpy.init: this process and its peers read the same settings.
-    os.environ.update(transport.environment(
-        args.transport, False, user_profile=os.environ.get(transport.PROFILE_VARIABLE)))
+    os.environ.update(transport.for_this_process(args.transport))
     follower = os.path.join(PREFIX, 'formation_broadcast', 'lib', 'formation_broadcast',
                             'formation_follower')
     robot = os.path.join(PREFIX, 'omni_robot', 'lib', 'omni_robot', 'robot')

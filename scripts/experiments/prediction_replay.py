@@ -23,7 +23,7 @@ from formation_broadcast import bag_checks
 from formation_broadcast.bag import read_messages
 from formation_broadcast.prediction import BroadcastPredictor
 from formation_broadcast.scenario import LEADER
-from omni_robot.messages import pose_velocity_from_odometry
+from omni_robot.messages import pose_velocity_from_odometry, stamp_to_seconds
 from omni_robot.results import emit_json
 
 STEADY_FROM_S = 10.0
@@ -43,7 +43,7 @@ def leader_broadcasts(bag):
         msg = deserialize_message(data, Odometry)
         if msg.child_frame_id == LEADER:
             pose, velocity = pose_velocity_from_odometry(msg)
-            stamp = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+            stamp = stamp_to_seconds(msg.header.stamp)
             rows.append((log_time * 1e-9, stamp, np.asarray(pose), np.asarray(velocity)))
     return rows
 

@@ -42,7 +42,7 @@ def wait_for_clock(out, run, timeout_s=90.0):
 def main():
     parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
     parser.add_argument('--starts', type=int, default=8)
-    parser.add_argument('--transport', choices=['udp', 'shm'], default='udp',
+    parser.add_argument('--transport', choices=transport.TRANSPORTS, default='udp',
                         help="the run script's --transport (the extra recorders use the same)")
     parser.add_argument('--out', default=os.path.join(ROOT, 'runs', 'start_stall'))
     parser.add_argument('--json')
@@ -53,9 +53,7 @@ def main():
                             '--handover', 'off', '--transport', args.transport, '--out', args.out],
                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     wait_for_clock(args.out, run)
-    user_profile = os.environ.get(transport.PROFILE_VARIABLE)
-    env = dict(os.environ, **transport.environment(args.transport, False,
-                                                   user_profile=user_profile))
+    env = dict(os.environ, **transport.for_this_process(args.transport))
     time.sleep(3.0)
     started = []
     for k in range(args.starts):

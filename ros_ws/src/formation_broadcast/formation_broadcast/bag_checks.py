@@ -195,7 +195,8 @@ def check_complete(message_counts, metadata_counts, truth, published, max_loss=0
     messages recorded between its first and last ``/diagnostics`` report == the increase of
     its ``published`` count (``published``: robot -> [(stamp_s, count)]), within ``max_loss``."""
     details = {}
-    passed = message_counts == metadata_counts
+    counts_match = message_counts == metadata_counts
+    passed = counts_match
     for robot, series in truth.items():
         reports = published.get(robot, [])
         entry = {}
@@ -207,8 +208,7 @@ def check_complete(message_counts, metadata_counts, truth, published, max_loss=0
         else:
             passed = False
         details[robot] = entry
-    return Check('complete', bool(passed), {'counts_match_metadata':
-                                            message_counts == metadata_counts,
+    return Check('complete', bool(passed), {'counts_match_metadata': counts_match,
                                             'messages': sum(message_counts.values()),
                                             'max_loss': max_loss, 'robots': details})
 

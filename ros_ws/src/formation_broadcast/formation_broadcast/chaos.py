@@ -31,6 +31,7 @@ import yaml
 from formation_broadcast import bag_checks
 from formation_broadcast.bag_checks import Check
 from formation_broadcast.scenario import LEADER
+from formation_broadcast.transport import TRANSPORTS
 
 ROOT_ENV = 'OMNI_FORMATION_ROOT'
 #: Reported but not judged on shared memory, where a process SIGKILLed while holding a Fast DDS
@@ -214,7 +215,7 @@ def parse_args(argv):
                         help='back within the bound after a restart within (s)')
     parser.add_argument('--handover-limit', type=float, default=8.0,
                         help='back within the bound after the leader died within (s)')
-    parser.add_argument('--transport', choices=['udp', 'shm'], default='udp',
+    parser.add_argument('--transport', choices=TRANSPORTS, default='udp',
                         help="the run script's --transport (shm: shared memory)")
     parser.add_argument('--out', required=True, help='run folder')
     args = parser.parse_args(argv)
@@ -247,18 +248,19 @@ def main(argv=None):
             process.wait(timeout=60.0)
     checks, timeline = judge(args, faults)
     informational = SHM_INFORMATIONAL if args.transport == 'shm' else ()
+    judged = {c.name: c.name not in informational for c in checks}
     report = {'settings': vars(args), 'faults': [{'clock_s': c, 'node': n, 'pid': p}
                                                  for c, n, p in faults],
               'leaders': [[t if math.isfinite(t) else None, n] for t, n in timeline],
-              'checks': {c.name: {'passed': c.passed, 'judged': c.name not in informational,
-                                  **c.details} for c in checks}}
+              'checks': {c.name: {'passed': c.passed, 'judged': judged[c.name], **c.details}
+                         for c in checks}}
     with open(os.path.join(args.out, 'chaos.json'), 'w', encoding='utf-8') as stream:
         json.dump(report, stream, indent=2, default=float)
     for c in checks:
-        verdict = ('info' if c.name in informational else 'pass') if c.passed else \
-            ('INFO' if c.name in informational else 'FAIL')
+        verdict = ('pass' if c.passed else 'FAIL') if judged[c.name] else \
+            ('info' if c.passed else 'INFO')
         print(f'[chaos] {c.name:<9} {verdict}  {json.dumps(c.details, default=float)[:300]}')
-    passed = all(c.passed for c in checks if c.name not in informational)
+    passed = all(c.passed for c in checks if judged[c.name])
     print(f'[chaos] {"PASSED" if passed else "FAILED"}; report {args.out}/chaos.json')
     return 0 if passed else 1
 

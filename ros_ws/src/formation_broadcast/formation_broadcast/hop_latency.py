@@ -16,6 +16,7 @@ import numpy as np
 
 from formation_broadcast.bag import BagError, read_messages
 from formation_broadcast.scenario import LEADER
+from omni_robot.messages import stamp_to_seconds
 from omni_robot.results import emit_json
 
 
@@ -50,7 +51,7 @@ def stamps_from_bag(path):
         if topic != '/formation/odom' and not topic.endswith('/reference'):
             continue
         msg = deserialize_message(data, Odometry)
-        stamp = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+        stamp = stamp_to_seconds(msg.header.stamp)
         if topic == '/formation/odom':
             if msg.child_frame_id == LEADER:
                 leader.append(stamp)

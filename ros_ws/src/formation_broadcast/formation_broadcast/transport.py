@@ -60,6 +60,11 @@ def environment(transport, network, config_dir=None, user_profile=None):
             RANGE_VARIABLE: 'SUBNET' if network else 'LOCALHOST'}
 
 
+def for_this_process(transport, network=False, config_dir=None):
+    """:func:`environment` with the user's own profile, if any, from this process's environment."""
+    return environment(transport, network, config_dir, os.environ.get(PROFILE_VARIABLE))
+
+
 def main(argv=None):
     """Print ``export NAME=value`` lines for the shell."""
     parser = argparse.ArgumentParser(prog='transport', description=__doc__.split('\n')[0])
@@ -67,8 +72,7 @@ def main(argv=None):
     parser.add_argument('--network', choices=['on', 'off'], default='off')
     parser.add_argument('--config', help='folder with the Fast DDS profiles (default: installed)')
     args = parser.parse_args(argv)
-    variables = environment(args.transport, args.network == 'on', args.config,
-                            os.environ.get(PROFILE_VARIABLE))
+    variables = for_this_process(args.transport, args.network == 'on', args.config)
     for name, value in variables.items():
         print(f'export {name}={shlex.quote(value)}')
     return 0
