@@ -1,4 +1,4 @@
-"""Scenario files: robots, start poses, trajectory, formation, noise, duration.
+"""Scenario files: robots, start poses, trajectory, formation, noise, duration, plant changes.
 
 Pure core (PyYAML + numpy). :func:`load_scenario` validates a scenario YAML
 and names the offending field; :func:`node_plan` turns it into the list of
@@ -16,6 +16,7 @@ from formation_broadcast.formation import (FRAMES, FormationConfigError, Offset,
 from formation_broadcast.handover import RETURN_POLICIES
 from formation_broadcast.link_faults import LinkFaults
 from formation_broadcast.trajectories import TrajectoryConfigError, trajectory_from_config
+from omni_robot.plant import PLANT_CHANGE_FIELDS, PlantConfig, PlantConfigError, changed_plant
 
 LEADER = 'leader'
 #: Latched description of a run (scenario, offsets, rates): published by the monitor,
@@ -54,6 +55,7 @@ class Scenario:
     leader_timeout: float = 0.5
     acceleration_window_s: float = 0.3
     handover: dict = field(default_factory=dict)
+    plant_changes: list = field(default_factory=list)
 
     @property
     def robots(self):
@@ -119,6 +121,40 @@ def _handover(data, followers, leader_timeout, where):
                             f'{RETURN_POLICIES}, got {policy!r}')
     return {'successors': [str(s) for s in successors], 'handover_timeout': timeout,
             'leader_return': policy}
+
+
+def _plant_changes(data, robots, where):
+    """The ``plant_changes`` section: ``[{time_s, field, value, robots?}]`` (robots: all)."""
+    section = data.get('plant_changes', []) or []
+    if not isinstance(section, list):
+        raise ScenarioError(f'{where}: plant_changes must be a list of '
+                            '{time_s, field, value[, robots]}')
+    changes = []
+    for index, change in enumerate(section):
+        at = f'{where}: plant_changes[{index}]'
+        if not isinstance(change, dict):
+            raise ScenarioError(f'{at} must be a mapping with time_s, field, value')
+        unknown = set(change) - {'time_s', 'field', 'value', 'robots'}
+        if unknown:
+            raise ScenarioError(f'{at}: unknown keys {sorted(unknown)}')
+        time_s = _number(change, 'time_s', at)
+        if time_s < 0.0:
+            raise ScenarioError(f'{at}: time_s must be >= 0 (trajectory time), got {time_s!r}')
+        if change.get('field') not in PLANT_CHANGE_FIELDS:
+            raise ScenarioError(f'{at}: field must be one of {PLANT_CHANGE_FIELDS}, got '
+                                f'{change.get("field")!r}')
+        value = _number(change, 'value', at)
+        try:
+            changed_plant(PlantConfig(), change['field'], value, 0.0508)
+        except PlantConfigError as error:
+            raise ScenarioError(f'{at}: {error}') from None
+        targets = change.get('robots', robots)
+        if not isinstance(targets, list) or not set(targets) <= set(robots):
+            raise ScenarioError(f'{at}: robots must list robots of the formation {robots}, '
+                                f'got {targets!r}')
+        changes.append({'time_s': time_s, 'field': change['field'], 'value': value,
+                        'robots': [str(r) for r in targets]})
+    return changes
 
 
 def load_scenario(path, noise=None, duration=None):
@@ -192,6 +228,7 @@ def load_scenario(path, noise=None, duration=None):
         raise ScenarioError(f'{where}: acceleration_window_s must be >= 0, got '
                             f'{scenario.acceleration_window_s!r}')
     scenario.handover = _handover(data, list(offsets), scenario.leader_timeout, where)
+    scenario.plant_changes = _plant_changes(data, scenario.robots, where)
     _fill_initial_poses(scenario, poses, where)
     return scenario
 
@@ -306,6 +343,11 @@ def node_plan(scenario, output_dir, seed=0, tuner='on', artifact='', record=True
             params['broadcast_topic'] = SENT_TOPIC
         params.update(scenario.noise)
         params.update(scenario.robot_parameters)
+        changes = [c for c in scenario.plant_changes if name in c['robots']]
+        if changes:
+            params.update({'plant_change_times': [c['time_s'] for c in changes],
+                           'plant_change_fields': [c['field'] for c in changes],
+                           'plant_change_values': [c['value'] for c in changes]})
         specs.append(NodeSpec(name, 'omni_robot', 'robot', params))
     # /leader/reference subscribers: the leader robot, the monitor, recorder and tuner.
     listeners = 2 + int(record) + int(tuner != 'off')

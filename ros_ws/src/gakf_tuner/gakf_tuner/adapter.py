@@ -17,6 +17,22 @@ where ``eps(k-1)``, its integral ``I`` and derivative are what the eq. 17
 controller acted on when it computed ``u(k)``. Gains are clamped to their
 bounds. A divergence guard resets an element whose state became non-finite or
 whose weights exceed ``max_abs_weight`` to its initial parameters, and counts it.
+
+That is the paper's law (:class:`AdaptationSettings` at its defaults). The robust law
+(docs/ALGORITHMS.md, "Robust adaptation") changes four things, each an option:
+
+* ``identification='gain'``: the network models the plant's gain on the command,
+  ``v(k) = u(k) (1 + W . h(x(k)))`` (the kinematics of eq. 13-14 are known; what is
+  unknown is how much of the commanded velocity the wheels deliver), and
+  ``J = g_hat / g_used``, the identified gain over the one the controller divided by;
+* ``feedforward_correction``: the identified model's steady-state gain at the current
+  command, ``g_hat = 1 + W . h([u, u, u])`` (clipped to ``plant_gain_bounds``), is handed
+  to the controller, which divides its command by it;
+* ``dead_zone`` ``d``: the tracking error enters the gain step as
+  ``sign(eps) max(|eps| - d, 0)``;
+* ``increment_penalty`` ``lambda``: the criterion is ``E = eps^2/2 + lambda du^2/2``, so
+  ``dk = eta (eps J - lambda du(k)) x(k-1)`` with ``x`` the error, integral or derivative;
+* ``leakage`` ``sigma``: ``dk -= sigma dt (k - k_0)``, toward the initial gains.
 """
 
 from dataclasses import dataclass, field
@@ -34,10 +50,74 @@ GAIN_NAMES = ('kp', 'ki', 'kd')
 #: ``e(k+1) = (1 - g kp dt - g kd) e(k) + g kd e(k-1)``: ``g kd >= 1`` puts a pole on or outside
 #: the unit circle. ``kd <= 0.5`` keeps that margin for a plant up to twice as fast as nominal.
 DEFAULT_BOUNDS = {'kp': (0.5, 20.0), 'ki': (0.0, 5.0), 'kd': (0.0, 0.5)}
+IDENTIFICATION = ('velocity', 'gain')
 
 
 class AdapterError(ValueError):
     """Raised for invalid adapter parameters (the message names the field)."""
+
+
+@dataclass(frozen=True)
+class AdaptationSettings:
+    """How the gains adapt (the defaults are the paper's law; see the module docstring).
+
+    Parameters
+    ----------
+    identification : str
+        ``'velocity'`` (the paper: the network predicts the velocity from
+        ``[u(k), v(k-1), u(k-1)]``) or ``'gain'`` (it models the gain on ``u(k)``).
+    feedforward_correction : bool
+        Hand the identified plant gain to the controller (needs ``'gain'``).
+    plant_gain_bounds : tuple
+        ``(lo, hi)`` the handed-over gain is clipped to.
+    dead_zone : float or numpy.ndarray
+        Tracking error in m (rad for the heading) below which the error term of the
+        gain step is zero; >= 0.
+    leakage : float or numpy.ndarray
+        ``sigma`` in 1/s pulling the gains back to their initial values; >= 0.
+    increment_penalty : float or numpy.ndarray
+        ``lambda`` in s weighting the command increment in the criterion; >= 0.
+        These three may hold one value per element of a batch (the GA's genes).
+    """
+
+    identification: str = 'velocity'
+    feedforward_correction: bool = False
+    plant_gain_bounds: tuple = (0.5, 2.0)
+    dead_zone: float = 0.0
+    leakage: float = 0.0
+    increment_penalty: float = 0.0
+
+    def __post_init__(self):
+        if self.identification not in IDENTIFICATION:
+            raise AdapterError(f'adaptation.identification must be one of {IDENTIFICATION}, '
+                               f'got {self.identification!r}')
+        if not isinstance(self.feedforward_correction, (bool, np.bool_)):
+            raise AdapterError('adaptation.feedforward_correction must be true or false, got '
+                               f'{self.feedforward_correction!r}')
+        if self.feedforward_correction and self.identification != 'gain':
+            raise AdapterError("adaptation.feedforward_correction needs identification 'gain'")
+        lo, hi = self.plant_gain_bounds
+        if not (np.isfinite(lo) and np.isfinite(hi) and 0.1 <= lo <= 1.0 <= hi <= 10.0):
+            raise AdapterError('adaptation.plant_gain_bounds must satisfy 0.1 <= lo <= 1 <= '
+                               f'hi <= 10, got {[lo, hi]}')
+        for name in ('dead_zone', 'leakage', 'increment_penalty'):
+            value = np.asarray(getattr(self, name), dtype=float)
+            if not (np.all(np.isfinite(value)) and np.all(value >= 0.0)):
+                raise AdapterError(f'adaptation.{name} must be finite and >= 0, got '
+                                   f'{value.tolist()!r}')
+
+    def as_dict(self):
+        """Plain-data form (the artifact's ``adaptation`` block)."""
+        return {'identification': self.identification,
+                'feedforward_correction': bool(self.feedforward_correction),
+                'plant_gain_bounds': [float(v) for v in self.plant_gain_bounds],
+                'dead_zone': float(self.dead_zone), 'leakage': float(self.leakage),
+                'increment_penalty': float(self.increment_penalty)}
+
+
+def dead_zone(error, width):
+    """``sign(e) max(|e| - width, 0)``: the error with its smallest ``width`` removed."""
+    return np.sign(error) * np.maximum(np.abs(error) - width, 0.0)
 
 
 @dataclass(frozen=True)
@@ -60,6 +140,8 @@ class AdapterParameters:
         Velocity scale ``s`` of the network inputs and output (m/s).
     max_abs_weight : float
         Divergence threshold on ``|W|``.
+    adaptation : AdaptationSettings
+        The gain law and its robustness options (default: the paper's law).
     """
 
     centres: np.ndarray
@@ -73,6 +155,7 @@ class AdapterParameters:
     bounds: dict = field(default_factory=lambda: dict(DEFAULT_BOUNDS))
     input_scale: float = 1.0
     max_abs_weight: float = 1e3
+    adaptation: AdaptationSettings = field(default_factory=AdaptationSettings)
 
     def validate(self):
         """Check shapes, finiteness and bounds; return ``self``.
@@ -109,6 +192,8 @@ class AdapterParameters:
             raise AdapterError(f'input_scale must be > 0, got {self.input_scale!r}')
         if not (np.isfinite(self.max_abs_weight) and self.max_abs_weight > 0):
             raise AdapterError(f'max_abs_weight must be > 0, got {self.max_abs_weight!r}')
+        if not isinstance(self.adaptation, AdaptationSettings):
+            raise AdapterError('adaptation must be AdaptationSettings')
         return self
 
 
@@ -144,7 +229,9 @@ class GainAdapter:
         if mask is None:
             self.network.reset(p.centres, p.widths, p.weights)
             self.gains = initial_gains.copy()
+            self.initial_gains = initial_gains
             shape = self.batch_shape + (3,)
+            self.plant_gain = np.ones(shape)
             self.previous_pose = None
             self.previous_command = np.zeros(shape)
             self.previous_velocity = np.zeros(shape)
@@ -166,6 +253,7 @@ class GainAdapter:
                          np.where(axis_mask, net.widths, old_b),
                          np.where(axis_mask, net.weights, old_w))
         self.gains = np.where(mask[..., None, None], initial_gains, self.gains)
+        self.plant_gain = np.where(mask[..., None], 1.0, self.plant_gain)
 
     @property
     def kp(self):
@@ -182,7 +270,7 @@ class GainAdapter:
         """Current K_D diagonal, shape (..., 3)."""
         return self.gains[..., 2, :]
 
-    def step(self, pose, command, reference_pose, dt):
+    def step(self, pose, command, reference_pose, dt, saturated=False):
         """Identify the plant on the newest sample and take one gain step.
 
         Parameters
@@ -195,11 +283,15 @@ class GainAdapter:
             ``s_r(k)``.
         dt : float
             Step in s.
+        saturated : bool or array_like of bool, shape (...)
+            Whether the wheel limit scaled ``u(k)`` down: the controller then held its
+            integral (conditional integration), and so does the adapter's copy of it.
 
         Returns
         -------
         numpy.ndarray, shape (..., 3, 3)
-            Gains ``[[kp], [ki], [kd]]`` per axis, to use from now on.
+            Gains ``[[kp], [ki], [kd]]`` per axis, to use from now on (the plant gain
+            for the controller is :attr:`plant_gain`).
         """
         check_time_step(dt)
         pose = np.asarray(pose, dtype=float)
@@ -211,25 +303,48 @@ class GainAdapter:
             self.previous_command = command
             self.previous_error = error
             return self.gains
+        # The integral u(k) used: eq. 17's, held where the command saturated.
+        held = np.asarray(saturated, dtype=bool)[..., None]
+        self.previous_integral = np.where(held, self.previous_integral,
+                                          self.previous_integral + self.previous_error * dt)
         velocity = pose - self.previous_pose
         velocity[..., 2] = wrap_angle(velocity[..., 2])
         velocity /= dt
+        settings = self.parameters.adaptation
         scale = self.parameters.input_scale
         x = np.stack([command, self.previous_velocity, self.previous_command], axis=-1) / scale
-        self.network.train(x, velocity / scale)
-        if self.adapt:
+        if settings.identification == 'gain':
+            self.network.train(x, velocity / scale, regressor=command / scale)
+            sensitivity = np.maximum(self.network.gain(x), 0.0) / self.plant_gain
+            # The model's steady-state gain at this command (u(k) = u(k-1) = v(k-1)): what a
+            # held command delivers, free of the one-step (lag) dynamics the network also fits.
+            identified = self.network.gain(np.stack([command] * 3, axis=-1) / scale)
+        else:
+            self.network.train(x, velocity / scale)
             sensitivity = np.maximum(self.network.jacobian(x)[..., 0], 0.0)
-            step = (error * sensitivity)[..., None, :] * np.stack(
-                [self.previous_error, self.previous_integral, self.previous_derivative], axis=-2)
-            eta = np.asarray(self.parameters.eta_gains, dtype=float)[..., :, None]
-            self.gains = np.clip(self.gains + eta * step, self.gain_low, self.gain_high)
+        if self.adapt:
+            self._gain_step(error, sensitivity, command - self.previous_command, dt)
+            if settings.feedforward_correction:
+                self.plant_gain = np.clip(identified, *settings.plant_gain_bounds)
         self._guard()
         self.previous_derivative = (error - self.previous_error) / dt
         self.previous_derivative[..., 2] = wrap_angle(error[..., 2] - self.previous_error[..., 2]) / dt
-        self.previous_integral = self.previous_integral + error * dt
         self.previous_pose, self.previous_command = pose, command
         self.previous_velocity, self.previous_error = velocity, error
         return self.gains
+
+    def _gain_step(self, error, sensitivity, increment, dt):
+        """``dk = eta (dz(eps) J - lambda du) x(k-1) - sigma dt (k - k_0)``, clipped."""
+        settings = self.parameters.adaptation
+        # Each coefficient is a scalar or one value per element of the batch (GA genes).
+        zone, penalty, leakage = (np.asarray(getattr(settings, name), dtype=float)[..., None]
+                                  for name in ('dead_zone', 'increment_penalty', 'leakage'))
+        drive = dead_zone(error, zone) * sensitivity - penalty * increment
+        step = drive[..., None, :] * np.stack(
+            [self.previous_error, self.previous_integral, self.previous_derivative], axis=-2)
+        eta = np.asarray(self.parameters.eta_gains, dtype=float)[..., :, None]
+        leak = leakage[..., None] * dt * (self.gains - self.initial_gains)
+        self.gains = np.clip(self.gains + eta * step - leak, self.gain_low, self.gain_high)
 
     def _guard(self):
         net = self.network

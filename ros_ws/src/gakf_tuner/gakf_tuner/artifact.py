@@ -12,10 +12,13 @@ import os
 import numpy as np
 import yaml
 
-from gakf_tuner.adapter import AXES, GAIN_NAMES, AdapterError, AdapterParameters
+from gakf_tuner.adapter import (AXES, GAIN_NAMES, AdaptationSettings, AdapterError,
+                                AdapterParameters)
 from gakf_tuner.rbf import NetworkError, TrainingSettings
 
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2
+#: Version 1 (before the robust law) had no ``adaptation`` block: it loads as the paper's law.
+READABLE_VERSIONS = (1, 2)
 KIND = 'gakf_tuner/kf-rbfnn-adapter'
 NETWORK_INPUTS = ['u(k)', 'v(k-1)', 'u(k-1)']
 
@@ -53,6 +56,7 @@ def artifact_dict(parameters, provenance):
                      'kf_initial_variance': t.kf_initial_variance},
         'bounds': {g: [float(v) for v in parameters.bounds[g]] for g in GAIN_NAMES},
         'max_abs_weight': float(parameters.max_abs_weight),
+        'adaptation': parameters.adaptation.as_dict(),
         'provenance': provenance,
     }
 
@@ -106,6 +110,30 @@ class _Reader:
         return array
 
 
+def _adaptation(reader):
+    """The ``adaptation`` block (absent in version 1: the paper's law); unknown options refused."""
+    if reader.data.get('format_version') == 1 and 'adaptation' not in reader.data:
+        return AdaptationSettings()
+    block = reader.get('adaptation', dict)
+    known = AdaptationSettings().as_dict()
+    for name in block:
+        if name not in known:
+            reader.fail(f'adaptation.{name}', f'unknown option (known: {", ".join(known)})')
+    values = {}
+    for name, default in known.items():
+        if name not in block:
+            reader.fail(f'adaptation.{name}', 'missing')
+        if isinstance(default, bool):
+            values[name] = reader.get(f'adaptation.{name}', bool)
+        elif isinstance(default, str):
+            values[name] = reader.get(f'adaptation.{name}', str)
+        elif isinstance(default, list):
+            values[name] = tuple(reader.array(f'adaptation.{name}', (2,)).tolist())
+        else:
+            values[name] = reader.number(f'adaptation.{name}', non_negative=True)
+    return AdaptationSettings(**values)
+
+
 def load_artifact(path):
     """Load and validate an artifact.
 
@@ -128,8 +156,9 @@ def load_artifact(path):
     if not isinstance(data, dict):
         raise ArtifactError(f'{path}: an artifact is a YAML mapping')
     r = _Reader(path, data)
-    if r.get('format_version') != FORMAT_VERSION:
-        r.fail('format_version', f'must be {FORMAT_VERSION}, got {data.get("format_version")!r}')
+    if r.get('format_version') not in READABLE_VERSIONS:
+        r.fail('format_version', f'must be one of {list(READABLE_VERSIONS)}, got '
+                                 f'{data.get("format_version")!r}')
     if r.get('network.axes') != list(AXES):
         r.fail('network.axes', f'must be {list(AXES)}')
     hidden = r.get('network.hidden_units', int)
@@ -161,7 +190,8 @@ def load_artifact(path):
             centres=centres, widths=widths, weights=weights, **gains,
             eta_gains=r.array('learning.eta_gains', (3,)), training=training, bounds=bounds,
             input_scale=r.number('network.input_scale_m_s', positive=True),
-            max_abs_weight=r.number('max_abs_weight', positive=True)).validate()
+            max_abs_weight=r.number('max_abs_weight', positive=True),
+            adaptation=_adaptation(r)).validate()
     except (AdapterError, NetworkError) as error:
         raise ArtifactError(f'{path}: {error}') from None
     provenance = data.get('provenance', {})

@@ -36,7 +36,7 @@ from scipy import stats
 
 from gakf_tuner.artifact import load_artifact
 from gakf_tuner.formation_sim import FormationCase, simulate_formation
-from gakf_tuner.training import Encoding, TrainingScenario, simulate
+from gakf_tuner.training import Encoding, noisy_set, parameters_fitness
 
 CONTROLLERS = ('pid', 'rbf_gradient', 'kf_rbfnn', 'ga_kf_rbfnn')
 SCENARIOS = {
@@ -54,8 +54,9 @@ GRID = {'kp': (1.0, 2.0, 4.0, 8.0, 12.0, 16.0, 20.0), 'ki': (0.0, 0.5, 1.0, 2.0,
         'kd': (0.0, 0.1, 0.25, 0.5)}
 
 
-def tune_pid(artifact, scenario):
-    """Grid search of isotropic fixed gains on the GA's fitness; returns (gains, rmse)."""
+def tune_pid(artifact, scenarios, noise):
+    """Grid search of isotropic fixed gains on the GA's fitness and scenario set (the same
+    noise draws for every candidate); returns ``(gains, fitness)``."""
     combos = np.array(list(itertools.product(GRID['kp'], GRID['ki'], GRID['kd'])))
     batch = len(combos)
     params = replace(artifact, **{
@@ -63,11 +64,12 @@ def tune_pid(artifact, scenario):
                               np.shape(getattr(artifact, name))).copy()
         for name in ('centres', 'widths', 'weights', 'eta_gains')},
         kp=np.repeat(combos[:, :1], 3, axis=1), ki=np.repeat(combos[:, 1:2], 3, axis=1),
-        kd=np.repeat(combos[:, 2:], 3, axis=1))
-    rmse = simulate(params, scenario, adapt=False)
-    best = int(np.argmin(rmse))
+        kd=np.repeat(combos[:, 2:], 3, axis=1),
+        adaptation=replace(artifact.adaptation, feedforward_correction=False))
+    fitness = parameters_fitness(params, scenarios, noise, adapt=False).mean(axis=1)
+    best = int(np.argmin(fitness))
     kp, ki, kd = combos[best]
-    return (np.full(3, kp), np.full(3, ki), np.full(3, kd)), float(rmse[best])
+    return (np.full(3, kp), np.full(3, ki), np.full(3, kd)), float(fitness[best])
 
 
 def random_adapter(artifact, gains, training, replications, seed):
@@ -114,7 +116,8 @@ def study(quick, out_dir, artifact_path=None, seed=0):
     duration = 20.0 if quick else 40.0
     plants = {k: PLANTS[k] for k in (('nominal', 'radius_-20%') if quick else PLANTS)}
     started = time.perf_counter()
-    gains, pid_fitness = tune_pid(artifact, TrainingScenario())
+    training_set = noisy_set()
+    gains, pid_fitness = tune_pid(artifact, training_set, training_set.draw(0))
     rows = []
     for scenario, noise, plant in itertools.product(SCENARIOS, NOISE, plants):
         case = FormationCase(duration_s=duration, **SCENARIOS[scenario], **NOISE[noise],

@@ -17,7 +17,7 @@ from formation_broadcast.trajectories import trajectory_from_config
 from gakf_tuner.adapter import GainAdapter
 from omni_robot.kinematics import OmniGeometry
 from omni_robot.metrics import error_summary
-from omni_robot.plant import PlantConfig
+from omni_robot.plant import PlantConfig, changed_plant
 from omni_robot.robot_core import RobotConfig, RobotCore
 from omni_robot.sensor import PoseSensor
 
@@ -43,6 +43,9 @@ class FormationCase:
         Noise levels.
     control_on : str
         ``'estimate'`` or ``'measurement'``.
+    plant_changes : tuple
+        ``(time_s, field, value)`` changes of every robot's plant during the run
+        (:func:`omni_robot.plant.changed_plant`).
     """
 
     trajectory: dict = field(default_factory=lambda: {
@@ -58,6 +61,7 @@ class FormationCase:
     sensor_sigma_theta: float = 0.0
     wheel_speed_noise_std: float = 0.0
     control_on: str = 'estimate'
+    plant_changes: tuple = ()
 
     def robot_config(self):
         """RobotConfig of every robot of this case."""
@@ -124,21 +128,33 @@ def simulate_formation(case, replications, seed, gains=None, adapter_parameters=
     errors_follow = np.empty((steps, replications, robots - 1))
     references = np.empty(batch + (3,))
     velocities = np.empty(batch + (3,))
-    command = np.zeros(batch + (3,))
+    broadcast_velocity = np.zeros(batch + (3,))
+    pending = sorted(case.plant_changes)
     for k in range(steps):
-        # Followers: the leader's broadcast (estimate + commanded velocity) (+) offset.
+        while pending and pending[0][0] <= k * case.dt:
+            _, name, value = pending.pop(0)
+            core.plant.config = changed_plant(core.plant.config, name, value,
+                                              core.config.nominal_geometry.wheel_radius)
+        # Followers: the leader's broadcast (estimate + its filter's velocity) (+) offset.
         leader_estimate = core.filter.state[:, 0]
         references[:, 0], velocities[:, 0] = reference_pose[k], reference_velocity[k]
         for f, offset in enumerate(case.offsets, start=1):
             references[:, f], velocities[:, f] = follower_reference(
-                leader_estimate, command[:, 0], offset)
+                leader_estimate, broadcast_velocity[:, 0], offset)
         result = core.step(references, velocities, case.dt)
-        command = result.velocity_command
+        broadcast_velocity = result.expected_velocity
         if adapter is not None:
+            # s_r(k+1) of every robot, as the tuner node pairs an estimate with the reference
+            # of its own stamp: the leader's trajectory, the followers' slot on the new broadcast.
             target = references.copy()
             target[:, 0] = reference_pose[k + 1]
-            new = adapter.step(result.estimate, command, target, case.dt)
+            for f, offset in enumerate(case.offsets, start=1):
+                target[:, f] = follower_reference(result.estimate[:, 0],
+                                                  broadcast_velocity[:, 0], offset)[0]
+            new = adapter.step(result.estimate, result.velocity_command, target, case.dt,
+                               saturated=result.saturated)
             core.controller.set_gains(new[..., 0, :], new[..., 1, :], new[..., 2, :])
+            core.controller.set_plant_gain(adapter.plant_gain)
         truth = result.true_pose
         errors_leader[k] = np.hypot(*(truth[:, 0, :2] - reference_pose[k + 1, :2]).T)
         for f, offset in enumerate(case.offsets, start=1):

@@ -41,10 +41,10 @@ def available():
 
 
 def supports(scenario, config):
-    """Whether the kernel reproduces ``scenario``: numba present, no noise, control on the
-    estimate (``config`` is the scenario's RobotConfig)."""
-    return (available() and scenario.sensor_sigma_xy == 0.0 and scenario.sensor_sigma_theta == 0.0
-            and scenario.wheel_speed_noise_std == 0.0 and config.control_on == 'estimate')
+    """Whether the kernel reproduces ``scenario``: numba present and control on the estimate
+    (``config`` is the scenario's RobotConfig). Noise is supported: it comes in as pre-drawn
+    standard normals (:class:`gakf_tuner.training.NoiseTape`)."""
+    return available() and config.control_on == 'estimate'
 
 
 def _jit(**options):
@@ -83,8 +83,11 @@ def _rbf_activations(a, x, centres, widths, h):
 
 
 @_jit()
-def _train_axis(a, x, target, network, memory, cov, work, settings):
+def _train_axis(a, x, target, factor, network, memory, cov, work, settings):
     """One eq. 8-9 step of axis ``a``'s network (weights by the Kalman filter or eq. 9).
+
+    ``factor`` is 1 for the paper's velocity model (``y_m = W . h``) and the regressor ``u``
+    for the gain model (``y_m = u (1 + W . h)``): every derivative of ``y_m`` carries it.
 
     ``network`` and ``memory`` are ``(centres, widths, weights)`` now and one step ago (eq. 9's
     momentum), updated in place; ``cov`` the axis's weight covariance; ``work`` the arrays
@@ -97,21 +100,27 @@ def _train_axis(a, x, target, network, memory, cov, work, settings):
     h, new_c, new_b, new_w, ph = work
     eta, momentum, q, r, kalman = settings[0], settings[1], settings[2], settings[3], settings[4]
     m = b.shape[1]
+    gain_model = settings[8] > 0.5
     _rbf_activations(a, x, c, b, h)
     prediction = 0.0
     for j in range(m):
         prediction += w[a, j] * h[j]
+    if gain_model:
+        prediction = factor * (1.0 + prediction)
     error = target - prediction
     for j in range(m):
         distance2 = 0.0
         for n in range(3):
             distance2 += (x[n] - c[a, j, n]) ** 2
-        common = error * w[a, j] * h[j]
+        common = (error * factor) * w[a, j] * h[j]
         for n in range(3):
             new_c[j, n] = (c[a, j, n] + eta * (common * (x[n] - c[a, j, n]) / b[a, j] ** 2)
                            + momentum * (c[a, j, n] - old_c[a, j, n]))
         new_b[j] = (b[a, j] + eta * (common * distance2 / b[a, j] ** 3)
                     + momentum * (b[a, j] - old_b[a, j]))
+    if gain_model:
+        for j in range(m):
+            h[j] *= factor  # the measurement row u h
     if kalman:
         # P- = P + q I; K = P- h / (h' P- h + r); Joseph form expanded for a scalar
         # measurement: (I - K h') P- (I - K h')' + r K K' = P- - K ph' - ph K' + (h'ph + r) K K'.
@@ -148,6 +157,18 @@ def _train_axis(a, x, target, network, memory, cov, work, settings):
 
 
 @_jit()
+def _network_output(a, x, c, b, w):
+    """``W . h(x)`` of axis ``a`` (eq. 3-4)."""
+    total = 0.0
+    for j in range(b.shape[1]):
+        distance2 = 0.0
+        for n in range(3):
+            distance2 += (x[n] - c[a, j, n]) ** 2
+        total += w[a, j] * math.exp(-distance2 / (2.0 * b[a, j] ** 2))
+    return total
+
+
+@_jit()
 def _command_sensitivity(a, x, c, b, w):
     """``d y_m / d u`` of axis ``a``: the first input's component of the input Jacobian."""
     total = 0.0
@@ -180,20 +201,39 @@ def _diverged(c, b, w, gains, max_abs_weight):
 
 @_jit()
 def _closed_loop(reference_pose, reference_velocity, dt, start, centres, widths, weights, gains0,
-                 eta_gains, gain_low, gain_high, robot, filter_diagonals, settings, adapt):
-    """RMSE (eq. 11) and divergence resets of one robot over the reference, tuned online."""
+                 eta_gains, gain_low, gain_high, robot, noise_levels, sensor_noise, wheel_noise,
+                 error_weights, filter_diagonals, settings, adaptation, adapt):
+    """Weighted RMSE (eq. 11) and divergence resets of one robot over the reference, tuned online.
+
+    ``noise_levels`` = (sensor sigma xy, sensor sigma theta, wheel sigma); ``sensor_noise``
+    (steps + 1, 3) and ``wheel_noise`` (steps, 4) are the standard normals they scale;
+    ``error_weights`` (steps,) weighs each step's squared error; ``adaptation`` is
+    (feedforward correction, plant gain lo, hi, dead zone, leakage, increment penalty).
+    """
     nominal_radius, true_radius, lever, delta, max_wheel, lag, slip = robot
+    sigma_xy, sigma_theta, sigma_wheel = noise_levels[0], noise_levels[1], noise_levels[2]
     q_pose, r_pose = filter_diagonals[0], filter_diagonals[1]
     p0_weights, input_scale, max_abs_weight = settings[5], settings[6], settings[7]
+    gain_model = settings[8] > 0.5
+    correct = adaptation[0] > 0.5
+    plant_lo, plant_hi, zone, leakage, penalty = (adaptation[1], adaptation[2], adaptation[3],
+                                                  adaptation[4], adaptation[5])
     steps, m = reference_pose.shape[0] - 1, widths.shape[1]
     blend = 1.0 - math.exp(-dt / lag) if lag > 0.0 else 0.0
     pose = start.copy()
     pose[2] = _wrap(pose[2])
-    estimate, variance = pose.copy(), filter_diagonals[2].copy()
+    sigma = np.array([sigma_xy, sigma_xy, sigma_theta])
+    estimate = pose.copy()
+    if sigma_xy > 0.0 or sigma_theta > 0.0:  # the filter starts from the first measurement
+        for i in range(3):
+            estimate[i] = pose[i] + sensor_noise[0, i] * sigma[i]
+        estimate[2] = _wrap(estimate[2])
+    variance = filter_diagonals[2].copy()
     wheel_state, wheels = np.zeros(4), np.zeros(4)
     integral, last_error, has_last = np.zeros(3), np.zeros(3), False
     error, derivative, candidate, command = np.zeros(3), np.zeros(3), np.zeros(3), np.zeros(3)
     gains = gains0.copy()
+    plant_gain = np.ones(3)
     c, b, w = centres.copy(), widths.copy(), weights.copy()
     old_c, old_b, old_w = c.copy(), b.copy(), w.copy()
     cov = np.zeros((3, m, m))
@@ -204,12 +244,14 @@ def _closed_loop(reference_pose, reference_velocity, dt, start, centres, widths,
     prev_pose, prev_command, prev_velocity = np.zeros(3), np.zeros(3), np.zeros(3)
     prev_error, prev_integral, prev_derivative = np.zeros(3), np.zeros(3), np.zeros(3)
     tracking, velocity, measured = np.zeros(3), np.zeros(3), np.zeros(3)
+    sensitivity, identified = np.zeros(3), np.zeros(3)
     x = np.zeros(3)
     network, memory = (c, b, w), (old_c, old_b, old_w)
     work = (np.zeros(m), np.zeros((m, 3)), np.zeros(m), np.zeros(m), np.zeros(m))
-    squared, resets = 0.0, 0
+    squared, total_weight, resets = 0.0, 0.0, 0
     for k in range(steps):
-        # Eq. 17 on the estimate, wheel limit by common scaling, conditional integration.
+        # Eq. 17 on the estimate, divided by the plant gain, wheel limit by common scaling,
+        # conditional integration.
         for i in range(3):
             error[i] = estimate[i] - reference_pose[k, i]
         error[2] = _wrap(error[2])
@@ -220,10 +262,12 @@ def _closed_loop(reference_pose, reference_velocity, dt, start, centres, widths,
         for i in range(3):
             candidate[i] = integral[i] + error[i] * dt
         s, co = math.sin(delta + estimate[2]), math.cos(delta + estimate[2])
+        saturated = False
         for attempt in range(2):
             for i in range(3):
                 command[i] = (-gains[0, i] * error[i] - gains[1, i] * candidate[i]
-                              - gains[2, i] * derivative[i] + reference_velocity[k, i])
+                              - gains[2, i] * derivative[i] + reference_velocity[k, i]) \
+                    / plant_gain[i]
             wheels[0] = (-s * command[0] + co * command[1] + lever * command[2]) / nominal_radius
             wheels[1] = (-co * command[0] - s * command[1] + lever * command[2]) / nominal_radius
             wheels[2] = (s * command[0] - co * command[1] + lever * command[2]) / nominal_radius
@@ -234,6 +278,8 @@ def _closed_loop(reference_pose, reference_velocity, dt, start, centres, widths,
                 command[i] *= scale
             for i in range(4):
                 wheels[i] *= scale
+            if scale < 1.0:
+                saturated = True
             if scale < 1.0 and attempt == 0:
                 candidate[:] = integral  # saturated: the integral is not advanced
             else:
@@ -241,16 +287,20 @@ def _closed_loop(reference_pose, reference_velocity, dt, start, centres, widths,
         integral[:] = candidate
         last_error[:] = error
         has_last = True
-        # Plant: wheel limit, first-order lag, eq. 14 integrated over dt.
+        # Plant: wheel limit, first-order lag, process noise, eq. 14 integrated over dt.
         for i in range(4):
             # A non-finite command counts as zero (the robot stops rather than runs away).
             limited = min(max(wheels[i], -max_wheel), max_wheel) if math.isfinite(wheels[i]) \
                 else 0.0
             wheel_state[i] = wheel_state[i] + blend * (limited - wheel_state[i]) if lag > 0.0 \
                 else limited
+        applied = np.empty(4)
+        for i in range(4):
+            noisy = wheel_state[i] + sigma_wheel * wheel_noise[k, i] if sigma_wheel > 0.0 \
+                else wheel_state[i]
+            applied[i] = min(max(noisy, -max_wheel), max_wheel)
         s, co = math.sin(delta + pose[2]) / 2.0, math.cos(delta + pose[2]) / 2.0
-        l0, l1, l2, l3 = [true_radius * ((1.0 - slip) * min(max(wheel_state[i], -max_wheel),
-                                                            max_wheel)) for i in range(4)]
+        l0, l1, l2, l3 = [true_radius * ((1.0 - slip) * applied[i]) for i in range(4)]
         velocity[0] = -s * l0 - co * l1 + s * l2 + co * l3
         velocity[1] = co * l0 - s * l1 - co * l2 + s * l3
         spin = 1.0 / (4.0 * lever)
@@ -258,13 +308,18 @@ def _closed_loop(reference_pose, reference_velocity, dt, start, centres, widths,
         for i in range(3):
             pose[i] += dt * velocity[i]
         pose[2] = _wrap(pose[2])
-        # Pose Kalman filter, per axis (diagonal Q, R, P): predict with u(k), correct with z.
+        # Pose Kalman filter, per axis (diagonal Q, R, P): predict with g_hat u(k), correct
+        # with the measurement z(k+1).
         for i in range(3):
-            estimate[i] += dt * command[i]
+            estimate[i] += dt * (command[i] * plant_gain[i])
         estimate[2] = _wrap(estimate[2])
         for i in range(3):
             variance[i] += dt * q_pose[i]
-            innovation = pose[i] - estimate[i]
+            measurement = pose[i] + sensor_noise[k + 1, i] * sigma[i] \
+                if (sigma_xy > 0.0 or sigma_theta > 0.0) else pose[i]
+            if i == 2:
+                measurement = _wrap(measurement)
+            innovation = measurement - estimate[i]
             if i == 2:
                 innovation = _wrap(innovation)
             gain = variance[i] / (variance[i] + r_pose[i])
@@ -278,6 +333,9 @@ def _closed_loop(reference_pose, reference_velocity, dt, start, centres, widths,
         if first:
             first = False
         else:
+            if not saturated:  # the integral u(k) used
+                for i in range(3):
+                    prev_integral[i] = prev_integral[i] + prev_error[i] * dt
             for i in range(3):
                 measured[i] = estimate[i] - prev_pose[i]
             measured[2] = _wrap(measured[2])
@@ -287,20 +345,28 @@ def _closed_loop(reference_pose, reference_velocity, dt, start, centres, widths,
                 x[0] = command[a] / input_scale
                 x[1] = prev_velocity[a] / input_scale
                 x[2] = prev_command[a] / input_scale
-                _train_axis(a, x, measured[a] / input_scale, network, memory, cov, work,
-                            settings)
+                factor = x[0] if gain_model else 1.0
+                _train_axis(a, x, measured[a] / input_scale, factor, network, memory, cov,
+                            work, settings)
+                if gain_model:
+                    sensitivity[a] = max(1.0 + _network_output(a, x, c, b, w), 0.0) \
+                        / plant_gain[a]
+                    x[1], x[2] = x[0], x[0]  # steady state: u(k) = u(k-1) = v(k-1)
+                    identified[a] = 1.0 + _network_output(a, x, c, b, w)
+                else:
+                    sensitivity[a] = max(_command_sensitivity(a, x, c, b, w), 0.0)
             if adapt:
                 for a in range(3):
-                    x[0] = command[a] / input_scale
-                    x[1] = prev_velocity[a] / input_scale
-                    x[2] = prev_command[a] / input_scale
-                    step = tracking[a] * max(_command_sensitivity(a, x, c, b, w), 0.0)
-                    gains[0, a] = _clip(gains[0, a] + eta_gains[0] * (step * prev_error[a]),
-                                        gain_low[0], gain_high[0])
-                    gains[1, a] = _clip(gains[1, a] + eta_gains[1] * (step * prev_integral[a]),
-                                        gain_low[1], gain_high[1])
-                    gains[2, a] = _clip(gains[2, a] + eta_gains[2] * (step * prev_derivative[a]),
-                                        gain_low[2], gain_high[2])
+                    magnitude = max(abs(tracking[a]) - zone, 0.0)
+                    zoned = magnitude if tracking[a] > 0.0 else -magnitude
+                    drive = zoned * sensitivity[a] - penalty * (command[a] - prev_command[a])
+                    regressors = (prev_error[a], prev_integral[a], prev_derivative[a])
+                    for g in range(3):
+                        value = (gains[g, a] + eta_gains[g] * (drive * regressors[g])
+                                 - leakage * dt * (gains[g, a] - gains0[g, a]))
+                        gains[g, a] = _clip(value, gain_low[g], gain_high[g])
+                    if correct:
+                        plant_gain[a] = _clip(identified[a], plant_lo, plant_hi)
             if _diverged(c, b, w, gains, max_abs_weight):
                 resets += 1
                 c[:], b[:], w[:] = centres, widths, weights
@@ -310,11 +376,10 @@ def _closed_loop(reference_pose, reference_velocity, dt, start, centres, widths,
                     for j in range(m):
                         cov[a, j, j] = p0_weights
                 gains[:] = gains0
+                plant_gain[:] = 1.0
             for i in range(3):
                 prev_derivative[i] = (tracking[i] - prev_error[i]) / dt
             prev_derivative[2] = _wrap(tracking[2] - prev_error[2]) / dt
-            for i in range(3):
-                prev_integral[i] = prev_integral[i] + tracking[i] * dt
             prev_velocity[:] = measured
         prev_pose[:] = estimate
         prev_command[:] = command
@@ -322,62 +387,89 @@ def _closed_loop(reference_pose, reference_velocity, dt, start, centres, widths,
         # Eq. 11: position error and heading error times the lever arm, on the true pose.
         e0, e1 = pose[0] - reference_pose[k + 1, 0], pose[1] - reference_pose[k + 1, 1]
         e2 = _wrap(pose[2] - reference_pose[k + 1, 2]) * lever
-        squared += e0 * e0 + e1 * e1 + e2 * e2
-    return math.sqrt(squared / steps), resets
+        squared += error_weights[k] * (e0 * e0 + e1 * e1 + e2 * e2)
+        total_weight += error_weights[k]
+    return math.sqrt(squared / total_weight), resets
 
 
 @_jit(parallel=True)
 def _population(reference_pose, reference_velocity, dt, start, centres, widths, weights, gains,
-                eta_gains, gain_low, gain_high, robot, filter_diagonals, settings, adapt):
-    rmse = np.empty(centres.shape[0])
-    resets = np.zeros(centres.shape[0], dtype=np.int64)
-    for i in prange(centres.shape[0]):
-        rmse[i], resets[i] = _closed_loop(
+                eta_gains, gain_low, gain_high, robots, noise_levels, sensor_noise, wheel_noise,
+                error_weights, filter_diagonals, settings, adaptation, adapt):
+    """Per individual (parallel) and member: the closed loop's RMSE and resets."""
+    individuals, members = centres.shape[0], robots.shape[0]
+    rmse = np.empty((individuals, members))
+    resets = np.zeros((individuals, members), dtype=np.int64)
+    for flat in prange(individuals * members):
+        i, j = flat // members, flat % members
+        r = robots[j]
+        rmse[i, j], resets[i, j] = _closed_loop(
             reference_pose, reference_velocity, dt, start, centres[i], widths[i], weights[i],
-            gains[i], eta_gains[i], gain_low, gain_high, robot, filter_diagonals, settings, adapt)
+            gains[i], eta_gains[i], gain_low, gain_high,
+            (r[0], r[1], r[2], r[3], r[4], r[5], r[6]), noise_levels[j], sensor_noise[j],
+            wheel_noise[j], error_weights, filter_diagonals, settings, adaptation[i], adapt)
     return rmse, resets
 
 
-def fitness(parameters, scenario, config, reference_pose, reference_velocity, adapt=True):
-    """Eq. 11 RMSE of each individual of ``parameters`` (batch shape ``(P,)``) and its resets.
+def fitness(parameters, members, configs, reference_pose, reference_velocity, noise,
+            error_weights, adapt=True):
+    """Weighted RMSE (eq. 11) of each individual on each member and its resets.
 
     Parameters
     ----------
     parameters : AdapterParameters
         Validated, batch shape ``(P,)``.
-    scenario : TrainingScenario
-        Must satisfy :func:`supports`.
-    config : RobotConfig
-        The scenario's robot (:meth:`TrainingScenario.robot_config`).
+    members : sequence of TrainingScenario
+        The scenario set (one trajectory, dt, duration and start pose; plants and noise
+        differ).
+    configs : sequence of RobotConfig
+        Each member's robot (:meth:`TrainingScenario.robot_config`); every one must satisfy
+        :func:`supports`, and they share the pose filter's settings.
     reference_pose, reference_velocity : numpy.ndarray, shape (steps + 1, 3)
         The trajectory sampled at ``k dt``.
+    noise : sequence of NoiseTape
+        Each member's standard normals (the same for every individual).
+    error_weights : numpy.ndarray, shape (steps,)
+        Weight of each step's squared error.
     adapt : bool
         False keeps the initial gains.
 
     Returns
     -------
     tuple of numpy.ndarray
-        ``(rmse (P,), resets (P,))``.
+        ``(rmse (P, members), resets (P, members))``.
     """
-    if not supports(scenario, config):
-        raise ValueError('the fused kernel needs numba and a noise-free scenario controlled on '
-                         'the estimate')
-    p, nominal, plant = parameters, config.nominal_geometry, config.plant
-    training = p.training
-    robot = (nominal.wheel_radius, plant.geometry.wheel_radius, nominal.half_length,
-             nominal.delta, plant.max_wheel_speed, plant.motor_time_constant, plant.slip)
+    if not all(supports(member, config) for member, config in zip(members, configs)):
+        raise ValueError('the fused kernel needs numba and control on the estimate')
+    p, training = parameters, parameters.training
+    robots = np.array([(c.nominal_geometry.wheel_radius, c.plant.geometry.wheel_radius,
+                        c.nominal_geometry.half_length, c.nominal_geometry.delta,
+                        c.plant.max_wheel_speed, c.plant.motor_time_constant, c.plant.slip)
+                       for c in configs], dtype=float)
+    noise_levels = np.array([(c.sensor.sigma_xy, c.sensor.sigma_theta,
+                              c.plant.wheel_speed_noise_std) for c in configs], dtype=float)
+    config = configs[0]
     filter_diagonals = np.array([config.kf_process_noise_density, config.kf_measurement_variance,
                                  config.kf_initial_variance], dtype=float)
     settings = np.array([training.eta, training.momentum, training.kf_process_noise,
                          training.kf_measurement_noise, training.weight_training == 'kf',
-                         training.kf_initial_variance, p.input_scale, p.max_abs_weight])
+                         training.kf_initial_variance, p.input_scale, p.max_abs_weight,
+                         p.adaptation.identification == 'gain'])
+    a = p.adaptation
+    individuals = np.shape(p.kp)[0]
+    adaptation = np.column_stack([np.broadcast_to(np.asarray(value, dtype=float), (individuals,))
+                                  for value in (float(a.feedforward_correction),
+                                                *a.plant_gain_bounds, a.dead_zone, a.leakage,
+                                                a.increment_penalty)])
     bounds = np.array([p.bounds[g] for g in ('kp', 'ki', 'kd')], dtype=float)
 
     def batch(array):
         return np.ascontiguousarray(array, dtype=float)
-    return _population(batch(reference_pose), batch(reference_velocity), float(scenario.dt),
-                       np.asarray(scenario.start_pose, dtype=float), batch(p.centres),
+    return _population(batch(reference_pose), batch(reference_velocity), float(members[0].dt),
+                       np.asarray(members[0].start_pose, dtype=float), batch(p.centres),
                        batch(p.widths), batch(p.weights),
                        batch(np.stack([p.kp, p.ki, p.kd], axis=-2)), batch(p.eta_gains),
-                       bounds[:, 0].copy(), bounds[:, 1].copy(), robot, filter_diagonals,
-                       settings, bool(adapt))
+                       bounds[:, 0].copy(), bounds[:, 1].copy(), robots, noise_levels,
+                       batch([tape.sensor for tape in noise]),
+                       batch([tape.wheels for tape in noise]), batch(error_weights),
+                       filter_diagonals, settings, adaptation, bool(adapt))

@@ -127,13 +127,13 @@ def levy_probability(current, bounds, settings, rng):
     return float(np.clip(current + settings.levy_scale * step, bounds[0], bounds[1]))
 
 
-def run_ga(evaluate, low, high, settings, rng, initial=None, progress=None):
+def run_ga(evaluate, low, high, settings, rng, initial=None, progress=None, fresh_draws=False):
     """Minimise ``evaluate(genes (P, G)) -> fitness (P,)`` within ``[low, high]``.
 
     Parameters
     ----------
     evaluate : callable
-        Batched fitness.
+        Batched fitness; with ``fresh_draws`` called as ``evaluate(genes, generation)``.
     low, high : numpy.ndarray, shape (G,)
         Gene bounds.
     settings : GASettings
@@ -142,6 +142,10 @@ def run_ga(evaluate, low, high, settings, rng, initial=None, progress=None):
         Initial population (default: uniform within the bounds).
     progress : callable, optional
         Called as ``progress(generation, best, mean, p_c, p_m, elapsed_s)``.
+    fresh_draws : bool
+        A noisy fitness: each generation is scored on its own noise draws (the same for every
+        individual of it), and the elites are scored again with the children on the new
+        draws instead of keeping a lucky old score.
 
     Returns
     -------
@@ -150,7 +154,10 @@ def run_ga(evaluate, low, high, settings, rng, initial=None, progress=None):
     started = time.perf_counter()
     population = (rng.uniform(low, high, (settings.population, len(low)))
                   if initial is None else np.array(initial, dtype=float))
-    fitness = np.asarray(evaluate(population), dtype=float)
+    def score(genes, generation):
+        return np.asarray(evaluate(genes, generation) if fresh_draws else evaluate(genes),
+                          dtype=float)
+    fitness = score(population, 0)
     evaluations = len(population)
     p_c, p_m = settings.crossover_probability, settings.mutation_probability
     history = {'best': [], 'mean': [], 'crossover_probability': [], 'mutation_probability': [],
@@ -166,10 +173,13 @@ def run_ga(evaluate, low, high, settings, rng, initial=None, progress=None):
             fitness, settings.population - settings.elites, settings.tournament, rng)]
         children = single_point_crossover(parents, p_c, rng)
         children = single_point_mutation(children, p_m, low, high, settings.mutation_scale, rng)
-        child_fitness = np.asarray(evaluate(children), dtype=float)
-        evaluations += len(children)
         population = np.vstack([elites, children])
-        fitness = np.concatenate([elite_fitness, child_fitness])
+        if fresh_draws:
+            fitness = score(population, generation)
+            evaluations += len(population)
+        else:
+            fitness = np.concatenate([elite_fitness, score(children, generation)])
+            evaluations += len(children)
         finite = np.where(np.isfinite(fitness), fitness, np.inf)
         elapsed = time.perf_counter() - started
         for key, value in (('best', float(np.min(finite))), ('mean', float(np.mean(finite))),

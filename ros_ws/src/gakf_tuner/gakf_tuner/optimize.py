@@ -5,6 +5,12 @@ tuner node loads. Example (the shipped artifact)::
 
     ros2 run gakf_tuner optimize --generations 150 --population 40 --seed 1 \\
         --scenario circle --out gakf_tuner/config/circle_artifact.yaml
+
+By default every chromosome is scored on the noisy scenario set
+(:func:`gakf_tuner.training.noisy_set`: the nominal robot and three mismatched ones, fresh
+noise each generation, common to the generation) with the robust law; ``--law paper
+--set single`` is the paper's law on one noise-free mismatched run (the artifact before
+issue 12).
 """
 
 import argparse
@@ -20,16 +26,40 @@ import gakf_tuner
 from gakf_tuner.artifact import save_artifact
 from gakf_tuner.ga import GAConfigError, GASettings, run_ga
 from gakf_tuner.levy import LevyError, mantegna_sigma
-from gakf_tuner.training import Encoding, TrainingScenario, evaluate_population
+from gakf_tuner.adapter import AdaptationSettings
+from gakf_tuner.rbf import TrainingSettings
+from gakf_tuner.training import (Encoding, ScenarioSet, TrainingScenario, evaluate_population,
+                                 noisy_set)
 
 
-def training_scenario(name_or_path, duration):
-    """TrainingScenario whose trajectory and start pose come from a formation scenario file."""
+#: The robust law (docs/ALGORITHMS.md): gain identification, feedforward correction, and the
+#: dead zone, leakage and increment penalty evolved as genes.
+ROBUST = AdaptationSettings(identification='gain', feedforward_correction=True)
+#: Weight filter of the robust law: a slow random walk (q) and the velocity noise of a
+#: differenced noisy estimate (r, in (m/s)^2), so the identified gain averages over ~seconds.
+ROBUST_TRAINING = TrainingSettings(kf_process_noise=1e-7, kf_measurement_noise=0.1)
+
+
+def training_scenarios(name_or_path, duration, which, seed):
+    """The ScenarioSet (``which`` 'noisy') or single TrainingScenario ('single') whose
+    trajectory and start pose come from a formation scenario file."""
     from formation_broadcast.run_tools import scenario_path
     with open(scenario_path(name_or_path), encoding='utf-8') as stream:
         data = yaml.safe_load(stream)
-    return replace(TrainingScenario(), trajectory=data['trajectory'], duration_s=duration,
-                   start_pose=tuple(data['initial_poses']['leader']))
+    shared = {'trajectory': data['trajectory'], 'duration_s': duration,
+              'start_pose': tuple(data['initial_poses']['leader'])}
+    if which == 'single':
+        return replace(TrainingScenario(), **shared)
+    base = noisy_set(duration, seed)
+    return replace(base, members=tuple(replace(m, **shared) for m in base.members),
+                   validation=tuple(replace(m, **shared) for m in base.validation))
+
+
+def encoding_for(law, hidden):
+    """The chromosome layout of the ``law`` ('robust' or 'paper')."""
+    if law == 'paper':
+        return Encoding(hidden=hidden)
+    return Encoding(hidden=hidden, training=ROBUST_TRAINING, adaptation=ROBUST, robust_genes=True)
 
 
 def parse_arguments(argv):
@@ -41,7 +71,14 @@ def parse_arguments(argv):
     parser.add_argument('--scenario', default='circle',
                         help='formation scenario name or YAML file (its trajectory and leader '
                              'start pose)')
-    parser.add_argument('--duration', type=float, default=60.0, help='training horizon (s)')
+    parser.add_argument('--duration', type=float, default=30.0,
+                        help='training horizon of each run (s)')
+    parser.add_argument('--set', choices=('noisy', 'single'), default='noisy', dest='which',
+                        help='noisy: the scenario set (4 noisy plants, fresh draws every '
+                             'generation); single: one noise-free mismatched run')
+    parser.add_argument('--law', choices=('robust', 'paper'), default='robust',
+                        help="robust: gain identification, feedforward correction, dead zone, "
+                             "leakage, increment penalty; paper: the paper's gradient law")
     parser.add_argument('--hidden', type=int, default=5, help='hidden units per axis network')
     parser.add_argument('--fixed-probabilities', action='store_true',
                         help='keep p_c and p_m fixed (the baseline) instead of Lévy flights')
@@ -57,8 +94,8 @@ def main(argv=None):
     try:
         settings = GASettings(generations=args.generations, population=args.population,
                               fixed_probabilities=args.fixed_probabilities, beta=args.beta)
-        scenario = training_scenario(args.scenario, args.duration)
-        encoding = Encoding(hidden=args.hidden)
+        scenarios = training_scenarios(args.scenario, args.duration, args.which, args.seed)
+        encoding = encoding_for(args.law, args.hidden)
         mantegna_sigma(args.beta)
     except (GAConfigError, LevyError, OSError, KeyError, ValueError) as error:
         print(f'optimize: {error}', file=sys.stderr)
@@ -70,17 +107,31 @@ def main(argv=None):
             print(f'gen {generation:4d}/{settings.generations} best {best:.6f} mean {mean:.6f} '
                   f'p_c {p_c:.3f} p_m {p_m:.3f} elapsed {elapsed:7.1f} s', flush=True)
 
-    result = run_ga(lambda genes: evaluate_population(genes, encoding, scenario), low, high,
-                    settings, np.random.default_rng(args.seed), progress=progress)
+    noisy = isinstance(scenarios, ScenarioSet)
+    if noisy:
+        def fitness(genes, generation):
+            return evaluate_population(genes, encoding, scenarios, scenarios.draw(generation))
+    else:
+        def fitness(genes):
+            return evaluate_population(genes, encoding, scenarios)
+    result = run_ga(fitness, low, high, settings, np.random.default_rng(args.seed),
+                    progress=progress, fresh_draws=noisy)
     provenance = {
         'ga': settings.as_dict(), 'seed': args.seed, 'scenario': args.scenario,
-        'training': scenario.as_dict(), 'best_fitness_rmse_m': result.best_fitness,
+        'law': args.law, 'training': scenarios.as_dict(),
+        'best_fitness_rmse_m': result.best_fitness,
         'evaluations': result.evaluations, 'fitness_history': result.history,
         'command': 'ros2 run gakf_tuner optimize ' + shlex.join(
             sys.argv[1:] if argv is None else argv),
         'created': datetime.datetime.now(datetime.timezone.utc).isoformat(timespec='seconds'),
         'package_version': gakf_tuner.__version__,
     }
+    if noisy and scenarios.validation:
+        held_out = replace(scenarios, members=scenarios.validation, validation=())
+        provenance['validation_fitness_rmse_m'] = float(evaluate_population(
+            result.best_genes[None], encoding, held_out,
+            held_out.draw(settings.generations + 1))[0])
+        print(f"held-out validation fitness {provenance['validation_fitness_rmse_m']:.6f} m")
     save_artifact(args.out, encoding.decode(result.best_genes), provenance)
     print(f'best fitness (RMSE) {result.best_fitness:.6f} m after {result.evaluations} '
           f'evaluations; wrote {args.out}')

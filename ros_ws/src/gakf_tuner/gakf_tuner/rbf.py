@@ -11,6 +11,10 @@ units and one linear output:
 * KF-RBFNN: the output is linear in ``W``, so ``W`` is the state of a Kalman
   filter with random-walk model ``W(k) = W(k-1) + q`` and measurement
   ``y(k) = h(k)^T W(k) + r`` (DESIGN.md's reading of §2.3).
+* Gain model (our extension, docs/ALGORITHMS.md): given a regressor ``u`` the
+  network models a gain, ``y_m = u (1 + W . h(x))``; it is still linear in ``W``
+  (measurement row ``u h``), so the same Kalman filter and eq. 9 steps apply with
+  the output's derivatives multiplied by ``u``.
 
 All arrays broadcast over a leading batch shape (population x axes).
 """
@@ -150,28 +154,39 @@ class RBFNetwork:
         """``d y_m / d x`` at ``x``, shape (..., n)."""
         return input_jacobian(np.asarray(x, dtype=float), self.centres, self.widths, self.weights)
 
-    def train(self, x, target):
+    def gain(self, x):
+        """``1 + W . h(x)``: the gain the network models at ``x`` (see :meth:`train`)."""
+        return 1.0 + self.predict(x)
+
+    def train(self, x, target, regressor=None):
         """One online step on the sample ``(x, target)``; returns the prior error ``y - y_m``.
 
         Centres and widths follow eq. 9 (gradient of eq. 8 plus momentum); weights
         follow eq. 9 too in the gradient baseline, or the Kalman filter in the KF-RBFNN.
+        With ``regressor`` ``u`` the model is the gain model ``y_m = u (1 + W . h)``:
+        every derivative of ``y_m`` with respect to ``C``, ``b`` and ``W`` carries the factor ``u``.
         """
         s = self.settings
         x = np.asarray(x, dtype=float)
         prediction, h = output(x, self.centres, self.widths, self.weights)
+        factor = 1.0
+        if regressor is not None:
+            factor = np.asarray(regressor, dtype=float)
+            prediction = factor * (1.0 + prediction)
         error = np.asarray(target, dtype=float) - prediction
         diff = x[..., None, :] - self.centres
         distance2 = np.sum(diff ** 2, axis=-1)
-        common = error[..., None] * self.weights * h
+        common = (error * factor)[..., None] * self.weights * h
         delta_c = common[..., None] * diff / self.widths[..., None] ** 2
         delta_b = common * distance2 / self.widths ** 3
         old_c, old_b, old_w = self._previous
         new_c = self.centres + s.eta * delta_c + s.momentum * (self.centres - old_c)
         new_b = self.widths + s.eta * delta_b + s.momentum * (self.widths - old_b)
+        row = h * np.asarray(factor)[..., None] if regressor is not None else h
         if s.weight_training == 'kf':
-            new_w = self._kalman_weights(h, error)
+            new_w = self._kalman_weights(row, error)
         else:
-            new_w = (self.weights + s.eta * error[..., None] * h
+            new_w = (self.weights + s.eta * error[..., None] * row
                      + s.momentum * (self.weights - old_w))
         self._previous = (self.centres, self.widths, self.weights)
         # Widths stay positive: a gradient step cannot take a width below MIN_WIDTH.

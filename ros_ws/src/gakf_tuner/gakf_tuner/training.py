@@ -1,5 +1,12 @@
 """The GA's fitness: closed-loop tracking RMSE (eq. 11) of a robot tuned online by the adapter.
 
+The fitness of a chromosome is the mean, over the members of a :class:`ScenarioSet`
+(plants and noise levels), of the weighted RMSE of the pose error: every step after
+``steady_from_s`` (2 s) weighs 1, the transient before it ``transient_weight`` (0: eq. 11
+over the whole run weighed the wheel-limited approach of the first second only, 96 % of its
+squared error; a controller that has not settled by 2 s still pays for it). Noise comes from
+:class:`NoiseTape` draws shared by every individual (common random numbers).
+
 Pure core (numpy; numba for the compiled path). A chromosome (eq. §2.4:
 ``{C_j, B, W}``, plus the initial gains and the gain learning rates, see
 docs/ALGORITHMS.md) decodes to :class:`gakf_tuner.adapter.AdapterParameters`.
@@ -22,7 +29,8 @@ import numpy as np
 
 from formation_broadcast.trajectories import trajectory_from_config
 from gakf_tuner import fused
-from gakf_tuner.adapter import DEFAULT_BOUNDS, AdapterParameters, GainAdapter
+from gakf_tuner.adapter import (DEFAULT_BOUNDS, AdaptationSettings, AdapterParameters,
+                                GainAdapter)
 from gakf_tuner.artifact import plain_dict
 from gakf_tuner.rbf import TrainingSettings
 from omni_robot.kinematics import OmniGeometry, wrap_angle
@@ -35,6 +43,11 @@ CENTRE_RANGE = (-1.5, 1.5)
 WIDTH_RANGE = (0.2, 3.0)
 WEIGHT_RANGE = (-1.5, 1.5)
 LOG_ETA_RANGE = (-2.0, 2.0)
+#: Gene ranges of the robustness coefficients (docs/ALGORITHMS.md, "Robust adaptation"):
+#: dead zone in m, log10 of the leakage (1/s) and of the increment penalty (s).
+DEAD_ZONE_RANGE = (0.0, 0.01)
+LOG_LEAKAGE_RANGE = (-3.0, 0.0)
+LOG_PENALTY_RANGE = (-4.0, 0.0)
 
 
 @dataclass(frozen=True)
@@ -55,25 +68,168 @@ class TrainingScenario:
     start_pose: tuple = (1.25, -0.5, 0.0)
     wheel_radius_scale: float = 0.8
     motor_time_constant: float = 0.05
+    slip: float = 0.0
     sensor_sigma_xy: float = 0.0
     sensor_sigma_theta: float = 0.0
     wheel_speed_noise_std: float = 0.0
     seed: int = 0
 
-    def robot_config(self, kp, ki, kd):
-        """The RobotConfig of the training plant with the given initial gains."""
+    @property
+    def noisy(self):
+        """Whether any noise source is on."""
+        return (self.sensor_sigma_xy > 0.0 or self.sensor_sigma_theta > 0.0
+                or self.wheel_speed_noise_std > 0.0)
+
+    def robot_config(self, kp=(1.0, 1.0, 1.0), ki=(0.0, 0.0, 0.0), kd=(0.0, 0.0, 0.0)):
+        """The RobotConfig of the training plant with the given initial gains.
+
+        The pose filter's measurement variance is matched to the sensor noise (floored at
+        1 mm / 1 mrad), as in the controller study.
+        """
         nominal = OmniGeometry()
         plant = PlantConfig(
             geometry=OmniGeometry(wheel_radius=nominal.wheel_radius * self.wheel_radius_scale),
-            motor_time_constant=self.motor_time_constant,
+            motor_time_constant=self.motor_time_constant, slip=self.slip,
             wheel_speed_noise_std=self.wheel_speed_noise_std)
+        xy, theta = max(self.sensor_sigma_xy, 1e-3) ** 2, max(self.sensor_sigma_theta, 1e-3) ** 2
+        extra = {'kf_measurement_variance': (xy, xy, theta)} if self.noisy else {}
         return RobotConfig(nominal_geometry=nominal, plant=plant,
                            sensor=PoseSensor(self.sensor_sigma_xy, self.sensor_sigma_theta),
-                           kp=tuple(kp), ki=tuple(ki), kd=tuple(kd))
+                           kp=tuple(kp), ki=tuple(ki), kd=tuple(kd), **extra)
+
+    def steps(self):
+        """Closed-loop steps of a run."""
+        return int(round(self.duration_s / self.dt))
 
     def as_dict(self):
         """Plain-data form for the artifact's provenance."""
         return plain_dict(self)
+
+
+class NoiseTape:
+    """Pre-drawn standard normals for one run, served to the node cores as a Generator would.
+
+    ``sensor`` (steps + 1, 3) feeds :meth:`PoseSensor.measure` (the first row the filter's
+    start) and ``wheels`` (steps, 4) the plant's process noise; the compiled kernel reads the
+    same arrays, so both paths see the same noise. Every element of a batch gets the same row
+    (common random numbers: every individual of a generation meets the same draws).
+
+    Parameters
+    ----------
+    steps : int
+    rng : numpy.random.Generator
+    """
+
+    def __init__(self, steps, rng):
+        self.sensor = rng.standard_normal((steps + 1, 3))
+        self.wheels = rng.standard_normal((steps, 4))
+        self._next = {3: 0, 4: 0}
+
+    @classmethod
+    def copy_of(cls, tape):
+        """A tape with the same draws, served from the start."""
+        copy = cls.__new__(cls)
+        copy.sensor, copy.wheels, copy._next = tape.sensor, tape.wheels, {3: 0, 4: 0}
+        return copy
+
+    def _serve(self, size):
+        rows = self.sensor if size[-1] == 3 else self.wheels
+        index = self._next[size[-1]]
+        self._next[size[-1]] = index + 1
+        return np.broadcast_to(rows[index], size)
+
+    def standard_normal(self, size):
+        """The next sensor row (``size[-1] == 3``) broadcast to ``size``."""
+        return self._serve(tuple(size))
+
+    def normal(self, loc, scale, size):
+        """``loc + scale *`` the next wheel row (``size[-1] == 4``) broadcast to ``size``."""
+        return loc + scale * self._serve(tuple(size))
+
+
+@dataclass(frozen=True)
+class ScenarioSet:
+    """The runs a chromosome is scored on, and how a run's error becomes its fitness.
+
+    Parameters
+    ----------
+    members : tuple of TrainingScenario
+        Scored every generation on fresh noise draws; they share the trajectory, ``dt``,
+        duration and start pose and differ in plant and noise.
+    validation : tuple of TrainingScenario
+        Held out: scored once on the final best, reported in the artifact's provenance.
+    steady_from_s : float
+        Start of the steady window; its steps weigh 1.
+    transient_weight : float
+        Weight of the steps before ``steady_from_s`` (settling still counts, but does not
+        drown the steady tracking).
+    """
+
+    members: tuple
+    validation: tuple = ()
+    steady_from_s: float = 2.0
+    transient_weight: float = 0.0
+
+    def __post_init__(self):
+        if not self.members:
+            raise ValueError('a scenario set needs at least one member')
+        first = self.members[0]
+        for member in self.members + tuple(self.validation):
+            for name in ('trajectory', 'duration_s', 'dt', 'start_pose'):
+                if getattr(member, name) != getattr(first, name):
+                    raise ValueError(f'scenario set members must share {name}')
+        if not (0.0 <= self.steady_from_s < first.duration_s):
+            raise ValueError(f'steady_from_s must be in [0, duration), got {self.steady_from_s}')
+        if not (math.isfinite(self.transient_weight) and self.transient_weight >= 0.0):
+            raise ValueError(f'transient_weight must be >= 0, got {self.transient_weight}')
+
+    def error_weights(self):
+        """Weight of each step's squared error, shape (steps,) (step k scores time (k+1) dt)."""
+        first = self.members[0]
+        time = (np.arange(first.steps()) + 1) * first.dt
+        return np.where(time >= self.steady_from_s, 1.0, self.transient_weight)
+
+    def draw(self, generation, members=None):
+        """One NoiseTape per member for ``generation`` (fresh each generation, seeded by the
+        member's seed and the generation, so a run is reproducible)."""
+        return [NoiseTape(m.steps(), np.random.default_rng([m.seed, generation]))
+                for m in (self.members if members is None else members)]
+
+    def as_dict(self):
+        """Plain-data form for the artifact's provenance."""
+        return {'members': [m.as_dict() for m in self.members],
+                'validation': [m.as_dict() for m in self.validation],
+                'steady_from_s': self.steady_from_s, 'transient_weight': self.transient_weight}
+
+
+def noisy_set(duration_s=30.0, seed=0, steady_from_s=2.0):
+    """The default training set: the paper's noise (sensor 1 cm / 0.01 rad, wheels 0.2 rad/s)
+    on the nominal robot and three mismatched ones (radius -15 %, lag 0.05 s, slip 10 %),
+    one noise-free run (radius -10 % with lag 0.05 s: without noise the best gains are
+    higher, and one law has to serve both), and a held-out validation set of other mismatches (radius -25 %, lag 0.08 s + radius
+    -10 %, noise off on radius -20 %). The controller study's plants (radius -20 %, lag
+    0.1 s, slip 15 %) are in neither."""
+    noise = {'sensor_sigma_xy': 0.01, 'sensor_sigma_theta': 0.01, 'wheel_speed_noise_std': 0.2}
+    base = replace(TrainingScenario(), duration_s=duration_s, wheel_radius_scale=1.0,
+                   motor_time_constant=0.0)
+    members = (replace(base, **noise, seed=seed),
+               replace(base, **noise, wheel_radius_scale=0.85, seed=seed + 1),
+               replace(base, **noise, motor_time_constant=0.05, seed=seed + 2),
+               replace(base, **noise, slip=0.1, seed=seed + 3),
+               replace(base, wheel_radius_scale=0.9, motor_time_constant=0.05, seed=seed + 4))
+    validation = (replace(base, **noise, wheel_radius_scale=0.75, seed=seed + 100),
+                  replace(base, **noise, wheel_radius_scale=0.9, motor_time_constant=0.08,
+                          seed=seed + 101),
+                  replace(base, wheel_radius_scale=0.8, seed=seed + 102))
+    return ScenarioSet(members, validation, steady_from_s=steady_from_s)
+
+
+def as_set(scenario):
+    """A ScenarioSet as is; a single TrainingScenario as a one-member set weighing every step
+    alike (eq. 11 over the whole run)."""
+    if isinstance(scenario, ScenarioSet):
+        return scenario
+    return ScenarioSet((scenario,), steady_from_s=0.0, transient_weight=1.0)
 
 
 @dataclass(frozen=True)
@@ -88,18 +244,33 @@ class Encoding:
         Gain bounds (also the gene ranges of the initial gains).
     training : TrainingSettings
         Network learning settings shared by the population (not evolved).
+    adaptation : AdaptationSettings
+        The gain law (shared; the paper's by default).
+    robust_genes : bool
+        Also evolve the dead zone and the log10 leakage and increment penalty (3 genes; the
+        values in ``adaptation`` are then replaced by the genes'), and give the x and y axes
+        one initial gain gene each for K_P, K_I, K_D.
     """
 
     hidden: int = 5
     bounds: dict = field(default_factory=lambda: dict(DEFAULT_BOUNDS))
     training: TrainingSettings = field(default_factory=TrainingSettings)
+    adaptation: AdaptationSettings = field(default_factory=AdaptationSettings)
+    robust_genes: bool = False
 
     def _blocks(self):
         m = self.hidden
-        return [('centres', (3, m, 3), CENTRE_RANGE), ('widths', (3, m), WIDTH_RANGE),
-                ('weights', (3, m), WEIGHT_RANGE), ('kp', (3,), self.bounds['kp']),
-                ('ki', (3,), self.bounds['ki']), ('kd', (3,), self.bounds['kd']),
-                ('log10_eta_gains', (3,), LOG_ETA_RANGE)]
+        blocks = [('centres', (3, m, 3), CENTRE_RANGE), ('widths', (3, m), WIDTH_RANGE),
+                  ('weights', (3, m), WEIGHT_RANGE)]
+        # With robust genes the world x and y axes share their initial gains (the robot is
+        # symmetric; separate genes let the GA fit a twofold x/y difference to one run).
+        gain_shape = (2,) if self.robust_genes else (3,)
+        blocks += [(gain, gain_shape, self.bounds[gain]) for gain in ('kp', 'ki', 'kd')]
+        blocks += [('log10_eta_gains', (3,), LOG_ETA_RANGE)]
+        if self.robust_genes:
+            blocks += [('dead_zone', (), DEAD_ZONE_RANGE), ('log10_leakage', (), LOG_LEAKAGE_RANGE),
+                       ('log10_increment_penalty', (), LOG_PENALTY_RANGE)]
+        return blocks
 
     @property
     def size(self):
@@ -124,11 +295,20 @@ class Encoding:
             count = int(np.prod(shape))
             values[name] = genes[..., start:start + count].reshape(batch + shape)
             start += count
+        if self.robust_genes:
+            for gain in ('kp', 'ki', 'kd'):
+                xy, theta = values[gain][..., :1], values[gain][..., 1:]
+                values[gain] = np.concatenate([xy, xy, theta], axis=-1)
+        adaptation = self.adaptation
+        if self.robust_genes:
+            adaptation = replace(adaptation, dead_zone=values['dead_zone'],
+                                 leakage=10.0 ** values['log10_leakage'],
+                                 increment_penalty=10.0 ** values['log10_increment_penalty'])
         return AdapterParameters(
             centres=values['centres'], widths=values['widths'], weights=values['weights'],
             kp=values['kp'], ki=values['ki'], kd=values['kd'],
             eta_gains=10.0 ** values['log10_eta_gains'], training=self.training,
-            bounds=dict(self.bounds))
+            bounds=dict(self.bounds), adaptation=adaptation)
 
     def random(self, rng, count):
         """``count`` chromosomes drawn uniformly within the gene bounds."""
@@ -147,7 +327,7 @@ def pose_error_squared(pose, reference_pose, heading_length):
     return np.sum(error ** 2, axis=-1)
 
 
-def simulate(parameters, scenario, adapt=True, record=False):
+def simulate(parameters, scenario, adapt=True, record=False, noise=None, error_weights=None):
     """Closed-loop run of robots tuned by adapters; batch shape from ``parameters``.
 
     Parameters
@@ -159,37 +339,45 @@ def simulate(parameters, scenario, adapt=True, record=False):
         False: fixed initial gains (the network still identifies).
     record : bool
         Also return the error series and gains history.
+    noise : NoiseTape, optional
+        The run's noise (default: drawn from ``scenario.seed``); unused without noise.
+    error_weights : numpy.ndarray, shape (steps,), optional
+        Weight of each step's squared error (default: all 1, eq. 11 over the whole run).
 
     Returns
     -------
     numpy.ndarray or tuple
-        RMSE of the pose error over the run (eq. 11, see :func:`pose_error_squared`),
-        batch-shaped; with ``record``, ``(rmse, errors (N, ...), gains (N, ..., 3, 3),
-        resets)`` where ``errors`` are the per-step pose errors.
+        Weighted RMSE of the pose error over the run (eq. 11, see
+        :func:`pose_error_squared`), batch-shaped; with ``record``, ``(rmse, errors (N, ...),
+        gains (N, ..., 3, 3), resets)`` where ``errors`` are the per-step pose errors.
     """
     batch = np.shape(parameters.kp)[:-1]
     heading_length = OmniGeometry().half_length
     reference_pose, reference_velocity = reference(scenario)
     steps = len(reference_pose) - 1
+    weights = np.ones(steps) if error_weights is None else np.asarray(error_weights, dtype=float)
+    noise = (NoiseTape(steps, np.random.default_rng(scenario.seed)) if noise is None
+             else NoiseTape.copy_of(noise))
     adapter = GainAdapter(parameters, adapt=adapt)
-    config = scenario.robot_config((1.0, 1.0, 1.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
+    config = scenario.robot_config()
     start = np.broadcast_to(np.asarray(scenario.start_pose, dtype=float), batch + (3,))
-    core = RobotCore(config, start, np.random.default_rng(scenario.seed))
+    core = RobotCore(config, start, noise)
     core.controller.set_gains(adapter.kp, adapter.ki, adapter.kd)
     squared = np.zeros(batch)
     errors, gains = [], []
     for k in range(steps):
         result = core.step(reference_pose[k], reference_velocity[k], scenario.dt)
         new_gains = adapter.step(result.estimate, result.velocity_command,
-                                 reference_pose[k + 1], scenario.dt)
+                                 reference_pose[k + 1], scenario.dt, saturated=result.saturated)
         core.controller.set_gains(new_gains[..., 0, :], new_gains[..., 1, :],
                                   new_gains[..., 2, :])
+        core.controller.set_plant_gain(adapter.plant_gain)
         error2 = pose_error_squared(result.true_pose, reference_pose[k + 1], heading_length)
-        squared += error2
+        squared += weights[k] * error2
         if record:
             errors.append(np.sqrt(error2))
             gains.append(new_gains.copy())
-    rmse = np.sqrt(squared / steps)
+    rmse = np.sqrt(squared / np.sum(weights))
     if record:
         return rmse, np.array(errors), np.array(gains), adapter.resets
     return rmse
@@ -199,7 +387,11 @@ def take(parameters, index):
     """Individual ``index`` of a batched AdapterParameters."""
     arrays = {name: np.asarray(getattr(parameters, name))[index]
               for name in ('centres', 'widths', 'weights', 'kp', 'ki', 'kd', 'eta_gains')}
-    return replace(parameters, **arrays)
+    adaptation = parameters.adaptation
+    coefficients = {name: float(np.broadcast_to(getattr(adaptation, name),
+                                                np.shape(parameters.kp)[:-1])[index])
+                    for name in ('dead_zone', 'leakage', 'increment_penalty')}
+    return replace(parameters, **arrays, adaptation=replace(adaptation, **coefficients))
 
 
 def reference(scenario):
@@ -208,21 +400,52 @@ def reference(scenario):
     return trajectory_from_config(scenario.trajectory).sample(np.arange(steps + 1) * scenario.dt)
 
 
-def evaluate_population(genes, encoding, scenario, compiled=True):
-    """Fitness (eq. 11 RMSE) of every chromosome at once; shape (P,).
+def evaluate_population(genes, encoding, scenarios, noise=None, compiled=True, adapt=True):
+    """Fitness of every chromosome at once: the mean over the set's members of the weighted
+    RMSE (eq. 11); shape (P,).
 
-    With ``compiled`` and a scenario the compiled kernel reproduces
-    (:func:`gakf_tuner.fused.supports`: noise off) the whole closed loop runs in
-    :mod:`gakf_tuner.fused`; otherwise :func:`simulate` runs the node cores batched.
+    Parameters
+    ----------
+    genes : numpy.ndarray, shape (P, size)
+    encoding : Encoding
+    scenarios : ScenarioSet or TrainingScenario
+        A single scenario counts as a one-member set weighing every step alike.
+    noise : list of NoiseTape, optional
+        One per member (default: :meth:`ScenarioSet.draw` of generation 0).
+    compiled : bool
+        Run the compiled kernel (:mod:`gakf_tuner.fused`) where it applies; otherwise
+        :func:`simulate` runs the node cores batched.
+    adapt : bool
+        False keeps the initial gains (the fixed-gain baseline's fitness).
     """
-    parameters = encoding.decode(genes)
-    config = scenario.robot_config((1.0, 1.0, 1.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
-    if compiled and fused.supports(scenario, config):
-        return fused.fitness(parameters.validate(), scenario, config, *reference(scenario))[0]
-    return simulate(parameters, scenario)
+    return member_fitness(genes, encoding, scenarios, noise, compiled, adapt).mean(axis=1)
 
 
-def evaluate_individually(genes, encoding, scenario):
-    """The same fitness, one chromosome at a time (the reference path)."""
+def member_fitness(genes, encoding, scenarios, noise=None, compiled=True, adapt=True):
+    """Weighted RMSE of every chromosome on every member; shape (P, members)."""
+    return parameters_fitness(encoding.decode(genes), scenarios, noise, compiled, adapt)
+
+
+def parameters_fitness(parameters, scenarios, noise=None, compiled=True, adapt=True):
+    """:func:`member_fitness` of decoded AdapterParameters (batch shape ``(P,)``)."""
+    scenarios = as_set(scenarios)
+    noise = scenarios.draw(0) if noise is None else noise
+    configs = [m.robot_config() for m in scenarios.members]
+    weights = scenarios.error_weights()
+    if compiled and all(fused.supports(m, c) for m, c in zip(scenarios.members, configs)):
+        return fused.fitness(parameters.validate(), scenarios.members, configs,
+                             *reference(scenarios.members[0]), noise, weights, adapt=adapt)[0]
+    return np.stack([simulate(parameters, member, adapt=adapt, noise=tape, error_weights=weights)
+                     for member, tape in zip(scenarios.members, noise)], axis=-1)
+
+
+def evaluate_individually(genes, encoding, scenarios, noise=None, adapt=True):
+    """The same fitness, one chromosome and one member at a time (the reference path)."""
+    scenarios = as_set(scenarios)
+    noise = scenarios.draw(0) if noise is None else noise
     parameters = encoding.decode(genes)
-    return np.array([simulate(take(parameters, i), scenario) for i in range(len(genes))])
+    weights = scenarios.error_weights()
+    return np.array([np.mean([simulate(take(parameters, i), member, adapt=adapt,
+                                       noise=tape, error_weights=weights)
+                              for member, tape in zip(scenarios.members, noise)])
+                     for i in range(len(genes))])

@@ -5,9 +5,10 @@
 Loads the artifact (``params_file``, default: the shipped one), subscribes
 ``/formation/odom`` (the robots' Kalman estimates, keyed by ``child_frame_id``),
 ``/<robot>/cmd`` and ``/<robot>/reference``, and publishes
-``/<robot>/gains`` every tick. An estimate and a command with the same stamp
+``/<robot>/gains`` every tick (12 values, the identified plant gain last, when the
+artifact's law corrects the feedforward). An estimate and a command with the same stamp
 come from the same robot tick; each such pair is one adapter step. With
-``adapt:=false`` the artifact's initial gains are published unchanged.
+``adapt:=false`` the artifact's initial gains are published unchanged (plant gain 1).
 """
 
 from collections import Counter, deque
@@ -26,7 +27,7 @@ from std_msgs.msg import Float64MultiArray
 from gakf_tuner.adapter import GainAdapter
 from gakf_tuner.artifact import load_artifact
 from omni_robot.diagnostics import OK, WARN, DiagnosticsReporter, Health, rejected_values
-from omni_robot.kinematics import predict_pose
+from omni_robot.kinematics import OmniGeometry, predict_pose, wheel_speeds_from_velocity
 from omni_robot.messages import (WORLD_FRAME, MessageRejected, make_gains_message,
                                  pose_velocity_from_odometry)
 from omni_robot.node_runner import run_node
@@ -56,6 +57,9 @@ PARAMETERS = [
     ParamSpec('rate_hz', 50.0, 'Gain publish rate', (0.1, 1000.0), read_only=True),
     ParamSpec('reference_timeout', 0.5, 'Do not adapt on a reference older than this (s)',
               (0.01, 60.0)),
+    ParamSpec('max_wheel_speed', 30.0, "The robots' wheel speed limit (rad/s): a command that "
+              "reaches it was saturated, and eq. 17 held its integral", (0.1, 1000.0),
+              read_only=True),
 ]
 
 
@@ -187,7 +191,9 @@ class TunerNode(Node):
             return
         dt = min(max((stamp - previous) * 1e-9, 1e-3), 0.25)
         reference = predict_pose(ref_pose, ref_velocity, age)
-        tuning.adapter.step(pose, command, reference, dt)
+        peak = np.max(np.abs(wheel_speeds_from_velocity(pose[2], command, OmniGeometry())))
+        saturated = peak >= self.params['max_wheel_speed'] * (1.0 - 1e-9)
+        tuning.adapter.step(pose, command, reference, dt, saturated=saturated)
         tuning.steps += 1
         tuning.last_step_ns = self.get_clock().now().nanoseconds
 
@@ -196,6 +202,8 @@ class TunerNode(Node):
             self._adapt(tuning)
             a = tuning.adapter
             gains = (a.kp, a.ki, a.kd)
+            if a.parameters.adaptation.feedforward_correction:
+                gains += (a.plant_gain,)
             if all(np.all(np.isfinite(g)) for g in gains):
                 self.publishers_[robot].publish(make_gains_message(*gains))
 
@@ -209,7 +217,8 @@ class TunerNode(Node):
             values = {'adapt': a.adapt, 'steps': tuning.steps, 'resets': a.resets,
                       'last_step_age_s': age, **rejected_values(self.rejected),
                       'kp': np.round(a.kp, 4).tolist(), 'ki': np.round(a.ki, 4).tolist(),
-                      'kd': np.round(a.kd, 4).tolist()}
+                      'kd': np.round(a.kd, 4).tolist(),
+                      'plant_gain': np.round(a.plant_gain, 4).tolist()}
             if a.adapt and (age is None or age > 1.0):
                 health = Health(WARN, 'no estimate/command pair to adapt on', values)
             else:

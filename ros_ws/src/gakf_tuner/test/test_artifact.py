@@ -6,7 +6,8 @@ import yaml
 
 import gakf_tuner
 from gakf_tuner.artifact import ArtifactError, load_artifact, save_artifact
-from gakf_tuner.training import Encoding
+from gakf_tuner.adapter import AdaptationSettings
+from gakf_tuner.training import Encoding, take
 
 SHIPPED = os.path.join(os.path.dirname(__file__), '..', 'config', 'circle_artifact.yaml')
 
@@ -36,7 +37,17 @@ def mutate(path, change):
 
 
 @pytest.mark.parametrize('change, message', [
-    (lambda d: d.update(format_version=2), 'format_version: must be 1, got 2'),
+    (lambda d: d.update(format_version=3), r'format_version: must be one of \[1, 2\], got 3'),
+    (lambda d: d['adaptation'].update(momentum=0.1),
+     r'adaptation.momentum: unknown option \(known: identification'),
+    (lambda d: d['adaptation'].update(dead_zone=-0.001),
+     'adaptation.dead_zone: must be >= 0, got -0.001'),
+    (lambda d: d['adaptation'].update(leakage=-1.0), 'adaptation.leakage: must be >= 0'),
+    (lambda d: d['adaptation'].pop('increment_penalty'), 'adaptation.increment_penalty: missing'),
+    (lambda d: d['adaptation'].update(identification='jacobian'),
+     'adaptation.identification must be one of'),
+    (lambda d: d['adaptation'].update(feedforward_correction='yes'),
+     'adaptation.feedforward_correction: must be bool'),
     (lambda d: d['parameters'].pop('y'), 'parameters.y.centres: missing'),
     (lambda d: d['parameters']['x'].update(widths=[1.0, 1.0]),
      r'parameters.x.widths: must have shape \[5\], got \[2\]'),
@@ -59,6 +70,26 @@ def test_each_malformed_field_is_named(artifact, change, message):
     assert str(path) in str(info.value)
 
 
+def test_a_version_1_artifact_loads_as_the_papers_law(artifact):
+    path, _ = artifact
+    mutate(path, lambda d: (d.update(format_version=1), d.pop('adaptation')))
+    loaded, _ = load_artifact(str(path))
+    assert loaded.adaptation == AdaptationSettings()
+
+
+def test_robust_settings_round_trip(tmp_path):
+    encoding = Encoding(adaptation=AdaptationSettings(identification='gain',
+                                                      feedforward_correction=True),
+                        robust_genes=True)
+    params = take(encoding.decode(encoding.random(np.random.default_rng(1), 2)), 1)
+    path = tmp_path / 'robust.yaml'
+    save_artifact(str(path), params, {})
+    loaded, _ = load_artifact(str(path))
+    assert loaded.adaptation == params.adaptation
+    assert loaded.adaptation.feedforward_correction and loaded.adaptation.dead_zone >= 0.0
+    np.testing.assert_array_equal(loaded.kp[:2], params.kp[:2])
+
+
 def test_unreadable_and_non_yaml_files(tmp_path):
     with pytest.raises(ArtifactError, match='missing.yaml: cannot read'):
         load_artifact(str(tmp_path / 'missing.yaml'))
@@ -76,7 +107,10 @@ def test_shipped_artifact_loads_with_its_provenance():
     assert provenance['package_version'] == gakf_tuner.__version__
     best = provenance['fitness_history']['best']
     assert best[-1] == pytest.approx(provenance['best_fitness_rmse_m'])
-    assert all(b >= a for a, b in zip(best[1:], best))  # elitism: never worse
+    # Scored on fresh noise every generation: the held-out set is scored once at the end.
+    assert len(provenance['training']['members']) == 5
+    assert 0.0 < provenance['validation_fitness_rmse_m'] < 0.01
+    assert provenance['law'] == 'robust' and params.adaptation.feedforward_correction
 
 
 def test_versions_agree():

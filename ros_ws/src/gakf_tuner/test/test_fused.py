@@ -1,4 +1,4 @@
-"""The compiled closed loop equals the node cores run one individual at a time."""
+"""The compiled closed loop equals the node cores run one individual and one member at a time."""
 
 from dataclasses import replace
 
@@ -6,39 +6,65 @@ import numpy as np
 import pytest
 
 from gakf_tuner import fused
+from gakf_tuner.adapter import AdaptationSettings
 from gakf_tuner.rbf import TrainingSettings
-from gakf_tuner.training import (Encoding, TrainingScenario, evaluate_individually,
-                                 evaluate_population, reference, simulate, take)
+from gakf_tuner.training import (Encoding, ScenarioSet, TrainingScenario, evaluate_individually,
+                                 evaluate_population, member_fitness, noisy_set, simulate, take)
 
 pytestmark = pytest.mark.skipif(not fused.available(), reason='numba is not installed')
 
 SHORT = replace(TrainingScenario(), duration_s=4.0)
-CONFIG = SHORT.robot_config((1.0, 1.0, 1.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
-
-
-def compiled(parameters, scenario=SHORT, adapt=True):
-    return fused.fitness(parameters.validate(), scenario, CONFIG, *reference(scenario),
-                         adapt=adapt)
+NOISY_SET = noisy_set(duration_s=4.0, steady_from_s=1.0)
+ROBUST = Encoding(adaptation=AdaptationSettings(identification='gain',
+                                                feedforward_correction=True),
+                  robust_genes=True)
 
 
 def test_random_chromosomes_score_as_on_the_node_cores():
     encoding = Encoding()
     genes = encoding.random(np.random.default_rng(11), 6)
-    rmse, resets = compiled(encoding.decode(genes))
+    rmse = evaluate_population(genes, encoding, SHORT)
     np.testing.assert_allclose(rmse, evaluate_individually(genes, encoding, SHORT), rtol=1e-12)
-    np.testing.assert_array_equal(resets, 0)
     assert len(set(np.round(rmse, 6))) == 6
-    np.testing.assert_array_equal(evaluate_population(genes, encoding, SHORT), rmse)
+
+
+def test_the_robust_law_on_the_noisy_set_scores_as_on_the_node_cores():
+    genes = ROBUST.random(np.random.default_rng(3), 4)
+    noise = NOISY_SET.draw(7)
+    compiled = member_fitness(genes, ROBUST, NOISY_SET, noise)
+    assert compiled.shape == (4, len(NOISY_SET.members))
+    np.testing.assert_allclose(compiled, member_fitness(genes, ROBUST, NOISY_SET, noise,
+                                                        compiled=False), rtol=1e-12)
+    np.testing.assert_allclose(compiled.mean(axis=1),
+                               evaluate_individually(genes, ROBUST, NOISY_SET, noise), rtol=1e-12)
+
+
+def test_common_random_numbers_and_fresh_draws():
+    genes = ROBUST.random(np.random.default_rng(4), 1)
+    twice = np.repeat(genes, 2, axis=0)
+    same = member_fitness(twice, ROBUST, NOISY_SET, NOISY_SET.draw(1))
+    np.testing.assert_array_equal(same[0], same[1])  # one generation: the same draws for all
+    other = member_fitness(genes, ROBUST, NOISY_SET, NOISY_SET.draw(2))
+    noisy_members = [m.noisy for m in NOISY_SET.members]
+    assert np.all(same[0, noisy_members] != other[0, noisy_members])
+    np.testing.assert_array_equal(same[0, ~np.array(noisy_members)],
+                                  other[0, ~np.array(noisy_members)])
 
 
 def test_saturating_wheels_and_the_held_integral_match():
     encoding = Encoding()
     genes = encoding.random(np.random.default_rng(5), 3)
+    far = replace(SHORT, start_pose=(3.0, -2.0, 2.5))  # 20 x 3 m asks for far over 30 rad/s
     parameters = replace(encoding.decode(genes), kp=np.full((3, 3), 20.0),
                          ki=np.full((3, 3), 5.0))
-    far = replace(SHORT, start_pose=(3.0, -2.0, 2.5))  # 20 x 3 m asks for far over 30 rad/s
     expected = [simulate(take(parameters, i), far) for i in range(3)]
-    np.testing.assert_allclose(compiled(parameters, far)[0], expected, rtol=1e-12)
+    np.testing.assert_allclose(compiled(parameters, far), expected, rtol=1e-12)
+
+
+def compiled(parameters, scenario, adapt=True):
+    members = ScenarioSet((scenario,), steady_from_s=0.0, transient_weight=1.0)
+    from gakf_tuner.training import parameters_fitness
+    return parameters_fitness(parameters, members, adapt=adapt)[:, 0]
 
 
 @pytest.mark.filterwarnings('ignore:overflow:RuntimeWarning')
@@ -46,11 +72,15 @@ def test_divergence_resets_are_counted_and_replayed_alike():
     encoding = Encoding()
     genes = encoding.random(np.random.default_rng(7), 3)
     parameters = replace(encoding.decode(genes), max_abs_weight=1.6)  # weights start in +-1.5
-    rmse, resets = compiled(parameters)
+    config = SHORT.robot_config()
+    from gakf_tuner.training import NoiseTape, reference
+    rmse, resets = fused.fitness(parameters.validate(), [SHORT], [config], *reference(SHORT),
+                                 [NoiseTape(SHORT.steps(), np.random.default_rng(0))],
+                                 np.ones(SHORT.steps()))
     for i in range(3):
         alone, _, _, alone_resets = simulate(take(parameters, i), SHORT, record=True)
-        assert rmse[i] == pytest.approx(alone, rel=1e-12)
-        assert resets[i] == alone_resets
+        assert rmse[i, 0] == pytest.approx(alone, rel=1e-12)
+        assert resets[i, 0] == alone_resets
     assert resets.sum() > 0
 
 
@@ -60,15 +90,10 @@ def test_gradient_weights_and_fixed_gains_match():
     parameters = encoding.decode(genes)
     for adapt in (True, False):
         expected = [simulate(take(parameters, i), SHORT, adapt=adapt) for i in range(3)]
-        np.testing.assert_allclose(compiled(parameters, adapt=adapt)[0], expected, rtol=1e-12)
+        np.testing.assert_allclose(compiled(parameters, SHORT, adapt=adapt), expected,
+                                   rtol=1e-12)
 
 
-def test_noisy_scenarios_are_left_to_the_numpy_path():
-    noisy = replace(SHORT, sensor_sigma_xy=0.01, seed=4)
-    assert not fused.supports(noisy, CONFIG) and fused.supports(SHORT, CONFIG)
-    encoding = Encoding()
-    genes = encoding.random(np.random.default_rng(12), 2)
-    with pytest.raises(ValueError, match='needs numba and a noise-free scenario'):
-        compiled(encoding.decode(genes), noisy)
-    np.testing.assert_array_equal(evaluate_population(genes, encoding, noisy),
-                                  simulate(encoding.decode(genes), noisy))
+def test_control_on_the_measurement_is_left_to_the_numpy_path():
+    config = replace(SHORT.robot_config(), control_on='measurement')
+    assert not fused.supports(SHORT, config) and fused.supports(SHORT, SHORT.robot_config())

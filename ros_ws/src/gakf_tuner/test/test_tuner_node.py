@@ -119,14 +119,14 @@ def test_commands_in_a_wrong_frame_and_unknown_robots_are_rejected(ros_context, 
 
 def test_bad_artifact_exits_non_zero_naming_the_field(tmp_path):
     write_artifact(tmp_path / 'a.yaml')
-    text = (tmp_path / 'a.yaml').read_text().replace('format_version: 1', 'format_version: 7')
+    text = (tmp_path / 'a.yaml').read_text().replace('format_version: 2', 'format_version: 7')
     (tmp_path / 'a.yaml').write_text(text)
     exe = os.path.join(os.environ['COLCON_PREFIX_PATH'].split(':')[0], 'gakf_tuner', 'lib',
                        'gakf_tuner', 'tuner')
     done = subprocess.run([exe, '--ros-args', '-p', f'params_file:={tmp_path / "a.yaml"}'],
                           capture_output=True, text=True, timeout=60)
     assert done.returncode == 2
-    assert 'format_version: must be 1, got 7' in done.stderr
+    assert 'format_version: must be one of [1, 2], got 7' in done.stderr
 
 
 def test_a_late_estimate_is_compared_with_the_reference_of_its_own_stamp(tmp_path):

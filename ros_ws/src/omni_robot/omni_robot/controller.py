@@ -1,7 +1,11 @@
 """PID tracking control law of eq. 17 for the omni robot.
 
 ``v = T(theta) (-K_P e - K_I int(e) - K_D de/dt + s_r_dot)`` with ``e = s - s_r``
-(heading error wrapped) and diagonal positive gains. The wheel angular speeds
+(heading error wrapped) and diagonal positive gains. An identified plant gain
+``g_hat`` (per world axis, default 1: the nominal robot) divides the whole
+command, ``u = v_d / g_hat``, so that a plant that moves at ``g u`` moves at the
+desired ``v_d`` when ``g_hat = g`` (the tuner's feedforward correction,
+docs/ALGORITHMS.md). The wheel angular speeds
 ``omega = v / r`` are limited by scaling all four wheels by the same factor, so
 the direction of motion is kept when a wheel saturates. Anti-windup is
 conditional integration: on a step whose output saturates, the integral is not
@@ -32,6 +36,9 @@ class ControlOutput:
     ----------
     velocity : numpy.ndarray, shape (..., 3)
         Commanded world-frame velocity ``u(k)`` after the wheel limit.
+    expected_velocity : numpy.ndarray, shape (..., 3)
+        ``g_hat u(k)``: the velocity the identified plant moves at under that command
+        (what the pose filter predicts with; equal to ``velocity`` when ``g_hat = 1``).
     wheel_speeds : numpy.ndarray, shape (..., 4)
         Commanded wheel angular speeds in rad/s after the wheel limit.
     saturated : numpy.ndarray of bool, shape (...)
@@ -48,6 +55,7 @@ class ControlOutput:
     saturated: np.ndarray
     error: np.ndarray
     valid: bool = True
+    expected_velocity: np.ndarray = None
 
 
 def validate_gains(kp, ki, kd):
@@ -83,6 +91,21 @@ def validate_gains(kp, ki, kd):
     return tuple(arrays)
 
 
+def validate_plant_gain(plant_gain, low=0.1, high=10.0):
+    """Check an identified plant gain ``g_hat`` (3 finite values in ``[low, high]``).
+
+    Raises
+    ------
+    GainError
+    """
+    array = np.array(plant_gain, dtype=float)
+    if array.shape[-1:] != (3,) or not np.all(np.isfinite(array)):
+        raise GainError(f'plant_gain must be 3 finite values, got {array.tolist()!r}')
+    if np.any(array < low) or np.any(array > high):
+        raise GainError(f'plant_gain must be in [{low}, {high}], got {array.tolist()!r}')
+    return array
+
+
 class PidTrackingController:
     """Discrete eq. 17 controller with wheel-speed limit and anti-windup.
 
@@ -106,11 +129,16 @@ class PidTrackingController:
         self.max_wheel_speed = float(max_wheel_speed)
         self.batch_shape = tuple(batch_shape)
         self.set_gains(kp, ki, kd)
+        self.plant_gain = np.ones(3)
         self.reset()
 
     def set_gains(self, kp, ki, kd):
         """Replace the gains (validated; on error the old gains stay)."""
         self.kp, self.ki, self.kd = validate_gains(kp, ki, kd)
+
+    def set_plant_gain(self, plant_gain):
+        """Replace the identified plant gain ``g_hat`` (validated; on error the old one stays)."""
+        self.plant_gain = validate_plant_gain(plant_gain)
 
     def reset(self):
         """Forget the integral and the previous error (e.g. after a hold)."""
@@ -120,7 +148,7 @@ class PidTrackingController:
 
     def _command(self, error, integral, derivative, reference_velocity, heading):
         velocity = (-self.kp * error - self.ki * integral - self.kd * derivative
-                    + reference_velocity)
+                    + reference_velocity) / self.plant_gain
         wheels = wheel_speeds_from_velocity(heading, velocity, self.geometry)
         peak = np.max(np.abs(wheels), axis=-1)
         scale = np.minimum(1.0, self.max_wheel_speed / np.maximum(peak, 1e-300))
@@ -152,7 +180,8 @@ class PidTrackingController:
         if not all(np.all(np.isfinite(a)) for a in (pose, reference_pose, reference_velocity)):
             zeros = np.zeros(shape)
             return ControlOutput(zeros, np.zeros(shape[:-1] + (4,)),
-                                 np.zeros(shape[:-1], dtype=bool), zeros, valid=False)
+                                 np.zeros(shape[:-1], dtype=bool), zeros, valid=False,
+                                 expected_velocity=zeros)
         error = pose - reference_pose
         error[..., 2] = wrap_angle(error[..., 2])
         if self.has_previous:
@@ -172,4 +201,5 @@ class PidTrackingController:
         self.integral = candidate
         self.previous_error = error
         self.has_previous = True
-        return ControlOutput(velocity, wheels, saturated, error)
+        return ControlOutput(velocity, wheels, saturated, error,
+                             expected_velocity=velocity * self.plant_gain)

@@ -136,40 +136,54 @@ def pose_velocity_from_odometry(msg, position_limit=1e3, speed_limit=1e2, rate_l
     return pose, velocity
 
 
-def make_gains_message(kp, ki, kd):
-    """Float64MultiArray of the 9 gains ``[kxp kyp kthp kxi kyi kthi kxd kyd kthd]``."""
+def make_gains_message(kp, ki, kd, plant_gain=None):
+    """Float64MultiArray of the 9 gains ``[kxp kyp kthp kxi kyi kthi kxd kyd kthd]``, followed
+    by the identified plant gain ``[gx gy gth]`` (12 values) when ``plant_gain`` is given."""
+    blocks = [kp, ki, kd] + ([] if plant_gain is None else [plant_gain])
     msg = Float64MultiArray()
-    msg.layout.dim = [MultiArrayDimension(label='gain', size=3, stride=9),
+    msg.layout.dim = [MultiArrayDimension(label='gain', size=len(blocks), stride=3 * len(blocks)),
                       MultiArrayDimension(label='axis', size=3, stride=3)]
-    msg.data = [float(v) for v in np.concatenate([kp, ki, kd])]
+    msg.data = [float(v) for v in np.concatenate(blocks)]
     return msg
 
 
+#: Range of an identified plant gain accepted on a gains message.
+PLANT_GAIN_RANGE = (0.1, 10.0)
+
+
 def gains_from_message(msg, max_gain, max_kd=0.9):
-    """Validated ``(kp, ki, kd)`` from a gains message.
+    """Validated ``(kp, ki, kd, plant_gain)`` from a gains message.
 
     ``max_kd`` guards stability: with eq. 17's backward-difference derivative the
     discrete loop has a pole on the unit circle at ``kd = 1`` (docs/ALGORITHMS.md).
+    A 9-value message carries no plant gain (it is 1, the nominal robot); a 12-value one
+    ends with it.
 
     Raises
     ------
     MessageRejected
         ``bad_length``, ``non_finite`` or ``out_of_range`` (kp <= 0, ki or kd < 0,
-        any gain above ``max_gain``, or kd above ``max_kd``).
+        any gain above ``max_gain``, kd above ``max_kd``, or a plant gain outside
+        :data:`PLANT_GAIN_RANGE`).
     """
     data = np.asarray(msg.data, dtype=float)
-    if data.shape != (9,):
-        raise MessageRejected('bad_length', f'expected 9 gains, got {data.size}')
+    if data.shape not in ((9,), (12,)):
+        raise MessageRejected('bad_length', f'expected 9 or 12 gains, got {data.size}')
     if not np.all(np.isfinite(data)):
         raise MessageRejected('non_finite', 'a gain is NaN or infinite')
-    kp, ki, kd = data[:3], data[3:6], data[6:]
+    kp, ki, kd = data[:3], data[3:6], data[6:9]
+    plant_gain = data[9:] if data.size == 12 else np.ones(3)
     if np.any(kp <= 0.0) or np.any(ki < 0.0) or np.any(kd < 0.0):
         raise MessageRejected('out_of_range', f'gains must be kp > 0, ki, kd >= 0: {data.tolist()}')
-    if np.any(data > max_gain):
+    if np.any(data[:9] > max_gain):
         raise MessageRejected('out_of_range', f'a gain exceeds max_gain {max_gain:g}')
     if np.any(kd > max_kd):
         raise MessageRejected('out_of_range', f'kd {kd.tolist()} exceeds max_kd {max_kd:g}')
-    return kp, ki, kd
+    low, high = PLANT_GAIN_RANGE
+    if np.any(plant_gain < low) or np.any(plant_gain > high):
+        raise MessageRejected('out_of_range', f'plant gain {plant_gain.tolist()} outside '
+                                              f'[{low:g}, {high:g}]')
+    return kp, ki, kd, plant_gain
 
 
 def make_twist_stamped(stamp, velocity):

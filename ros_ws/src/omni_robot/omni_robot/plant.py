@@ -10,7 +10,7 @@ State arrays broadcast over a leading batch shape so a whole population can be
 simulated at once (``batch_shape=(n,)``); ``batch_shape=()`` is one robot.
 """
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 import math
 
 import numpy as np
@@ -79,6 +79,39 @@ class PlantConfig:
                 raise PlantConfigError(f'{name} must be finite and >= 0, got {value!r}')
         if not (math.isfinite(self.slip) and 0.0 <= self.slip < 1.0):
             raise PlantConfigError(f'slip must be in [0, 1), got {self.slip!r}')
+
+
+#: Plant fields a scenario may change mid-run (robot parameter names; see :func:`changed_plant`).
+PLANT_CHANGE_FIELDS = ('plant_wheel_radius_scale', 'motor_time_constant', 'slip')
+
+
+def changed_plant(config, field, value, nominal_radius):
+    """``config`` with one physical field changed (a worn wheel, a slower motor, more slip).
+
+    Parameters
+    ----------
+    config : PlantConfig
+    field : str
+        One of :data:`PLANT_CHANGE_FIELDS`; ``plant_wheel_radius_scale`` sets the true wheel
+        radius to ``value * nominal_radius``.
+    value : float
+    nominal_radius : float
+        The controller's (nominal) wheel radius in m.
+
+    Raises
+    ------
+    PlantConfigError
+        For an unknown field or a value the plant refuses.
+    """
+    if field == 'plant_wheel_radius_scale':
+        if not (math.isfinite(value) and value > 0.0):
+            raise PlantConfigError(f'plant_wheel_radius_scale must be > 0, got {value!r}')
+        geometry = replace(config.geometry, wheel_radius=nominal_radius * value)
+        return replace(config, geometry=geometry)
+    if field in ('motor_time_constant', 'slip'):
+        return replace(config, **{field: value})
+    raise PlantConfigError(f'plant change field must be one of {PLANT_CHANGE_FIELDS}, '
+                           f'got {field!r}')
 
 
 class OmniPlant:

@@ -7,7 +7,8 @@ defined once:
 1. control ``u(k)`` from the pose estimate ``x_hat(k)`` (or the raw measurement);
 2. the plant applies the wheel speeds for ``dt`` (limits, lag, process noise);
 3. the sensor measures the new true pose, ``z(k+1)``;
-4. the filter predicts with ``u(k)`` and corrects with ``z(k+1)``.
+4. the filter predicts with ``g_hat u(k)`` (the command times the identified plant gain,
+   1 unless a tuner identified one) and corrects with ``z(k+1)``.
 """
 
 from dataclasses import dataclass, field
@@ -72,6 +73,7 @@ class StepResult:
     """What one robot step produced (everything a node publishes)."""
 
     velocity_command: np.ndarray
+    expected_velocity: np.ndarray
     wheel_command: np.ndarray
     applied_wheel_speeds: np.ndarray
     true_pose: np.ndarray
@@ -134,7 +136,7 @@ class RobotCore:
         batch = self.plant.pose.shape[:-1]
         if holding:
             self.controller.reset()
-            velocity = np.zeros(batch + (3,))
+            velocity = expected = np.zeros(batch + (3,))
             wheels = np.zeros(batch + (4,))
             error = np.zeros(batch + (3,))
             saturated = np.zeros(batch, dtype=bool)
@@ -143,12 +145,13 @@ class RobotCore:
                                           reference_velocity, dt)
             holding = not output.valid
             velocity, wheels = output.velocity, output.wheel_speeds
+            expected = output.expected_velocity
             error, saturated = output.error, output.saturated
         applied = self.plant.step(wheels, dt)
         self.measurement = self.config.sensor.measure(self.plant.pose, self.rng)
-        self.filter.predict(velocity, dt)
+        self.filter.predict(expected, dt)
         self.filter.update(self.measurement)
-        return StepResult(velocity, wheels, applied, self.plant.pose.copy(),
+        return StepResult(velocity, expected, wheels, applied, self.plant.pose.copy(),
                           self.plant.velocity.copy(), self.measurement.copy(),
                           self.filter.state.copy(), self.filter.covariance.copy(),
                           error, saturated, holding)

@@ -3,24 +3,26 @@
 ``ros2 run omni_robot robot --ros-args -p name:=leader``
 
 Subscribes ``/<name>/reference`` (nav_msgs/Odometry: desired pose + feedforward
-world velocity) and ``/<name>/gains`` (std_msgs/Float64MultiArray, 9 gains).
+world velocity) and ``/<name>/gains`` (std_msgs/Float64MultiArray, 9 gains, or 12 with
+the tuner's identified plant gain).
 Publishes ``/formation/odom`` (its Kalman estimate and covariance; the
 ``broadcast_topic`` parameter moves it for a fault relay),
 ``/<name>/cmd``, ``/<name>/wheel_speeds`` and ``/<name>/ground_truth``.
 """
 
 from collections import Counter
+import math
 import sys
 
 import numpy as np
 from rclpy.duration import Duration
 from rclpy.node import Node
-from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from rcl_interfaces.msg import SetParametersResult
 from geometry_msgs.msg import TwistStamped
 from nav_msgs.msg import Odometry
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray
+from std_msgs.msg import Float64MultiArray, Header
 
 from omni_robot.controller import GainError, validate_gains
 from omni_robot.diagnostics import OK, WARN, DiagnosticsReporter, Health, rejected_values
@@ -30,13 +32,17 @@ from omni_robot.messages import (MessageRejected, gains_from_message, make_odome
                                  make_twist_stamped, pose_velocity_from_odometry,
                                  stamp_to_seconds)
 from omni_robot.node_runner import run_node
-from omni_robot.plant import PlantConfig
+from omni_robot.plant import PLANT_CHANGE_FIELDS, PlantConfig, changed_plant
 from omni_robot.robot_core import (DEFAULT_KD, DEFAULT_KI, DEFAULT_KP, RobotConfig,
                                    RobotCore)
 from omni_robot.ros_params import ParamSpec, declare_all
 from omni_robot.sensor import PoseSensor
 
 BROADCAST_TOPIC = '/formation/odom'
+#: formation_broadcast's latched trajectory clock (that package depends on this one).
+TRAJECTORY_CLOCK_TOPIC = '/formation/trajectory_clock'
+LATCHED_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
 WHEEL_NAMES = ['wheel_1', 'wheel_2', 'wheel_3', 'wheel_4']
 RELIABLE_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 #: Longest step the simulation integrates at once (s); a longer gap is counted and clipped.
@@ -84,7 +90,40 @@ PARAMETERS = [
     ParamSpec('seed', 0, 'Seed of the noise generator', (0, 2**31 - 1), read_only=True),
     ParamSpec('broadcast_topic', BROADCAST_TOPIC, 'Where the estimate is broadcast (a fault '
               'relay in between publishes it on /formation/odom)', read_only=True),
+    ParamSpec('plant_change_times', [0.0], 'Trajectory times (s) of scheduled plant changes '
+              '(empty: none; the first entry 0 with no field is the empty default)',
+              read_only=True),
+    ParamSpec('plant_change_fields', [''], 'Plant field each change sets: '
+              + ', '.join(PLANT_CHANGE_FIELDS), read_only=True),
+    ParamSpec('plant_change_values', [0.0], 'Value each change sets', read_only=True),
+    ParamSpec('trajectory_clock_topic', TRAJECTORY_CLOCK_TOPIC, 'Latched clock time of the '
+              "trajectory's t = 0 (plant changes are timed from it)", read_only=True),
 ]
+
+
+def plant_changes_from_parameters(values):
+    """Scheduled ``(time_s, field, value)`` changes, sorted by time; validated.
+
+    Raises
+    ------
+    ValueError
+        Naming the parameter: lists of different lengths, a negative or non-finite time,
+        or an unknown field.
+    """
+    times, fields = values['plant_change_times'], values['plant_change_fields']
+    changes_values = values['plant_change_values']
+    if list(fields) == ['']:
+        return []
+    if not len(times) == len(fields) == len(changes_values):
+        raise ValueError('plant_change_times, plant_change_fields and plant_change_values must '
+                         'have the same length')
+    for time_s, field_name in zip(times, fields):
+        if not (math.isfinite(time_s) and time_s >= 0.0):
+            raise ValueError(f'plant_change_times must be finite and >= 0, got {time_s!r}')
+        if field_name not in PLANT_CHANGE_FIELDS:
+            raise ValueError(f'plant_change_fields: {field_name!r} is not one of '
+                             f'{PLANT_CHANGE_FIELDS}')
+    return sorted(zip(times, fields, changes_values))
 
 
 def robot_config_from_parameters(values):
@@ -142,6 +181,11 @@ class RobotNode(Node):
                                  qos_profile_sensor_data)
         self.create_subscription(Float64MultiArray, f'{prefix}/gains', self._on_gains,
                                  RELIABLE_QOS)
+        self.plant_changes = plant_changes_from_parameters(self.params)
+        self.trajectory_origin_ns = None
+        if self.plant_changes:
+            self.create_subscription(Header, self.params['trajectory_clock_topic'],
+                                     self._on_trajectory_clock, LATCHED_QOS)
         self.timer = self.create_timer(self.period, self._on_tick)
         self.diagnostics = DiagnosticsReporter(self, 'robot', self.robot_name, self.health)
         self.get_logger().info(
@@ -171,13 +215,35 @@ class RobotNode(Node):
         self.reference = (pose, velocity, stamp_to_seconds(msg.header.stamp))
         self.reference_received_at = self.get_clock().now()
 
+    def _on_trajectory_clock(self, msg):
+        origin_ns = msg.stamp.sec * 1_000_000_000 + msg.stamp.nanosec
+        if origin_ns <= 0:
+            self.rejected['bad_clock'] += 1
+            return
+        self.trajectory_origin_ns = origin_ns
+
+    def _apply_due_plant_changes(self, now):
+        """Apply every scheduled plant change whose trajectory time has come (once each)."""
+        if self.trajectory_origin_ns is None:
+            return
+        elapsed = (now.nanoseconds - self.trajectory_origin_ns) * 1e-9
+        while self.plant_changes and self.plant_changes[0][0] <= elapsed:
+            time_s, field_name, value = self.plant_changes.pop(0)
+            plant = self.core.plant
+            plant.config = changed_plant(plant.config, field_name, value,
+                                         self.core.config.nominal_geometry.wheel_radius)
+            self.get_logger().info(f'plant change at trajectory time {elapsed:.2f} s '
+                                   f'(scheduled {time_s:g} s): {field_name} = {value:g}')
+
     def _on_gains(self, msg):
         try:
             gains = gains_from_message(msg, self.params['max_gain'], self.params['max_kd'])
         except MessageRejected as error:
             self._reject('gains', error)
             return
-        self.core.controller.set_gains(*gains)
+        kp, ki, kd, plant_gain = gains
+        self.core.controller.set_gains(kp, ki, kd)
+        self.core.controller.set_plant_gain(plant_gain)
         self.gain_updates += 1
 
     def _on_set_parameters(self, parameters):
@@ -231,6 +297,7 @@ class RobotNode(Node):
             else self.last_tick_time
         dt = self._step_length(now)
         self.ticks += 1
+        self._apply_due_plant_changes(now)
         if dt <= 0.0:
             return
         fresh = self.reference_is_fresh(now)
@@ -255,7 +322,8 @@ class RobotNode(Node):
                   **rejected_values(self.rejected),
                   'kp': np.round(controller.kp, 4).tolist(),
                   'ki': np.round(controller.ki, 4).tolist(),
-                  'kd': np.round(controller.kd, 4).tolist()}
+                  'kd': np.round(controller.kd, 4).tolist(),
+                  'plant_gain': np.round(controller.plant_gain, 4).tolist()}
         if self.was_holding:
             return Health(WARN, 'holding still: no fresh reference', values)
         return Health(OK, 'tracking', values)
@@ -266,8 +334,10 @@ class RobotNode(Node):
                                f'rejected {dict(self.rejected)}')
 
     def _publish(self, stamp, result, dt):
+        # The broadcast velocity is what the filter predicted with: the command times the
+        # identified plant gain (the command itself on a nominal robot).
         self.odom_pub.publish(make_odometry(stamp, self.robot_name, result.estimate,
-                                            result.velocity_command, result.covariance))
+                                            result.expected_velocity, result.covariance))
         self.cmd_pub.publish(make_twist_stamped(stamp, result.velocity_command))
         self.truth_pub.publish(make_odometry(stamp, self.robot_name, result.true_pose,
                                              result.true_velocity))
