@@ -12,7 +12,7 @@ CONFIG = os.path.join(os.path.dirname(__file__), '..', 'config', 'scenarios')
 
 
 @pytest.mark.parametrize('name', ['circle', 'daisy', 'line', 'figure_eight', 'waypoints',
-                                  'circle_mismatch'])
+                                  'circle_mismatch', 'circle_wear'])
 def test_shipped_scenarios_load_and_plan(name, tmp_path):
     scenario = load_scenario(os.path.join(CONFIG, f'{name}.yaml'))
     assert scenario.robots[0] == 'leader'
@@ -95,10 +95,30 @@ BASE = ('trajectory: {type: circle}\nformation: {shape: triangle}\n'
      r'bad.yaml: handover: timeout_s must be > 0.4, got 0.3'),
     (BASE + 'handover: {successors: [follower_1], leader_return: later}\n',
      r"handover.leader_return must be one of \('resume', 'stay'\), got 'later'"),
+    (BASE + 'plant_changes: [{time_s: -1, field: slip, value: 0.1}]\n',
+     r'bad.yaml: plant_changes\[0\]: time_s must be >= 0 \(trajectory time\), got -1'),
+    (BASE + 'plant_changes: [{time_s: 5, field: wheel_radius, value: 0.8}]\n',
+     r"bad.yaml: plant_changes\[0\]: field must be one of \('plant_wheel_radius_scale', "
+     r"'motor_time_constant', 'slip'\), got 'wheel_radius'"),
+    (BASE + 'plant_changes: [{time_s: 5, field: slip, value: 1.5}]\n',
+     r'bad.yaml: plant_changes\[0\]: slip must be in \[0, 1\)'),
+    (BASE + 'plant_changes: [{time_s: 5, field: slip, value: 0.1, when: now}]\n',
+     r"bad.yaml: plant_changes\[0\]: unknown keys \['when'\]"),
 ])
 def test_bad_scenarios_name_the_field(tmp_path, text, message):
     with pytest.raises(ScenarioError, match=message):
         load_scenario(write(tmp_path, text))
+
+
+def test_circle_wear_schedules_the_radius_drop_on_every_robot(tmp_path):
+    scenario = load_scenario(os.path.join(CONFIG, 'circle_wear.yaml'))
+    robots = {spec.node_name: spec.parameters for spec in node_plan(scenario, str(tmp_path))
+              if spec.executable == 'robot'}
+    assert set(robots) == {'leader', 'follower_1', 'follower_2'}
+    for parameters in robots.values():
+        assert parameters['plant_change_times'] == [20.0]
+        assert parameters['plant_change_fields'] == ['plant_wheel_radius_scale']
+        assert parameters['plant_change_values'] == [0.8]
 
 
 def test_missing_file_is_a_clear_error():

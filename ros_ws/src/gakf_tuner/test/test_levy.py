@@ -30,5 +30,7 @@ def test_reproducible_and_validated():
     a = levy_steps(np.random.default_rng(4), 1.5, 10)
     b = levy_steps(np.random.default_rng(4), 1.5, 10)
     np.testing.assert_array_equal(a, b)
-    with pytest.raises(LevyError, match=r'beta must be in \(0, 2\], got 3.0'):
+    with pytest.raises(LevyError, match=r'beta must be in \(0, 2\), got 3.0'):
         mantegna_sigma(3.0)
+    with pytest.raises(LevyError, match=r'beta must be in \(0, 2\), got 2.0'):
+        mantegna_sigma(2.0)

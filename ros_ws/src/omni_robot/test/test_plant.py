@@ -61,3 +61,12 @@ def test_config_validation():
         PlantConfig(max_wheel_speed=0.0)
     with pytest.raises(PlantConfigError, match='initial_pose must be finite'):
         OmniPlant(PlantConfig(), (0, 0), np.random.default_rng(0))
+
+
+def test_a_plant_change_sets_one_field():
+    from omni_robot.plant import PlantConfigError, changed_plant
+    worn = changed_plant(PlantConfig(), 'plant_wheel_radius_scale', 0.8, 0.0508)
+    assert worn.geometry.wheel_radius == pytest.approx(0.8 * 0.0508)
+    assert changed_plant(PlantConfig(), 'slip', 0.1, 0.0508).slip == 0.1
+    with pytest.raises(PlantConfigError, match='plant change field must be one of'):
+        changed_plant(PlantConfig(), 'wheel_radius', 0.8, 0.0508)
