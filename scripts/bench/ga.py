@@ -12,6 +12,10 @@
   and once by :func:`evaluate_individually` (the node cores, one individual at a time), in
   this run; ``numpy_batched_vs_loop_speedup`` the same for the node cores batched
   (:func:`simulate`, the GA's fitness until the kernel).
+* ``scenario_set_paper_budget_wall_s``: the same budget on the default noisy scenario set
+  (:func:`noisy_set`: 5 members of 30 s, fresh noise draws every generation, elites
+  re-scored), the robust law's encoding: what ``optimize`` runs for the shipped artifact
+  (target 60 s on 2 cores).
 * ``first_call_s``: the kernel's first call in this process (compiling it, or loading it from
   numba's cache on disk), outside the timings above.
 * ``peak_rss_mib``: the process's peak resident memory.
@@ -29,8 +33,9 @@ import numpy as np
 
 from gakf_tuner import fused
 from gakf_tuner.ga import GASettings, run_ga
+from gakf_tuner.optimize import encoding_for
 from gakf_tuner.training import (Encoding, TrainingScenario, evaluate_individually,
-                                 evaluate_population, simulate)
+                                 evaluate_population, noisy_set, simulate)
 from omni_robot.results import emit_json
 
 
@@ -78,6 +83,12 @@ def main():
     result = run_ga(lambda g: evaluate_population(g, encoding, scenario), low, high, settings,
                     np.random.default_rng(1))
     paper_s = time.perf_counter() - started
+    robust, scenarios = encoding_for('robust', 5), noisy_set()
+    started = time.perf_counter()
+    set_result = run_ga(lambda g, generation: evaluate_population(
+        g, robust, scenarios, scenarios.draw(generation)), *robust.gene_bounds(), settings,
+        np.random.default_rng(1), fresh_draws=True)
+    set_s = time.perf_counter() - started
     steps = int(round(args.duration / scenario.dt))
     report = {
         'paper_budget_wall_s': paper_s,
@@ -85,6 +96,11 @@ def main():
                          'steps_per_evaluation': steps, 'evaluations': result.evaluations,
                          'best_fitness_rmse_m': result.best_fitness},
         'closed_loop_steps_per_s': result.evaluations * steps / paper_s,
+        'scenario_set_paper_budget_wall_s': set_s,
+        'scenario_set': {'members': len(scenarios.members),
+                         'steps_per_member': scenarios.members[0].steps(),
+                         'evaluations': set_result.evaluations,
+                         'best_fitness_rmse_m': set_result.best_fitness},
         'vectorized_vs_loop_speedup': loop_s / vectorised_s,
         'numpy_batched_vs_loop_speedup': loop_s / batched_s,
         'compiled_kernel': fused.supports(scenario, scenario.robot_config((1, 1, 1), (0, 0, 0),
@@ -96,7 +112,8 @@ def main():
                            'max_fitness_difference': max_difference,
                            'numpy_batched_max_fitness_difference': batched_difference},
         'peak_rss_mib': resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
-        'targets': {'paper_budget_wall_s': 20.0, 'vectorized_vs_loop_speedup': 30.0},
+        'targets': {'paper_budget_wall_s': 20.0, 'vectorized_vs_loop_speedup': 30.0,
+                    'scenario_set_paper_budget_wall_s': 60.0},
         'machine': {'cpus': os.cpu_count(), 'processor': platform.processor() or platform.machine(),
                     'python': platform.python_version(), 'numpy': np.__version__,
                     'numba': numba_version()},
