@@ -16,6 +16,7 @@ from formation_broadcast.formation import (FRAMES, FormationConfigError, Offset,
 from formation_broadcast.handover import RETURN_POLICIES
 from formation_broadcast.link_faults import LinkFaults
 from formation_broadcast.trajectories import TrajectoryConfigError, trajectory_from_config
+from omni_robot.kinematics import OmniGeometry
 from omni_robot.plant import PLANT_CHANGE_FIELDS, PlantConfig, PlantConfigError, changed_plant
 
 LEADER = 'leader'
@@ -145,7 +146,7 @@ def _plant_changes(data, robots, where):
                                 f'{change.get("field")!r}')
         value = _number(change, 'value', at)
         try:
-            changed_plant(PlantConfig(), change['field'], value, 0.0508)
+            changed_plant(PlantConfig(), change['field'], value, OmniGeometry().wheel_radius)
         except PlantConfigError as error:
             raise ScenarioError(f'{at}: {error}') from None
         targets = change.get('robots', robots)

@@ -316,15 +316,15 @@ class GainAdapter:
         if settings.identification == 'gain':
             self.network.train(x, velocity / scale, regressor=command / scale)
             sensitivity = np.maximum(self.network.gain(x), 0.0) / self.plant_gain
-            # The model's steady-state gain at this command (u(k) = u(k-1) = v(k-1)): what a
-            # held command delivers, free of the one-step (lag) dynamics the network also fits.
-            identified = self.network.gain(np.stack([command] * 3, axis=-1) / scale)
         else:
             self.network.train(x, velocity / scale)
             sensitivity = np.maximum(self.network.jacobian(x)[..., 0], 0.0)
         if self.adapt:
             self._gain_step(error, sensitivity, command - self.previous_command, dt)
             if settings.feedforward_correction:
+                # The model's steady-state gain at this command (u(k) = u(k-1) = v(k-1)): what
+                # a held command delivers, free of the one-step (lag) dynamics it also fits.
+                identified = self.network.gain(np.stack([command] * 3, axis=-1) / scale)
                 self.plant_gain = np.clip(identified, *settings.plant_gain_bounds)
         self._guard()
         self.previous_derivative = (error - self.previous_error) / dt

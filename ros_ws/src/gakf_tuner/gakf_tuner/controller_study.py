@@ -10,7 +10,7 @@ writes ``controllers.md`` (mean ± 95 % CI), ``controllers.csv`` and ``controlle
 Controllers (docs/results/controllers.md states the same):
 
 1. ``pid`` — fixed eq. 17 gains from a grid search (the same for the three axes) that
-   minimises the GA's own fitness on the GA's own training scenario: same data, same
+   minimises the GA's own fitness on the GA's own scenario set and noise draws: same data, same
    criterion, so the baseline is not picked to lose;
 2. ``rbf_gradient`` — the adapter with a random network, eq. 9 gradient weights;
 3. ``kf_rbfnn`` — the adapter with a random network, Kalman-trained weights;
@@ -111,7 +111,7 @@ def mean_ci(values):
 def study(quick, out_dir, artifact_path=None, seed=0):
     """Run everything; write the result files; return the rows."""
     from gakf_tuner.tuner_node import default_artifact
-    artifact, _ = load_artifact(artifact_path or default_artifact())
+    artifact, provenance = load_artifact(artifact_path or default_artifact())
     replications = 3 if quick else 10
     duration = 20.0 if quick else 40.0
     plants = {k: PLANTS[k] for k in (('nominal', 'radius_-20%') if quick else PLANTS)}
@@ -135,7 +135,9 @@ def study(quick, out_dir, artifact_path=None, seed=0):
     meta = {'quick': quick, 'replications': replications, 'duration_s': duration,
             'pid_gains': {'kp': gains[0].tolist(), 'ki': gains[1].tolist(),
                           'kd': gains[2].tolist()},
-            'pid_training_fitness_m': pid_fitness, 'wall_s': time.perf_counter() - started,
+            'pid_training_fitness_m': pid_fitness,
+            'artifact_fitness_m': provenance.get('best_fitness_rmse_m', float('nan')),
+            'wall_s': time.perf_counter() - started,
             'noise_on': NOISE['on'], 'plants': PLANTS, 'seed': seed}
     write_results(rows, meta, out_dir)
     return rows, meta
@@ -178,11 +180,11 @@ def write_results(rows, meta, out_dir):
              'Offline three-robot triangle formation built from the nodes\' cores. '
              'Mean ± 95 % CI (t); settling = leader position error below 5 cm for good '
              '(`never` if not within the run); RMS over t ≥ 10 s.', '',
-             f"Fixed PID gains (grid search on the GA's training scenario and fitness): "
+             f"Fixed PID gains (grid search on the GA's scenario set and fitness): "
              f"kp {meta['pid_gains']['kp'][0]:g}, ki {meta['pid_gains']['ki'][0]:g}, "
              f"kd {meta['pid_gains']['kd'][0]:g} (fitness {meta['pid_training_fitness_m']:.4f} m; "
-             'the GA artifact reached 0.0595 m). Noise on: sensor σ 1 cm / 0.01 rad, wheel '
-             'speeds σ 0.2 rad/s.', '']
+             f"the GA artifact reached {meta['artifact_fitness_m']:.4f} m). "
+             'Noise on: sensor σ 1 cm / 0.01 rad, wheel speeds σ 0.2 rad/s.', '']
     for scenario in SCENARIOS:
         lines += [f'## {scenario}', '',
                   '| noise | plant | controller | feedback | leader settling (s) | '

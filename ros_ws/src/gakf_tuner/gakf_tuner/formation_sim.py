@@ -18,7 +18,7 @@ from gakf_tuner.adapter import GainAdapter
 from omni_robot.kinematics import OmniGeometry
 from omni_robot.metrics import error_summary
 from omni_robot.plant import PlantConfig, changed_plant
-from omni_robot.robot_core import RobotConfig, RobotCore
+from omni_robot.robot_core import RobotConfig, RobotCore, matched_measurement_variance
 from omni_robot.sensor import PoseSensor
 
 TRIANGLE = (Offset(-1.0, 0.6), Offset(-1.0, -0.6))
@@ -70,10 +70,9 @@ class FormationCase:
             geometry=OmniGeometry(wheel_radius=nominal.wheel_radius * self.wheel_radius_scale),
             motor_time_constant=self.motor_time_constant, slip=self.slip,
             wheel_speed_noise_std=self.wheel_speed_noise_std)
-        variance = max(self.sensor_sigma_xy, 1e-3) ** 2, max(self.sensor_sigma_theta, 1e-3) ** 2
-        return RobotConfig(nominal_geometry=nominal, plant=plant,
-                           sensor=PoseSensor(self.sensor_sigma_xy, self.sensor_sigma_theta),
-                           kf_measurement_variance=(variance[0], variance[0], variance[1]),
+        sensor = PoseSensor(self.sensor_sigma_xy, self.sensor_sigma_theta)
+        return RobotConfig(nominal_geometry=nominal, plant=plant, sensor=sensor,
+                           kf_measurement_variance=matched_measurement_variance(sensor),
                            control_on=self.control_on)
 
 

@@ -73,13 +73,19 @@ def _clip(value, low, high):
 
 
 @_jit()
+def _activation(a, j, x, centres, widths):
+    """Eq. 4: hidden unit ``j`` of axis ``a``'s network at ``x``."""
+    distance2 = 0.0
+    for n in range(3):
+        distance2 += (x[n] - centres[a, j, n]) ** 2
+    return math.exp(-distance2 / (2.0 * widths[a, j] ** 2))
+
+
+@_jit()
 def _rbf_activations(a, x, centres, widths, h):
     """Eq. 4: the Gaussian activations of axis ``a``'s network at ``x`` into ``h``."""
     for j in range(widths.shape[1]):
-        distance2 = 0.0
-        for n in range(3):
-            distance2 += (x[n] - centres[a, j, n]) ** 2
-        h[j] = math.exp(-distance2 / (2.0 * widths[a, j] ** 2))
+        h[j] = _activation(a, j, x, centres, widths)
 
 
 @_jit()
@@ -161,10 +167,7 @@ def _network_output(a, x, c, b, w):
     """``W . h(x)`` of axis ``a`` (eq. 3-4)."""
     total = 0.0
     for j in range(b.shape[1]):
-        distance2 = 0.0
-        for n in range(3):
-            distance2 += (x[n] - c[a, j, n]) ** 2
-        total += w[a, j] * math.exp(-distance2 / (2.0 * b[a, j] ** 2))
+        total += w[a, j] * _activation(a, j, x, c, b)
     return total
 
 
@@ -173,11 +176,7 @@ def _command_sensitivity(a, x, c, b, w):
     """``d y_m / d u`` of axis ``a``: the first input's component of the input Jacobian."""
     total = 0.0
     for j in range(b.shape[1]):
-        distance2 = 0.0
-        for n in range(3):
-            distance2 += (x[n] - c[a, j, n]) ** 2
-        activation = math.exp(-distance2 / (2.0 * b[a, j] ** 2))
-        total += w[a, j] * activation / b[a, j] ** 2 * (c[a, j, 0] - x[0])
+        total += w[a, j] * _activation(a, j, x, c, b) / b[a, j] ** 2 * (c[a, j, 0] - x[0])
     return total
 
 
@@ -351,8 +350,9 @@ def _closed_loop(reference_pose, reference_velocity, dt, start, centres, widths,
                 if gain_model:
                     sensitivity[a] = max(1.0 + _network_output(a, x, c, b, w), 0.0) \
                         / plant_gain[a]
-                    x[1], x[2] = x[0], x[0]  # steady state: u(k) = u(k-1) = v(k-1)
-                    identified[a] = 1.0 + _network_output(a, x, c, b, w)
+                    if correct:
+                        x[1], x[2] = x[0], x[0]  # steady state: u(k) = u(k-1) = v(k-1)
+                        identified[a] = 1.0 + _network_output(a, x, c, b, w)
                 else:
                     sensitivity[a] = max(_command_sensitivity(a, x, c, b, w), 0.0)
             if adapt:

@@ -7,8 +7,8 @@ tuner node loads. Example (the shipped artifact)::
         --scenario circle --out gakf_tuner/config/circle_artifact.yaml
 
 By default every chromosome is scored on the noisy scenario set
-(:func:`gakf_tuner.training.noisy_set`: the nominal robot and three mismatched ones, fresh
-noise each generation, common to the generation) with the robust law; ``--law paper
+(:func:`gakf_tuner.training.noisy_set`: the nominal robot and three mismatched ones with
+noise, one noise-free mismatched run; fresh noise each generation, common to the generation) with the robust law; ``--law paper
 --set single`` is the paper's law on one noise-free mismatched run (the artifact before
 issue 12).
 """
@@ -74,8 +74,9 @@ def parse_arguments(argv):
     parser.add_argument('--duration', type=float, default=30.0,
                         help='training horizon of each run (s)')
     parser.add_argument('--set', choices=('noisy', 'single'), default='noisy', dest='which',
-                        help='noisy: the scenario set (4 noisy plants, fresh draws every '
-                             'generation); single: one noise-free mismatched run')
+                        help='noisy: the scenario set (4 noisy plants and a noise-free one, '
+                             'fresh draws every generation); single: one noise-free '
+                             'mismatched run')
     parser.add_argument('--law', choices=('robust', 'paper'), default='robust',
                         help="robust: gain identification, feedforward correction, dead zone, "
                              "leakage, increment penalty; paper: the paper's gradient law")

@@ -27,6 +27,7 @@ import math
 
 import numpy as np
 
+from formation_broadcast.scenario import DEFAULT_NOISE
 from formation_broadcast.trajectories import trajectory_from_config
 from gakf_tuner import fused
 from gakf_tuner.adapter import (DEFAULT_BOUNDS, AdaptationSettings, AdapterParameters,
@@ -35,7 +36,7 @@ from gakf_tuner.artifact import plain_dict
 from gakf_tuner.rbf import TrainingSettings
 from omni_robot.kinematics import OmniGeometry, wrap_angle
 from omni_robot.plant import PlantConfig
-from omni_robot.robot_core import RobotConfig, RobotCore
+from omni_robot.robot_core import RobotConfig, RobotCore, matched_measurement_variance
 from omni_robot.sensor import PoseSensor
 
 #: Gene ranges of the network parameters (scaled velocity units) and log10 learning rates.
@@ -91,11 +92,11 @@ class TrainingScenario:
             geometry=OmniGeometry(wheel_radius=nominal.wheel_radius * self.wheel_radius_scale),
             motor_time_constant=self.motor_time_constant, slip=self.slip,
             wheel_speed_noise_std=self.wheel_speed_noise_std)
-        xy, theta = max(self.sensor_sigma_xy, 1e-3) ** 2, max(self.sensor_sigma_theta, 1e-3) ** 2
-        extra = {'kf_measurement_variance': (xy, xy, theta)} if self.noisy else {}
+        sensor = PoseSensor(self.sensor_sigma_xy, self.sensor_sigma_theta)
+        extra = {'kf_measurement_variance': matched_measurement_variance(sensor)} \
+            if self.noisy else {}
         return RobotConfig(nominal_geometry=nominal, plant=plant,
-                           sensor=PoseSensor(self.sensor_sigma_xy, self.sensor_sigma_theta),
-                           kp=tuple(kp), ki=tuple(ki), kd=tuple(kd), **extra)
+                           sensor=sensor, kp=tuple(kp), ki=tuple(ki), kd=tuple(kd), **extra)
 
     def steps(self):
         """Closed-loop steps of a run."""
@@ -189,11 +190,11 @@ class ScenarioSet:
         time = (np.arange(first.steps()) + 1) * first.dt
         return np.where(time >= self.steady_from_s, 1.0, self.transient_weight)
 
-    def draw(self, generation, members=None):
+    def draw(self, generation):
         """One NoiseTape per member for ``generation`` (fresh each generation, seeded by the
         member's seed and the generation, so a run is reproducible)."""
         return [NoiseTape(m.steps(), np.random.default_rng([m.seed, generation]))
-                for m in (self.members if members is None else members)]
+                for m in self.members]
 
     def as_dict(self):
         """Plain-data form for the artifact's provenance."""
@@ -206,10 +207,10 @@ def noisy_set(duration_s=30.0, seed=0, steady_from_s=2.0):
     """The default training set: the paper's noise (sensor 1 cm / 0.01 rad, wheels 0.2 rad/s)
     on the nominal robot and three mismatched ones (radius -15 %, lag 0.05 s, slip 10 %),
     one noise-free run (radius -10 % with lag 0.05 s: without noise the best gains are
-    higher, and one law has to serve both), and a held-out validation set of other mismatches (radius -25 %, lag 0.08 s + radius
-    -10 %, noise off on radius -20 %). The controller study's plants (radius -20 %, lag
-    0.1 s, slip 15 %) are in neither."""
-    noise = {'sensor_sigma_xy': 0.01, 'sensor_sigma_theta': 0.01, 'wheel_speed_noise_std': 0.2}
+    higher, and one law has to serve both), and a held-out validation set of other
+    mismatches (radius -25 %, lag 0.08 s + radius -10 %, noise off on radius -20 %). The
+    controller study's plants (radius -20 %, lag 0.1 s, slip 15 %) are in neither."""
+    noise = dict(DEFAULT_NOISE)
     base = replace(TrainingScenario(), duration_s=duration_s, wheel_radius_scale=1.0,
                    motor_time_constant=0.0)
     members = (replace(base, **noise, seed=seed),

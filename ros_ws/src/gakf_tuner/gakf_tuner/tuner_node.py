@@ -35,6 +35,8 @@ from omni_robot.robot_node import BROADCAST_TOPIC
 from omni_robot.ros_params import ParamSpec, declare_all
 
 RELIABLE_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+#: The robots' geometry the tuner maps a command to wheel speeds with (saturation check).
+NOMINAL_GEOMETRY = OmniGeometry()
 #: Samples kept per robot while waiting for the matching estimate or command.
 PAIRING_DEPTH = 10
 #: References kept per robot: the broadcast estimate may arrive late (network delay), and is
@@ -191,7 +193,7 @@ class TunerNode(Node):
             return
         dt = min(max((stamp - previous) * 1e-9, 1e-3), 0.25)
         reference = predict_pose(ref_pose, ref_velocity, age)
-        peak = np.max(np.abs(wheel_speeds_from_velocity(pose[2], command, OmniGeometry())))
+        peak = np.max(np.abs(wheel_speeds_from_velocity(pose[2], command, NOMINAL_GEOMETRY)))
         saturated = peak >= self.params['max_wheel_speed'] * (1.0 - 1e-9)
         tuning.adapter.step(pose, command, reference, dt, saturated=saturated)
         tuning.steps += 1

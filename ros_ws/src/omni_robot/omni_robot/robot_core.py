@@ -27,6 +27,13 @@ DEFAULT_KI = (0.5, 0.5, 0.5)
 DEFAULT_KD = (0.05, 0.05, 0.05)
 
 
+def matched_measurement_variance(sensor, floor_xy=1e-3, floor_theta=1e-3):
+    """Diagonal of the pose filter's ``R`` matched to ``sensor``'s noise: ``sigma^2`` per axis,
+    with sigma floored (m, rad) so that ``R > 0`` for an exact sensor."""
+    xy, theta = max(sensor.sigma_xy, floor_xy) ** 2, max(sensor.sigma_theta, floor_theta) ** 2
+    return (xy, xy, theta)
+
+
 class RobotConfigError(ValueError):
     """Raised for an invalid robot configuration."""
 
