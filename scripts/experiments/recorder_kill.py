@@ -45,7 +45,7 @@ def main():
     os.kill(pid, signal.SIGKILL)
     killed_ns = time.time_ns()
     run.wait(timeout=args.duration + 60.0)
-    saved = recover(os.path.join(args.out, 'bag'), os.path.join(args.out, 'recovered'))
+    saved, _ = recover(os.path.join(args.out, 'bag'), os.path.join(args.out, 'recovered'))
     times = [m[2] for m in read_messages(os.path.join(args.out, 'recovered'))]
     with open(os.path.join(args.out, 'metrics.json'), encoding='utf-8') as stream:
         metrics = json.load(stream)  # the monitor's, over the whole run: the formation ran on

@@ -294,8 +294,9 @@ def recover(source, destination_directory, share_directory=_default_share_direct
 
     Returns
     -------
-    int
-        Number of messages saved.
+    tuple of int
+        ``(saved, skipped)``: messages saved, and messages skipped because their channel
+        or schema record was lost.
     """
     schemas, channels, messages = {}, {}, []
     with open(bag_file(source), 'rb') as stream:
@@ -309,6 +310,8 @@ def recover(source, destination_directory, share_directory=_default_share_direct
                     messages.append(record)
         except (McapError, EOFError, ValueError, OSError):
             pass  # the truncated tail: everything before it is kept
+    channels = {i: c for i, c in channels.items() if c.schema_id in schemas}
+    usable = [m for m in messages if m.channel_id in channels]
     writer = BagWriter(destination_directory, share_directory=share_directory)
     for channel in channels.values():
         schema = schemas[channel.schema_id]
@@ -317,8 +320,8 @@ def recover(source, destination_directory, share_directory=_default_share_direct
         writer.add_topic(channel.topic, schema.name, qos or [],
                          channel.metadata.get('topic_type_hash', ''),
                          definition=schema.data.decode())
-    for message in sorted(messages, key=lambda m: m.log_time):
+    for message in sorted(usable, key=lambda m: m.log_time):
         writer.write(channels[message.channel_id].topic, message.data, message.log_time,
                      message.publish_time)
     writer.close()
-    return len(messages)
+    return len(usable), len(messages) - len(usable)

@@ -27,6 +27,7 @@ import numpy as np
 import yaml
 
 from formation_broadcast.bag import read_channels, read_messages
+from formation_broadcast.bag_states import UsableMessages
 from formation_broadcast.formation import Offset, follower_reference, formation_error
 from formation_broadcast.run_metrics import interpolate_pose
 from formation_broadcast.scenario import HANDOVER_TOPIC, LEADER, RUN_INFO_TOPIC
@@ -227,11 +228,7 @@ class BagData:
     non_finite: dict
     message_counts: dict
     metadata_counts: dict
-
-
-def _pose_row(msg):
-    p, q = msg.pose.pose.position, msg.pose.pose.orientation
-    return [p.x, p.y, 2.0 * math.atan2(q.z, q.w)]
+    skipped: dict
 
 
 def _stamp(msg):
@@ -239,35 +236,47 @@ def _stamp(msg):
 
 
 def load_bag(path):
-    """Decode a formation bag into :class:`BagData` (every message is checked for finiteness)."""
-    from rclpy.serialization import deserialize_message
+    """Decode a formation bag into :class:`BagData` (every message is checked for finiteness).
+
+    Ground truth and references go through :class:`UsableMessages` (validated and gated, as
+    the nodes take them); what cannot be used is counted in ``skipped``.
+    """
     from formation_broadcast.recorder_node import message_class
     channels = read_channels(path)
     classes = {t: message_class(schema) for t, (schema, _) in channels.items()}
+    usable = UsableMessages()
     rows = {}
     non_finite = {t: 0 for t in channels}
     counts = {t: 0 for t in channels}
     info, changes, published = {}, [], {}
     for topic, _, log_time, _, data in read_messages(path):
-        msg = deserialize_message(data, classes[topic])
         counts[topic] += 1
+        msg = usable.decode(topic, data, classes[topic])
+        if msg is None:
+            continue
         non_finite[topic] += sum(not math.isfinite(v) for v in _floats(msg))
         kind = topic.rsplit('/', 1)[-1]
         robot = topic.split('/')[1]
         if topic == RUN_INFO_TOPIC:
-            info = yaml.safe_load(msg.data)
+            parsed = usable.run_info(topic, msg.data)
+            info = info or parsed or {}  # the monitor's, published once at the start
         elif topic == '/diagnostics':
             for status in msg.status:
                 if status.name.endswith(': robot'):
                     values = {kv.key: kv.value for kv in status.values}
-                    published.setdefault(status.hardware_id, []).append(
-                        (_stamp(msg), int(values['published'])))
+                    try:
+                        count = int(values['published'])
+                    except (KeyError, ValueError):
+                        usable.skip(topic, 'bad_diagnostics')
+                        continue
+                    published.setdefault(status.hardware_id, []).append((_stamp(msg), count))
         elif topic == HANDOVER_TOPIC:
             match = HANDOVER_LINE.search(msg.data)
             if match:
                 changes.append((float(match.group(3)), match.group(2)))
         elif kind in ('ground_truth', 'reference'):
-            rows.setdefault((kind, robot), []).append([_stamp(msg)] + _pose_row(msg))
+            rows.setdefault((kind, robot), []).extend(
+                [stamp, *pose] for stamp, pose, _ in usable.states(topic, msg, log_time * 1e-9))
         elif kind == 'gains':  # no header: the receive time
             rows.setdefault((kind, robot), []).append([log_time * 1e-9])
         elif kind == 'wheel_speeds':
@@ -285,7 +294,8 @@ def load_bag(path):
     metadata_counts = {t['topic_metadata']['name']: t['message_count']
                        for t in metadata['topics_with_message_count']}
     return BagData(info, series('ground_truth'), series('wheel_speeds'), series('reference'),
-                   series('gains'), published, changes, non_finite, counts, metadata_counts)
+                   series('gains'), published, changes, non_finite, counts, metadata_counts,
+                   usable.summary())
 
 
 def offsets_of(run_info):

@@ -17,11 +17,12 @@ def main(argv=None):
     parser.add_argument('destination', help='new bag directory to write')
     args = parser.parse_args(argv)
     try:
-        saved = recover(args.source, args.destination)
+        saved, skipped = recover(args.source, args.destination)
     except (BagError, OSError) as error:
         print(f'bag_recover: {error}', file=sys.stderr)
         return 2
-    print(f'bag_recover: saved {saved} messages into {args.destination}')
+    print(f'bag_recover: saved {saved} messages into {args.destination}'
+          + (f'; skipped {skipped} whose channel or schema record was lost' if skipped else ''))
     return 0
 
 

@@ -41,7 +41,9 @@ from formation_broadcast.scenario import HANDOVER_TOPIC, TRAJECTORY_CLOCK_TOPIC
 from formation_broadcast.trajectories import trajectory_from_config
 from omni_robot.diagnostics import OK, WARN, DiagnosticsReporter, Health, rejected_values
 from omni_robot.messages import (MessageRejected, fill_odometry, pose_velocity_from_odometry,
-                                 stamp_to_seconds)
+                                 position_sigma_from_odometry, stamp_to_seconds)
+from omni_robot.plausibility import GATE_PARAMETERS, PlausibilityGate, \
+    gate_settings_from_parameters
 from omni_robot.node_runner import run_node
 from omni_robot.robot_node import BROADCAST_TOPIC
 from omni_robot.ros_params import ParamSpec, declare_all
@@ -70,6 +72,7 @@ PARAMETERS = [
               "again) or 'stay' (the successor keeps leading)", read_only=True),
     ParamSpec('scenario_file', '', 'Scenario whose trajectory this robot follows when it takes '
               'over (default: the installed circle)', read_only=True),
+    *GATE_PARAMETERS,
 ]
 #: Latched with room for several changes: each is an event a late subscriber should see.
 HANDOVER_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
@@ -89,6 +92,7 @@ class FollowerNode(Node):
         self.offset = self._validated_offset(self.params['offset'], self.params['offset_frame'])
         self.latest = {}
         self.rejected = Counter()
+        self.gate = PlausibilityGate(gate_settings_from_parameters(self.params))
         self.holding = False
         self.hold_pose = None
         self.last_published_s = -math.inf
@@ -185,15 +189,25 @@ class FollowerNode(Node):
             return
         try:
             pose, velocity = pose_velocity_from_odometry(msg)
+            sigma = position_sigma_from_odometry(msg)
         except MessageRejected as error:
             self.rejected[error.reason] += 1
             self.get_logger().warning(f'rejected broadcast from {name!r}: {error}',
                                       throttle_duration_sec=2.0)
             return
-        if name not in self.latest:
+        stamp_s = stamp_to_seconds(msg.header.stamp)
+        verdict = self.gate.check(name, stamp_s, pose, velocity,
+                                  self.get_clock().now().nanoseconds * 1e-9, sigma)
+        if not verdict.accepted:
+            self.get_logger().warning(f'gated broadcast from {name!r}: {verdict.reason}',
+                                      throttle_duration_sec=2.0)
+            return
+        if verdict.acquired or name not in self.latest:
+            # A (re-)acquired robot's history before is not continuous with what follows.
+            if name in self.latest:
+                self.get_logger().info(f're-acquired {name!r} at {np.round(pose, 3).tolist()}')
             self.latest[name] = BroadcastPredictor(self.params['acceleration_window'])
-        if not self.latest[name].add(pose, velocity, stamp_to_seconds(msg.header.stamp)):
-            return  # older than one already received (reordered)
+        self.latest[name].add(pose, velocity, stamp_s)
         if self.params['publish_on_broadcast'] and name == self.leader and not self.leading:
             self._on_tick()
 
@@ -295,7 +309,8 @@ class FollowerNode(Node):
         state = 'leading' if self.leading else 'holding' if self.holding else 'following'
         values = {'state': state, 'leader': self.leader, 'leader_age_s': age,
                   'handovers': len(self.succession.changes), **rejected_values(self.rejected),
-                  'out_of_order': sum(p.out_of_order for p in self.latest.values())}
+                  **rejected_values(self.gate.rejected, 'gated'),
+                  'acquisitions': sum(self.gate.acquisitions.values())}
         if self.holding:
             return Health(WARN, f'holding: leader {self.leader!r} silent', values)
         if self.leading:

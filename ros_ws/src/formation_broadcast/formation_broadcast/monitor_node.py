@@ -6,6 +6,7 @@ Subscribes ``/<robot>/ground_truth`` of every robot and ``/leader/reference``;
 never used for control.
 """
 
+from collections import Counter
 import json
 import os
 import sys
@@ -19,10 +20,12 @@ import yaml
 from formation_broadcast.formation import Offset
 from formation_broadcast.run_metrics import RunMetrics
 from formation_broadcast.scenario import LEADER, RUN_INFO_TOPIC
-from omni_robot.diagnostics import OK, DiagnosticsReporter, Health
+from omni_robot.diagnostics import OK, DiagnosticsReporter, Health, rejected_values
 from omni_robot.messages import (MessageRejected, pose_velocity_from_odometry,
                                  stamp_to_seconds)
 from omni_robot.node_runner import run_node
+from omni_robot.plausibility import GATE_PARAMETERS, PlausibilityGate, \
+    gate_settings_from_parameters
 from omni_robot.ros_params import ParamSpec, declare_all
 
 LATCHED_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
@@ -43,6 +46,7 @@ PARAMETERS = [
     ParamSpec('output', 'metrics.json', 'Where to write the metrics at shutdown', read_only=True),
     ParamSpec('timeseries_output', '', 'Where to write the ground-truth series (.npz); '
               "'' = not written", read_only=True),
+    *GATE_PARAMETERS,
 ]
 
 
@@ -66,7 +70,8 @@ class MonitorNode(Node):
                                           self.params['offset_frames'])
         self.metrics = RunMetrics(LEADER, offsets, self.params['rate_hz'],
                                   self.params['steady_from_s'])
-        self.rejected = 0
+        self.rejected = Counter()
+        self.gate = PlausibilityGate(gate_settings_from_parameters(self.params))
         self.start_s = None
         self.last_reference_s = None
         for robot in [LEADER] + list(offsets):
@@ -93,27 +98,33 @@ class MonitorNode(Node):
         """Ground-truth samples received per robot and rejected messages."""
         values = {f'samples.{robot}': len(series.stamps)
                   for robot, series in self.metrics.truth.items()}
-        values['rejected'] = self.rejected
+        values.update(rejected_values(self.rejected))
+        values.update(rejected_values(self.gate.rejected, 'gated'))
         return Health(OK, 'monitoring', values)
 
-    def _parse(self, msg):
+    def _samples(self, msg, track):
+        """Validated and gated ``[(stamp_s, pose, velocity)]`` of ``msg`` (with the
+        consistent messages refused while its sender was acquired)."""
         try:
             pose, velocity = pose_velocity_from_odometry(msg)
-        except MessageRejected:
-            self.rejected += 1
-            return None
-        return stamp_to_seconds(msg.header.stamp), pose, velocity
+        except MessageRejected as error:
+            self.rejected[error.reason] += 1
+            return []
+        stamp_s = stamp_to_seconds(msg.header.stamp)
+        verdict = self.gate.check(track, stamp_s, pose, velocity,
+                                  self.get_clock().now().nanoseconds * 1e-9)
+        if not verdict.accepted:
+            return []
+        return [*verdict.earlier, (stamp_s, pose, velocity)]
 
     def _on_truth(self, robot, msg):
-        sample = self._parse(msg)
-        if sample is not None:
+        for sample in self._samples(msg, f'/{robot}/ground_truth'):
             if not self.metrics.truth[robot].stamps:
                 self.get_logger().info(f'first message on /{robot}/ground_truth')
             self.metrics.add_ground_truth(robot, *sample)
 
     def _on_reference(self, msg):
-        sample = self._parse(msg)
-        if sample is not None:
+        for sample in self._samples(msg, f'/{LEADER}/reference'):
             if self.start_s is None:
                 self.start_s = sample[0]
             self.metrics.add_reference(*sample)
@@ -124,7 +135,8 @@ class MonitorNode(Node):
         duration = 0.0 if self.start_s is None else self.last_reference_s - self.start_s
         result = self.metrics.compute(self.params['scenario_name'], duration,
                                       self.params['noise'])
-        result['rejected_messages'] = self.rejected
+        result['rejected_messages'] = dict(self.rejected)
+        result['gated_messages'] = dict(self.gate.rejected)
         return result
 
     def on_shutdown(self):

@@ -9,6 +9,7 @@ offer of the topic. ``clock:=true`` also publishes ``/clock`` with the bag time.
 ``done`` turns true when the last message went out (without ``loop``).
 """
 
+from collections import Counter
 import sys
 
 import yaml
@@ -63,17 +64,28 @@ class ReplayerNode(Node):
             raise BagError('parameter bag is required (a bag directory or .mcap file)')
         wanted = [t for t in self.params['topics'] if t] or None
         channels = read_channels(self.params['bag'])
-        self.messages = [m for m in read_messages(self.params['bag'], wanted)]
+        self.publishers_ = {}
+        self.skipped = Counter()
+        for topic, (type_name, metadata) in channels.items():
+            if wanted is None or topic in wanted:
+                try:
+                    message_type = message_class(type_name)
+                except (ImportError, AttributeError, ValueError):
+                    self.get_logger().warning(f'not playing {topic}: unknown type {type_name!r}')
+                    continue
+                self.publishers_[topic] = self.create_publisher(
+                    message_type, topic, recorded_qos(metadata))
+        self.messages = []
+        for message in read_messages(self.params['bag'], wanted):
+            if message[0] in self.publishers_:
+                self.messages.append(message)
+            else:
+                self.skipped[(message[0], 'unknown_type')] += 1
         if not self.messages:
             raise BagError(f'{self.params["bag"]}: no messages to play')
         start = self.messages[0][2] + int(self.params['start_offset'] * 1e9)
         self.messages = [m for m in self.messages if m[2] >= start]
         self.bag_start = start
-        self.publishers_ = {}
-        for topic, (type_name, metadata) in channels.items():
-            if wanted is None or topic in wanted:
-                self.publishers_[topic] = self.create_publisher(
-                    message_class(type_name), topic, recorded_qos(metadata))
         self.clock_pub = self.create_publisher(Clock, '/clock', 10) \
             if self.params['clock'] else None
         self.index = 0
@@ -82,7 +94,8 @@ class ReplayerNode(Node):
         self.started_ns = None
         self.create_timer(self.params['tick_period'], self._on_tick)
         self.get_logger().info(f'playing {len(self.messages)} messages on '
-                               f'{len(self.publishers_)} topics at rate {self.params["rate"]:g}')
+                               f'{len(self.publishers_)} topics at rate {self.params["rate"]:g}'
+                               + (f'; skipping {dict(self.skipped)}' if self.skipped else ''))
 
     def _on_tick(self):
         if self.done:

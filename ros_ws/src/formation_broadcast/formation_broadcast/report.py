@@ -13,6 +13,7 @@ Reads the bag's ``/formation/run_info`` (scenario, offsets, rates), the robots'
 
 import argparse
 import json
+import math
 import os
 import sys
 
@@ -28,40 +29,62 @@ from formation_broadcast.formation import Offset  # noqa: E402
 from formation_broadcast.run_metrics import RunMetrics, interpolate_pose  # noqa: E402
 from omni_robot.kinematics import wrap_angle  # noqa: E402
 from formation_broadcast.scenario import RUN_INFO_TOPIC  # noqa: E402
-from omni_robot.messages import pose_velocity_from_odometry  # noqa: E402
+from formation_broadcast.bag_states import UsableMessages  # noqa: E402
+from omni_robot.messages import MessageRejected, gains_from_message  # noqa: E402
 
 
 def load_run(bag):
-    """Decode what the report needs; returns ``(run_info, metrics, gains, bag_span_s)``."""
-    from rclpy.serialization import deserialize_message
+    """Decode what the report needs; returns ``(run_info, metrics, gains, bag_span_s, skipped)``.
+
+    A message it cannot use (undecodable, invalid, gated; a run_info that is not the
+    monitor's YAML) is skipped and counted in ``skipped`` (``{topic: {reason: count}}``).
+
+    Raises
+    ------
+    BagError
+        When no run_info or no usable ground truth is left.
+    """
     from nav_msgs.msg import Odometry
     from std_msgs.msg import Float64MultiArray, String
-    info, samples, gains = None, [], {}
+    usable = UsableMessages()
+    info, states, gains = None, [], {}
     first = last = None
     for topic, _, log_time, _, data in read_messages(bag):
         first = log_time if first is None else first
         last = log_time
         if topic == RUN_INFO_TOPIC:
-            info = yaml.safe_load(deserialize_message(data, String).data)
+            msg = usable.decode(topic, data, String)
+            parsed = None if msg is None else usable.run_info(topic, msg.data)
+            info = info or parsed  # the monitor's, published once at the start
         elif topic.endswith('/ground_truth') or topic == '/leader/reference':
-            samples.append((topic, deserialize_message(data, Odometry)))
+            msg = usable.decode(topic, data, Odometry)
+            if msg is not None:
+                states += [(topic, *s) for s in usable.states(topic, msg, log_time * 1e-9)]
         elif topic.endswith('/gains'):
-            values = deserialize_message(data, Float64MultiArray).data
-            gains.setdefault(topic.split('/')[1], []).append((log_time * 1e-9, list(values)))
+            msg = usable.decode(topic, data, Float64MultiArray)
+            try:
+                if msg is not None:
+                    gains_from_message(msg, max_gain=math.inf, max_kd=math.inf)
+                    gains.setdefault(topic.split('/')[1], []).append(
+                        (log_time * 1e-9, list(msg.data[:9])))
+            except MessageRejected as error:
+                usable.skip(topic, error.reason)
     if info is None:
-        raise BagError(f'{bag}: no {RUN_INFO_TOPIC} message (was the monitor running?)')
+        raise BagError(f'{bag}: no usable {RUN_INFO_TOPIC} message (was the monitor running?)')
+    for wanted in ('/ground_truth', '/leader/reference'):
+        if not any(topic.endswith(wanted) for topic, *_ in states):
+            raise BagError(f'{bag}: no usable {wanted.lstrip("/")} message '
+                           f'(skipped: {usable.summary()})')
     offsets = {name: Offset(*f['offset'], frame=f['frame'])
                for name, f in info['followers'].items()}
     metrics = RunMetrics(info['leader'], offsets, info['rate_hz'], info['steady_from_s'])
-    for topic, msg in samples:
-        stamp = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
-        pose, velocity = pose_velocity_from_odometry(msg)
+    for topic, stamp, pose, velocity in states:
         if topic == '/leader/reference':
             metrics.add_reference(stamp, pose, velocity)
         else:
             metrics.add_ground_truth(topic.split('/')[1], stamp, pose, velocity)
     span = 0.0 if first is None else (last - first) * 1e-9
-    return info, metrics, gains, span
+    return info, metrics, gains, span, usable.summary()
 
 
 def _save(figure, path):
@@ -161,14 +184,27 @@ def summary_page(info, metrics_dict, bag):
     lines += ['', f"RMS and max over t ≥ {metrics_dict['steady_from_s']:g} s; settling = error "
               'below 5 cm for good.', '', '![paths](xy.png)', '', '![leader error](leader_error.png)',
               '', '![formation error](formation_error.png)', '', '![gains](gains.png)', '']
-    return '\n'.join(lines)
+    return '\n'.join(lines + skipped_lines(metrics_dict.get('skipped_messages', {})))
+
+
+def skipped_lines(skipped):
+    """Markdown table of the messages the report could not use (none: one sentence)."""
+    if not skipped:
+        return ['Every message of the bag was usable.', '']
+    lines = ['## Skipped messages', '',
+             'Recorded but not used (undecodable, invalid, or refused by the plausibility '
+             'gate as the nodes refuse them):', '', '| topic | reason | messages |', '|---|---|---|']
+    lines += [f'| `{topic}` | {reason} | {count} |'
+              for topic, reasons in skipped.items() for reason, count in reasons.items()]
+    return lines + ['']
 
 
 def make_report(bag, out_dir):
     """Write figures, metrics.json and summary.md for ``bag`` into ``out_dir``; return metrics."""
-    info, metrics, gains, span = load_run(bag)
+    info, metrics, gains, span, skipped = load_run(bag)
     os.makedirs(out_dir, exist_ok=True)
-    result = metrics.compute(info['scenario'], span, info['noise'])
+    result = metrics.compute(info['scenario'], span, info.get('noise', False))
+    result['skipped_messages'] = skipped
     with open(os.path.join(out_dir, 'metrics.json'), 'w', encoding='utf-8') as stream:
         json.dump(result, stream, indent=2)
     plot_paths(metrics, os.path.join(out_dir, 'xy.png'))

@@ -145,8 +145,8 @@ def test_truncated_file_is_recovered_to_its_complete_chunks(tmp_path):
         reader = make_reader(stream)
         complete = sum(1 for _, _, m in reader.iter_messages()
                        if m.log_time < cut_chunk.message_start_time)
-    saved = recover(str(truncated.parent), str(tmp_path / 'recovered'))
-    assert saved == complete and 0 < saved < 300
+    saved, skipped = recover(str(truncated.parent), str(tmp_path / 'recovered'))
+    assert saved == complete and 0 < saved < 300 and skipped == 0
     messages = list(read_messages(str(tmp_path / 'recovered')))
     assert len(messages) == saved
     assert [m[2] for m in messages] == sorted(m[2] for m in messages)

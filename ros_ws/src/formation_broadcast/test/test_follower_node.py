@@ -95,6 +95,49 @@ def test_bad_and_unknown_broadcasts_are_rejected_and_counted(harness, spin):
     assert np.all(np.isfinite(harness.last_reference()[0]))
 
 
+def send_stamped(harness, name, pose, stamp_s):
+    msg = make_odometry(harness.peer.get_clock().now().to_msg(), name, pose, (0.0, 0.0, 0.0))
+    msg.header.stamp.sec, msg.header.stamp.nanosec = int(stamp_s), int(stamp_s % 1 * 1e9)
+    harness.broadcast.publish(msg)
+
+
+def test_one_future_stamp_cannot_blind_the_follower(harness, spin):
+    assert spin(harness.executor, lambda: slot_is(harness, (1.5, 0.0, math.pi / 2)), 3.0)
+    now_s = harness.peer.get_clock().now().nanoseconds * 1e-9
+    send_stamped(harness, 'leader', harness.leader_pose, now_s + 3600.0)
+    assert spin(harness.executor, lambda: harness.follower.gate.rejected['future_stamp'] == 1,
+                2.0)
+    # Genuine broadcasts are still taken: the leader moves and the slot follows it.
+    harness.leader_pose = (2.01, 1.0, math.pi / 2)
+    assert spin(harness.executor, lambda: slot_is(harness, (1.51, 0.0, math.pi / 2)), 1.0)
+    harness.leader_alive = False  # and a dead leader is still noticed
+    assert spin(harness.executor, lambda: harness.follower.holding, 1.0)
+
+
+def test_impossible_leader_poses_are_gated_and_do_not_hide_its_death(harness, spin):
+    assert spin(harness.executor, lambda: slot_is(harness, (1.5, 0.0, math.pi / 2)), 3.0)
+    for x in (70.0, -40.0, 12.0):
+        harness.send('leader', (x, 5.0, 0.0))
+    assert spin(harness.executor,
+                lambda: harness.follower.gate.rejected['implausible_jump'] == 3, 2.0)
+    assert slot_is(harness, (1.5, 0.0, math.pi / 2))
+    harness.leader_alive = False
+    rng = np.random.default_rng(7)
+    forged = harness.peer.create_timer(0.007, lambda: harness.send(
+        'leader', (*rng.uniform(-50.0, 50.0, 2), rng.uniform(-3.0, 3.0))))
+    try:
+        # Held within the leader timeout (0.3 s) plus a tick, as with a silent leader.
+        started = harness.peer.get_clock().now()
+        assert spin(harness.executor, lambda: harness.follower.holding, 1.0)
+        held_after = (harness.peer.get_clock().now() - started).nanoseconds * 1e-9
+        assert held_after < 0.3 + 0.1
+        assert spin(harness.executor, lambda: slot_is(harness, (0.0, 0.0, 0.0)), 0.5)
+    finally:
+        harness.peer.destroy_timer(forged)
+    status = dict((v.key, v.value) for v in harness.follower.diagnostics.statuses()[0].values)
+    assert int(status['gated.implausible_jump']) + int(status.get('gated.acquiring', 0)) > 20
+
+
 def test_runtime_parameter_changes_are_validated(harness, spin):
     follower = harness.follower
     result = follower.set_parameters([Parameter('offset', value=[1.0, math.inf, 0.0])])[0]
@@ -112,7 +155,8 @@ def test_runtime_parameter_changes_are_validated(harness, spin):
 def test_reference_follows_each_leader_broadcast_not_the_timer(ros_context, spin):
     follower = FollowerNode(context=ros_context, parameter_overrides=[
         Parameter('name', value='f1'), Parameter('offset', value=[-1.0, 0.0, 0.0]),
-        Parameter('rate_hz', value=0.2)])  # the timer would publish every 5 s
+        Parameter('rate_hz', value=0.2),  # the timer would publish every 5 s
+        Parameter('gate_reacquire_count', value=1)])
     peer = Node('peer', context=ros_context)
     broadcast = peer.create_publisher(Odometry, '/formation/odom', qos_profile_sensor_data)
     references = []
@@ -124,9 +168,9 @@ def test_reference_follows_each_leader_broadcast_not_the_timer(ros_context, spin
         executor.add_node(peer)
         for k in range(1, 6):
             broadcast.publish(make_odometry(peer.get_clock().now().to_msg(), 'leader',
-                                            (0.1 * k, 0.0, 0.0), (0.0, 0.0, 0.0)))
+                                            (0.01 * k, 0.0, 0.0), (0.0, 0.0, 0.0)))
             assert spin(executor, lambda: references and abs(
-                references[-1].pose.pose.position.x - (0.1 * k - 1.0)) < 1e-9, 2.0)
+                references[-1].pose.pose.position.x - (0.01 * k - 1.0)) < 1e-9, 2.0)
     finally:
         executor.shutdown()
         follower.destroy_node()

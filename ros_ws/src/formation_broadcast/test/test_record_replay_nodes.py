@@ -119,9 +119,9 @@ def test_sigkilled_recorder_loses_at_most_about_one_second(ros_context, tmp_path
             process.kill()
         executor.shutdown()
         peer.destroy_node()
-    saved = recover(str(bag), str(tmp_path / 'recovered'))
+    saved, skipped = recover(str(bag), str(tmp_path / 'recovered'))
     data = [int(m[4][8:].rstrip(b'\x00').decode()) for m in read_messages(str(tmp_path / 'recovered'))]
-    assert saved == len(data) > 0
+    assert saved == len(data) > 0 and skipped == 0
     lost = published - saved
     assert lost <= 1.2 * 50  # at most ~1 s of 50 Hz data (the open chunk) plus a message
     assert data == sorted(data)

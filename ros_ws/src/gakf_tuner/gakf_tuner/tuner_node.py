@@ -29,8 +29,11 @@ from gakf_tuner.artifact import load_artifact
 from omni_robot.diagnostics import OK, WARN, DiagnosticsReporter, Health, rejected_values
 from omni_robot.kinematics import OmniGeometry, predict_pose, wheel_speeds_from_velocity
 from omni_robot.messages import (WORLD_FRAME, MessageRejected, make_gains_message,
-                                 pose_velocity_from_odometry)
+                                 pose_velocity_from_odometry, position_sigma_from_odometry,
+                                 stamp_to_seconds)
 from omni_robot.node_runner import run_node
+from omni_robot.plausibility import GATE_PARAMETERS, PlausibilityGate, \
+    gate_settings_from_parameters
 from omni_robot.robot_node import BROADCAST_TOPIC
 from omni_robot.ros_params import ParamSpec, declare_all
 
@@ -62,6 +65,7 @@ PARAMETERS = [
     ParamSpec('max_wheel_speed', 30.0, "The robots' wheel speed limit (rad/s): a command that "
               "reaches it was saturated, and eq. 17 held its integral", (0.1, 1000.0),
               read_only=True),
+    *GATE_PARAMETERS,
 ]
 
 
@@ -115,6 +119,7 @@ class TunerNode(Node):
             raise ValueError('robots must name at least one robot')
         self.tuning = {r: RobotTuning(parameters, self.params['adapt']) for r in self.robots}
         self.rejected = Counter()
+        self.gate = PlausibilityGate(gate_settings_from_parameters(self.params))
         self.period = 1.0 / self.params['rate_hz']
         self.publishers_ = {r: self.create_publisher(Float64MultiArray, f'/{r}/gains',
                                                      RELIABLE_QOS) for r in self.robots}
@@ -145,13 +150,23 @@ class TunerNode(Node):
         return SetParametersResult(successful=True)
 
     def _parse(self, msg, topic):
+        """Validated and gated ``(pose, velocity)`` of an Odometry message, or None."""
         try:
-            return pose_velocity_from_odometry(msg)
+            pose, velocity = pose_velocity_from_odometry(msg)
+            sigma = position_sigma_from_odometry(msg)
         except MessageRejected as error:
             self.rejected[error.reason] += 1
             self.get_logger().warning(f'rejected {topic} message: {error}',
                                       throttle_duration_sec=2.0)
             return None
+        verdict = self.gate.check(f'{topic}:{msg.child_frame_id}',
+                                  stamp_to_seconds(msg.header.stamp), pose, velocity,
+                                  self.get_clock().now().nanoseconds * 1e-9, sigma)
+        if not verdict.accepted:
+            self.get_logger().warning(f'gated {topic} message of {msg.child_frame_id!r}: '
+                                      f'{verdict.reason}', throttle_duration_sec=2.0)
+            return None
+        return pose, velocity
 
     def _on_broadcast(self, msg):
         tuning = self.tuning.get(msg.child_frame_id)
@@ -218,6 +233,7 @@ class TunerNode(Node):
             age = None if tuning.last_step_ns is None else (now_ns - tuning.last_step_ns) * 1e-9
             values = {'adapt': a.adapt, 'steps': tuning.steps, 'resets': a.resets,
                       'last_step_age_s': age, **rejected_values(self.rejected),
+                      **rejected_values(self.gate.rejected, 'gated'),
                       'kp': np.round(a.kp, 4).tolist(), 'ki': np.round(a.ki, 4).tolist(),
                       'kd': np.round(a.kd, 4).tolist(),
                       'plant_gain': np.round(a.plant_gain, 4).tolist()}

@@ -136,6 +136,21 @@ def pose_velocity_from_odometry(msg, position_limit=1e3, speed_limit=1e2, rate_l
     return pose, velocity
 
 
+def position_sigma_from_odometry(msg):
+    """Position standard deviation (m) of an Odometry message: the square root of the larger
+    of its x and y pose variances (0 for an all-zero covariance).
+
+    Raises
+    ------
+    MessageRejected
+        ``bad_covariance`` for a NaN, infinite or negative variance.
+    """
+    variances = (msg.pose.covariance[0], msg.pose.covariance[7])
+    if not all(math.isfinite(v) and v >= 0.0 for v in variances):
+        raise MessageRejected('bad_covariance', 'position variance is negative or not finite')
+    return math.sqrt(max(variances))
+
+
 def make_gains_message(kp, ki, kd, plant_gain=None):
     """Float64MultiArray of the 9 gains ``[kxp kyp kthp kxi kyi kthi kxd kyd kthd]``, followed
     by the identified plant gain ``[gx gy gth]`` (12 values) when ``plant_gain`` is given."""

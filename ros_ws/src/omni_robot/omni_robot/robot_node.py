@@ -33,6 +33,8 @@ from omni_robot.messages import (MessageRejected, gains_from_message, make_odome
                                  stamp_to_seconds)
 from omni_robot.node_runner import run_node
 from omni_robot.plant import PLANT_CHANGE_FIELDS, PlantConfig, changed_plant
+from omni_robot.plausibility import GATE_PARAMETERS, PlausibilityGate, \
+    gate_settings_from_parameters
 from omni_robot.robot_core import (DEFAULT_KD, DEFAULT_KI, DEFAULT_KP, RobotConfig,
                                    RobotCore)
 from omni_robot.ros_params import ParamSpec, declare_all
@@ -85,8 +87,10 @@ PARAMETERS = [
               (0.01, 60.0)),
     ParamSpec('position_limit', 100.0, 'Largest |x|, |y| accepted in a reference (m)',
               (0.0, 1e6)),
-    ParamSpec('speed_limit', 5.0, 'Largest reference speed accepted (m/s)', (0.0, 1e3)),
-    ParamSpec('rate_limit', 10.0, 'Largest reference turn rate accepted (rad/s)', (0.0, 1e3)),
+    ParamSpec('speed_limit', 5.0, 'Largest reference speed accepted, and how fast the '
+              "plausibility gate lets a reference move (m/s)", (1e-3, 1e3), read_only=True),
+    ParamSpec('rate_limit', 10.0, 'Largest reference turn rate accepted, and how fast the '
+              'plausibility gate lets a reference turn (rad/s)', (1e-3, 1e3), read_only=True),
     ParamSpec('seed', 0, 'Seed of the noise generator', (0, 2**31 - 1), read_only=True),
     ParamSpec('broadcast_topic', BROADCAST_TOPIC, 'Where the estimate is broadcast (a fault '
               'relay in between publishes it on /formation/odom)', read_only=True),
@@ -98,6 +102,9 @@ PARAMETERS = [
     ParamSpec('plant_change_values', [0.0], 'Value each change sets', read_only=True),
     ParamSpec('trajectory_clock_topic', TRAJECTORY_CLOCK_TOPIC, 'Latched clock time of the '
               "trajectory's t = 0 (plant changes are timed from it)", read_only=True),
+    # The reference's speed and turn limits are speed_limit and rate_limit above.
+    *[spec for spec in GATE_PARAMETERS
+      if spec.name not in ('gate_speed_limit', 'gate_rate_limit')],
 ]
 
 
@@ -158,7 +165,8 @@ class RobotNode(Node):
         self.core = RobotCore(config, initial_pose, np.random.default_rng(self.params['seed']))
         self.period = 1.0 / self.params['rate_hz']
         self.reference = None
-        self.reference_received_at = None
+        self.gate = PlausibilityGate(gate_settings_from_parameters(
+            self.params, self.params['speed_limit'], self.params['rate_limit']))
         self.was_holding = True
         self.rejected = Counter()
         self.ticks = 0
@@ -212,8 +220,18 @@ class RobotNode(Node):
         except MessageRejected as error:
             self._reject('reference', error)
             return
-        self.reference = (pose, velocity, stamp_to_seconds(msg.header.stamp))
-        self.reference_received_at = self.get_clock().now()
+        stamp_s = stamp_to_seconds(msg.header.stamp)
+        verdict = self.gate.check(self.robot_name, stamp_s, pose, velocity,
+                                  self.get_clock().now().nanoseconds * 1e-9)
+        if not verdict.accepted:
+            self.get_logger().warning(
+                f'gated reference ({verdict.reason}); {sum(self.gate.rejected.values())} gated '
+                'so far, last good value kept', throttle_duration_sec=2.0)
+            return
+        if verdict.acquired:
+            self.get_logger().info(f'reference acquired at {np.round(pose, 3).tolist()} after '
+                                   f'{self.gate.settings.reacquire_count} consistent messages')
+        self.reference = (pose, velocity, stamp_s)
 
     def _on_trajectory_clock(self, msg):
         origin_ns = msg.stamp.sec * 1_000_000_000 + msg.stamp.nanosec
@@ -258,12 +276,16 @@ class RobotNode(Node):
         self.params.update(updates)
         return SetParametersResult(successful=True)
 
+    def reference_age(self, now):
+        """Age (s) of the accepted reference by its stamp, or None before the first."""
+        return None if self.reference is None else now.nanoseconds * 1e-9 - self.reference[2]
+
     def reference_is_fresh(self, now):
-        """Whether a reference arrived less than ``reference_timeout`` ago (receive time)."""
-        if self.reference_received_at is None:
-            return False
-        age = (now - self.reference_received_at).nanoseconds * 1e-9
-        return age <= self.params['reference_timeout']
+        """Whether the accepted reference is at most ``reference_timeout`` old by its stamp
+        (and not stamped ahead of ``now`` beyond the gate's future tolerance)."""
+        age = self.reference_age(now)
+        return age is not None and \
+            -self.gate.settings.future_tolerance_s <= age <= self.params['reference_timeout']
 
     def current_reference(self, now):
         """The latest reference moved forward to ``now`` along its feedforward velocity.
@@ -313,13 +335,12 @@ class RobotNode(Node):
     def health(self):
         """Tracking or holding, reference age, ticks, rejected inputs, current gains."""
         now = self.get_clock().now()
-        age = None if self.reference_received_at is None else \
-            (now - self.reference_received_at).nanoseconds * 1e-9
+        age = self.reference_age(now)
         controller = self.core.controller
         values = {'state': 'holding' if self.was_holding else 'tracking',
                   'reference_age_s': age, 'ticks': self.ticks, 'published': self.published,
                   'missed_ticks': self.missed_ticks, 'gain_updates': self.gain_updates,
-                  **rejected_values(self.rejected),
+                  **rejected_values(self.rejected), **rejected_values(self.gate.rejected, 'gated'),
                   'kp': np.round(controller.kp, 4).tolist(),
                   'ki': np.round(controller.ki, 4).tolist(),
                   'kd': np.round(controller.kd, 4).tolist(),

@@ -116,6 +116,34 @@ def test_rejects_a_nan_reference_and_keeps_the_last_good_one(harness, spin):
     np.testing.assert_array_equal(harness.robot.reference[0], (1.0, 1.0, 0.0))
 
 
+def publish_stamped(harness, pose, stamp_s):
+    msg = make_odometry(harness.peer.get_clock().now().to_msg(), 'r1', pose, (0, 0, 0))
+    msg.header.stamp.sec, msg.header.stamp.nanosec = int(stamp_s), int(stamp_s % 1 * 1e9)
+    harness.reference_pub.publish(msg)
+
+
+def test_zero_ancient_and_jumping_references_never_move_the_robot(harness, spin):
+    # A zero stamp is refused; an ancient one is stale however recently it arrived (its age
+    # by stamp), so neither is followed; a reference 20 m away from the tracked one is gated.
+    harness.reference = (0.5, 0.0, 0.0)
+    assert spin(harness.executor, lambda: harness.robot.reference is not None, 3.0)
+    harness.reference = None
+    now_s = harness.peer.get_clock().now().nanoseconds * 1e-9
+    for k in range(10):  # one at a time: the sensor-data queue keeps 5
+        publish_stamped(harness, (3.0, 0.0, 0.0), 0.0)
+        publish_stamped(harness, (3.0, 0.0, 0.0), now_s - 100.0 + 0.02 * k)
+        harness.spin_for(0.02)
+    assert spin(harness.executor, lambda: harness.robot.gate.rejected['zero_stamp'] == 10, 2.0)
+    harness.spin_for(0.6)
+    assert harness.robot.was_holding and harness.true_speed() == 0.0
+    harness.reference = (0.5, 0.0, 0.0)
+    assert spin(harness.executor, lambda: not harness.robot.was_holding, 2.0)
+    harness.reference = (20.5, 0.0, 0.0)
+    assert spin(harness.executor, lambda: harness.robot.gate.rejected['implausible_jump'] >= 3,
+                2.0)
+    assert np.linalg.norm(harness.true_position() - (0.5, 0.0)) < 1e-6
+
+
 def test_reference_for_another_robot_is_rejected_and_reported_on_diagnostics(harness, spin):
     reports = []
     harness.peer.create_subscription(DiagnosticArray, '/diagnostics', reports.append, 10)
