@@ -32,6 +32,7 @@ setup(
             'bag_recover = formation_broadcast.bag_recover:main',
             'report = formation_broadcast.report:main',
             'fault_relay = formation_broadcast.fault_relay_node:main',
+            'formation_fuzzer = formation_broadcast.fuzzer_node:main',
         ],
     },
 )
