@@ -89,6 +89,9 @@ class FollowerNode(Node):
         super().__init__(node_name, **kwargs)
         self.params = declare_all(self, PARAMETERS)
         self.robot_name = self.params['name']
+        error = self._configuration_error(self.params)
+        if error is not None:
+            raise FormationConfigError(error)
         self.offset = self._validated_offset(self.params['offset'], self.params['offset_frame'])
         self.latest = {}
         self.rejected = Counter()
@@ -100,6 +103,7 @@ class FollowerNode(Node):
         self.trajectory = self._successor_trajectory()
         self.trajectory_origin_s = None
         self.add_on_set_parameters_callback(self._on_set_parameters)
+        self.add_post_set_parameters_callback(self._after_set_parameters)
         self.handover_pub = self.create_publisher(String, HANDOVER_TOPIC, HANDOVER_QOS)
         self.create_subscription(Header, TRAJECTORY_CLOCK_TOPIC, self._on_trajectory_clock,
                                  LATCHED_QOS)
@@ -130,11 +134,6 @@ class FollowerNode(Node):
         return self.succession.leader == self.robot_name
 
     def _make_succession(self, leader):
-        if self.params['handover_timeout'] <= self.params['leader_timeout'] \
-                and any(self.params['successors']):
-            raise FormationConfigError(
-                f'handover_timeout ({self.params["handover_timeout"]:g} s) must exceed '
-                f'leader_timeout ({self.params["leader_timeout"]:g} s)')
         return LeaderSuccession(leader, self.params['successors'],
                                 self.params['handover_timeout'], self.params['leader_return'],
                                 started_s=self.get_clock().now().nanoseconds * 1e-9,
@@ -157,28 +156,45 @@ class FollowerNode(Node):
         return not allowed or name in allowed
 
     def _on_set_parameters(self, parameters):
-        updates = {p.name: p.value for p in parameters}
-        merged = dict(self.params, **updates)
+        """Validate a runtime change against the merged values; never raises."""
+        merged = dict(self.params, **{p.name: p.value for p in parameters})
+        reason = self._configuration_error(merged)
+        return SetParametersResult(successful=reason is None, reason=reason or '')
+
+    @staticmethod
+    def _configuration_error(values):
+        """Why ``values`` cannot be this follower's parameters, or None."""
         try:
-            offset = self._validated_offset(merged['offset'], merged['offset_frame'])
+            FollowerNode._validated_offset(values['offset'], values['offset_frame'])
         except FormationConfigError as error:
-            return SetParametersResult(successful=False, reason=str(error))
-        leader = merged['leader_name']
-        if not leader or leader == self.robot_name:
-            return SetParametersResult(successful=False,
-                                       reason=f'leader_name {leader!r} must name another robot')
-        allowed = [n for n in merged['robots'] if n]
+            return str(error)
+        leader = values['leader_name']
+        if not leader or leader == values['name']:
+            return f'leader_name {leader!r} must name another robot'
+        allowed = [n for n in values['robots'] if n]
         if allowed and leader not in allowed:
-            return SetParametersResult(
-                successful=False, reason=f'leader_name {leader!r} is not in robots {allowed}')
-        if leader != self.params['leader_name'] or offset != self.offset:
-            self.get_logger().info(f'now following {leader!r} at {list(merged["offset"])} '
-                                   f'({offset.frame} frame)')
-        if leader != self.params['leader_name']:
-            self.succession = self._make_succession(leader)
-        self.offset = offset
+            return f'leader_name {leader!r} is not in robots {allowed}'
+        successors = [n for n in values['successors'] if n]
+        if leader in successors:
+            return f'leader_name {leader!r} must not be one of successors {successors}'
+        if successors and values['handover_timeout'] <= values['leader_timeout']:
+            return (f'handover_timeout ({values["handover_timeout"]:g} s) must exceed '
+                    f'leader_timeout ({values["leader_timeout"]:g} s)')
+        return None
+
+    def _after_set_parameters(self, parameters):
+        """Apply an accepted runtime change (the post-set callback)."""
+        updates = {p.name: p.value for p in parameters}
+        leader_changed = updates.get('leader_name', self.params['leader_name']) \
+            != self.params['leader_name']
         self.params.update(updates)
-        return SetParametersResult(successful=True)
+        offset = self._validated_offset(self.params['offset'], self.params['offset_frame'])
+        if leader_changed or offset != self.offset:
+            self.get_logger().info(f'now following {self.params["leader_name"]!r} at '
+                                   f'{list(self.params["offset"])} ({offset.frame} frame)')
+        if leader_changed:
+            self.succession = self._make_succession(self.params['leader_name'])
+        self.offset = offset
 
     def _on_broadcast(self, msg):
         name = msg.child_frame_id

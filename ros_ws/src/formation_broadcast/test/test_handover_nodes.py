@@ -124,3 +124,23 @@ def test_handover_timeout_must_exceed_leader_timeout(ros_context):
         FollowerNode(context=ros_context, parameter_overrides=[
             Parameter('name', value='f1'), Parameter('successors', value=['f1']),
             Parameter('leader_timeout', value=0.5), Parameter('handover_timeout', value=0.3)])
+
+
+def test_a_runtime_change_against_the_handover_timeout_is_refused_not_fatal(ros_context):
+    # handover_timeout is 1 s: raising leader_timeout to 2 s must be refused (it used to be
+    # accepted, and the next leader_name change raised inside the callback).
+    follower = FollowerNode(context=ros_context, parameter_overrides=[
+        Parameter('name', value='f1'), Parameter('robots', value=['leader', 'f1', 'f2', 'f3']),
+        Parameter('successors', value=['f1', 'f2'])])
+    try:
+        result = follower.set_parameters([Parameter('leader_timeout', value=2.0)])[0]
+        assert not result.successful
+        assert result.reason == 'handover_timeout (1 s) must exceed leader_timeout (2 s)'
+        assert follower.params['leader_timeout'] == 0.5
+        result = follower.set_parameters([Parameter('leader_name', value='f2')])[0]
+        assert result.reason == "leader_name 'f2' must not be one of successors ['f1', 'f2']"
+        result = follower.set_parameters([Parameter('leader_name', value='f3')])[0]
+        assert result.successful and follower.leader == 'f3'
+        assert follower.succession.original == 'f3'
+    finally:
+        follower.destroy_node()

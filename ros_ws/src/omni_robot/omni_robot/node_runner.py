@@ -7,9 +7,12 @@ rules:
 * SIGINT and SIGTERM only set a flag that the spin loop checks. A
   ``KeyboardInterrupt`` raised while rclpy converts a message in C++ turns into
   a ``RuntimeError`` and a non-zero exit; a flag never interrupts a callback.
-* A bad parameter or file (``ValueError`` from a core validator, or rclpy's
-  ``ParameterException``) prints a message naming it and exits 2 before
-  anything is published.
+* Exit codes: 2 for a configuration refused while building the node (whatever the
+  constructor raised: a core validator's ``ValueError``, rclpy's ``ParameterException``,
+  a bad YAML or regular expression in a parameter, a missing file), with a message naming
+  it and before anything is published; 1 with a traceback for anything raised while
+  running (a runtime bug is not a bad parameter) or by ``on_shutdown``; teardown always
+  runs.
 * Teardown is bounded: rclpy's ``destroy_node`` hung in about 1 of 40 runs
   on two cores, after ``on_shutdown`` had saved the node's outputs. From then
   on, after ``TEARDOWN_LIMIT_S``, a watchdog prints where it hangs and ends the process
@@ -22,6 +25,7 @@ import os
 import signal
 import sys
 import threading
+import traceback
 
 import rclpy
 from rclpy.exceptions import ParameterException
@@ -100,8 +104,8 @@ def run_node(node_factory, program, args=None, executor_kind=None, parameters=No
     Parameters
     ----------
     node_factory : callable
-        Returns the node (whose optional ``on_shutdown()`` runs after spinning); may
-        raise ``ValueError`` or ``ParameterException`` for bad configuration.
+        Returns the node (whose optional ``on_shutdown()`` runs after spinning); whatever
+        it raises is reported as a configuration error.
     program : str
         Name used in the error message.
     args : list of str, optional
@@ -116,8 +120,9 @@ def run_node(node_factory, program, args=None, executor_kind=None, parameters=No
     Returns
     -------
     int
-        Process exit code: 0 on a clean stop or after ``--help``, 2 on a configuration error
-        (the same code when the watchdog cuts a hung teardown short).
+        Process exit code: 0 on a clean stop or after ``--help``, 2 on a configuration error,
+        1 on a failure while running or in ``on_shutdown`` (the same code when the watchdog
+        cuts a hung teardown short).
     """
     if wants_help(sys.argv if args is None else args):
         print_help(program, summary, parameters)
@@ -130,31 +135,62 @@ def run_node(node_factory, program, args=None, executor_kind=None, parameters=No
     executor = None
     code = 0
     try:
-        node = node_factory()
-        executor = make_executor(executor_kind)
-        executor.add_node(node)
-        while not stop.requested and rclpy.ok():
-            executor.spin_once(timeout_sec=0.1)
+        node, code = _build(node_factory, program)
+        if node is not None:
+            executor = make_executor(executor_kind)
+            executor.add_node(node)
+            while not stop.requested and rclpy.ok():
+                executor.spin_once(timeout_sec=0.1)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except (ValueError, ParameterException) as error:
-        print(f'{program}: invalid configuration: {error}', file=sys.stderr)
-        code = 2
+    except Exception:  # noqa: BLE001 - a runtime failure: say where, exit 1
+        traceback.print_exc()
+        print(f'{program}: failed while running (traceback above)', file=sys.stderr)
+        code = 1
     finally:
-        if node is not None and hasattr(node, 'on_shutdown'):
+        code = _teardown(program, node, executor, code)
+    return code
+
+
+def _build(node_factory, program):
+    """``(node, 0)``, or ``(None, 2)`` after printing why the configuration was refused.
+
+    Whatever a constructor raises (a core's ``ValueError``, rclpy's ``ParameterException``,
+    a ``yaml.YAMLError`` or ``re.error`` from a parameter's content, a missing file) is a
+    configuration the node cannot run with: a message, no traceback, exit 2.
+    """
+    try:
+        return node_factory(), 0
+    except (KeyboardInterrupt, ExternalShutdownException):
+        raise
+    except Exception as error:  # noqa: BLE001 - every build failure is a configuration error
+        kind = '' if isinstance(error, (ValueError, ParameterException)) \
+            else f'{type(error).__name__}: '
+        print(f'{program}: invalid configuration: {kind}{error}', file=sys.stderr)
+        return None, 2
+
+
+def _teardown(program, node, executor, code):
+    """Save the node's outputs and destroy it, whatever happens; returns the exit code."""
+    if node is not None and hasattr(node, 'on_shutdown'):
+        try:
             node.on_shutdown()
-        watchdog = _teardown_watchdog(program, code)
-        watchdog.start()
-        if node is not None:
-            # The executor must let go of the node first: destroy_node() waits until its
-            # handle is no longer in use, and an executor that still holds it hangs it for good
-            # (seen twice in about forty 9-process runs on two cores).
-            if executor is not None:
-                executor.shutdown()
-                # The executor's wait generator holds the node's handles until it is
-                # finalised; a reference cycle would keep it alive until the next collection.
-                gc.collect()
-            node.destroy_node()
-        rclpy.try_shutdown()
-        watchdog.cancel()
+        except Exception:  # noqa: BLE001 - teardown must go on
+            traceback.print_exc()
+            print(f'{program}: on_shutdown failed (traceback above)', file=sys.stderr)
+            code = code or 1
+    watchdog = _teardown_watchdog(program, code)
+    watchdog.start()
+    if node is not None:
+        # The executor must let go of the node first: destroy_node() waits until its
+        # handle is no longer in use, and an executor that still holds it hangs it for good
+        # (seen twice in about forty 9-process runs on two cores).
+        if executor is not None:
+            executor.shutdown()
+            # The executor's wait generator holds the node's handles until it is
+            # finalised; a reference cycle would keep it alive until the next collection.
+            gc.collect()
+        node.destroy_node()
+    rclpy.try_shutdown()
+    watchdog.cancel()
     return code

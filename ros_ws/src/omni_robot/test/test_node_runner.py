@@ -95,3 +95,53 @@ def test_the_robot_executable_answers_help():
                           capture_output=True, text=True, timeout=60)
     assert done.returncode == 0, done.stderr
     assert 'max_wheel_speed (default 30.0' in done.stdout
+
+
+EXIT_NODE = '''
+import re, sys
+import yaml
+from rclpy.node import Node
+from omni_robot.node_runner import run_node
+
+class Node_(Node):
+    def __init__(self):
+        super().__init__('exits')
+        FAILURE = '{failure}'
+        if FAILURE == 'regex':
+            re.compile('(')
+        if FAILURE == 'yaml':
+            yaml.safe_load('a: [')
+        if FAILURE == 'value':
+            raise ValueError('rate must be > 0, got -1')
+        self.create_timer(0.01, self.tick)
+    def tick(self):
+        if '{failure}' == 'runtime':
+            raise ValueError('a bug while running')
+        if '{failure}' == 'shutdown':
+            raise KeyboardInterrupt
+    def on_shutdown(self):
+        if '{failure}' == 'shutdown':
+            raise RuntimeError('could not save')
+    def destroy_node(self):
+        print('destroyed', flush=True)
+        super().destroy_node()
+
+sys.exit(run_node(Node_, 'exits'))
+'''
+
+
+@pytest.mark.parametrize('failure, code, says', [
+    ('value', 2, 'exits: invalid configuration: rate must be > 0, got -1'),
+    ('regex', 2, 'exits: invalid configuration: error: missing ), unterminated subpattern'),
+    ('yaml', 2, 'exits: invalid configuration: ParserError: '),
+    ('runtime', 1, 'exits: failed while running (traceback above)'),
+    ('shutdown', 1, 'exits: on_shutdown failed (traceback above)'),
+])
+def test_exit_codes_say_configuration_or_failure(failure, code, says):
+    done = subprocess.run([sys.executable, '-c', EXIT_NODE.replace('{failure}', failure)],
+                          capture_output=True, text=True, timeout=60)
+    assert done.returncode == code
+    assert says in done.stderr
+    assert ('Traceback' in done.stderr) == (code == 1)
+    if failure in ('runtime', 'shutdown'):
+        assert 'destroyed' in done.stdout  # teardown ran
