@@ -5,8 +5,8 @@
 Loads the artifact (``params_file``, default: the shipped one), subscribes
 ``/formation/odom`` (the robots' Kalman estimates, keyed by ``child_frame_id``),
 ``/<robot>/cmd`` and ``/<robot>/reference``, and publishes
-``/<robot>/gains`` every tick (12 values, the identified plant gain last, when the
-artifact's law corrects the feedforward). An estimate and a command with the same stamp
+``/<robot>/gains`` every tick in which they changed (12 values, the identified plant gain
+last, when the artifact's law corrects the feedforward), and unchanged ones once a second. An estimate and a command with the same stamp
 come from the same robot tick; each such pair is one adapter step. With
 ``adapt:=false`` the artifact's initial gains are published unchanged (plant gain 1).
 """
@@ -40,6 +40,9 @@ from omni_robot.ros_params import ParamSpec, declare_all
 RELIABLE_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 #: The robots' geometry the tuner maps a command to wheel speeds with (saturation check).
 NOMINAL_GEOMETRY = OmniGeometry()
+#: Unchanged gains (adaptation off, or a robot not adapting) are republished this often (s),
+#: for a robot that starts after the tuner; changed gains go out at once.
+UNCHANGED_REPUBLISH_S = 1.0
 #: Samples kept per robot while waiting for the matching estimate or command.
 PAIRING_DEPTH = 10
 #: References kept per robot: the broadcast estimate may arrive late (network delay), and is
@@ -59,7 +62,8 @@ PARAMETERS = [
     ParamSpec('robots', ['leader', 'follower_1', 'follower_2'], 'Robots to tune',
               read_only=True),
     ParamSpec('adapt', True, 'Adapt the gains online (false: publish the initial gains)'),
-    ParamSpec('rate_hz', 50.0, 'Gain publish rate', (0.1, 1000.0), read_only=True),
+    ParamSpec('rate_hz', 50.0, 'Adaptation and gain publish rate (changed gains only)',
+              (0.1, 1000.0), read_only=True),
     ParamSpec('reference_timeout', 0.5, 'Do not adapt on a reference older than this (s)',
               (0.01, 60.0)),
     ParamSpec('max_wheel_speed', 30.0, "The robots' wheel speed limit (rad/s): a command that "
@@ -85,6 +89,8 @@ class RobotTuning:
         self.last_stamp = None
         self.steps = 0
         self.last_step_ns = None
+        self.published = None
+        self.published_ns = None
 
     def reference_at(self, stamp):
         """``(pose, velocity, stamp)`` of the newest reference stamped at or before ``stamp``
@@ -215,14 +221,21 @@ class TunerNode(Node):
         tuning.last_step_ns = self.get_clock().now().nanoseconds
 
     def _on_tick(self):
+        now_ns = self.get_clock().now().nanoseconds
         for robot, tuning in self.tuning.items():
             self._adapt(tuning)
             a = tuning.adapter
             gains = (a.kp, a.ki, a.kd)
             if a.parameters.adaptation.feedforward_correction:
                 gains += (a.plant_gain,)
-            if all(np.all(np.isfinite(g)) for g in gains):
-                self.publishers_[robot].publish(make_gains_message(*gains))
+            if not all(np.all(np.isfinite(g)) for g in gains):
+                continue
+            values = np.concatenate(gains)
+            unchanged = tuning.published is not None and np.array_equal(values, tuning.published)
+            if unchanged and now_ns - tuning.published_ns < UNCHANGED_REPUBLISH_S * 1e9:
+                continue
+            self.publishers_[robot].publish(make_gains_message(*gains))
+            tuning.published, tuning.published_ns = values, now_ns
 
     def health(self):
         """Per robot: adapting or stale (no step for a second), steps, resets, gains."""

@@ -73,17 +73,32 @@ def test_tuner_publishes_finite_bounded_gains_that_the_robot_applies(ros_context
     assert any(np.array_equal(robot_kp, row[:3]) for row in data[-10:])  # the robot applies them
 
 
-def test_adaptation_off_publishes_the_initial_gains(ros_context, tmp_path):
+def test_adaptation_off_publishes_the_initial_gains_once_a_second(ros_context, tmp_path):
+    # Unchanged gains are not republished every tick (a robot would see nothing new 50 times
+    # a second), only once a second for a robot that starts late.
     params = write_artifact(tmp_path / 'a.yaml', seed=1)
     tuner = TunerNode(context=ros_context, parameter_overrides=[
         Parameter('params_file', value=str(tmp_path / 'a.yaml')),
         Parameter('robots', value=['r1']), Parameter('adapt', value=False)])
+    peer = Node('peer', context=ros_context)
+    gains = []
+    peer.create_subscription(Float64MultiArray, '/r1/gains', gains.append, 10)
+    executor = SingleThreadedExecutor(context=ros_context)
     try:
+        executor.add_node(tuner)
+        executor.add_node(peer)
+        deadline = time.monotonic() + 2.5
+        while time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.01)
         kp, ki, kd = tuner.gains('r1')
         np.testing.assert_array_equal(kp, params.kp)
         assert not tuner.tuning['r1'].adapter.adapt
     finally:
+        executor.shutdown()
         tuner.destroy_node()
+        peer.destroy_node()
+    assert 2 <= len(gains) <= 3  # 2.5 s: at 0 s, 1 s and perhaps 2 s (the first may be lost)
+    np.testing.assert_array_equal(gains[-1].data[:3], params.kp)
 
 
 def test_commands_in_a_wrong_frame_and_unknown_robots_are_rejected(ros_context, tmp_path, spin):

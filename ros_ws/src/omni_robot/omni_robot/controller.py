@@ -58,13 +58,19 @@ class ControlOutput:
     expected_velocity: np.ndarray = None
 
 
-def validate_gains(kp, ki, kd):
-    """Check gains of eq. 17 and return them as float arrays.
+def validate_gains(kp, ki, kd, max_gain=math.inf, max_kd=math.inf):
+    """Check gains of eq. 17 and return them as float arrays: the one validator of the gain
+    parameters and of the gains topic.
 
     Parameters
     ----------
     kp, ki, kd : array_like, shape (..., 3)
         Diagonals of ``K_P`` (must be > 0), ``K_I`` and ``K_D`` (>= 0), axis order x, y, theta.
+    max_gain : float
+        Largest gain accepted.
+    max_kd : float
+        Largest ``K_D`` accepted: with eq. 17's backward-difference derivative the discrete
+        loop has a pole on the unit circle at ``kd = 1`` (docs/ALGORITHMS.md).
 
     Returns
     -------
@@ -73,7 +79,7 @@ def validate_gains(kp, ki, kd):
     Raises
     ------
     GainError
-        If a gain is non-finite, out of sign, or not of trailing length 3.
+        If a gain is non-finite, out of sign or above its limit, or not of trailing length 3.
     """
     arrays = []
     for name, value in (('kp', kp), ('ki', ki), ('kd', kd)):
@@ -88,6 +94,11 @@ def validate_gains(kp, ki, kd):
     for name, array in (('ki', arrays[1]), ('kd', arrays[2])):
         if not np.all(array >= 0.0):
             raise GainError(f'{name} must be >= 0, got {array.tolist()!r}')
+    for name, array in zip(('kp', 'ki', 'kd'), arrays):
+        if np.any(array > max_gain):
+            raise GainError(f'{name} {array.tolist()!r} exceeds max_gain {max_gain:g}')
+    if np.any(arrays[2] > max_kd):
+        raise GainError(f'kd {arrays[2].tolist()!r} exceeds max_kd {max_kd:g}')
     return tuple(arrays)
 
 

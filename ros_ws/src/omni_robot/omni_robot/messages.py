@@ -13,6 +13,7 @@ from geometry_msgs.msg import TwistStamped
 from nav_msgs.msg import Odometry
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
+from omni_robot.controller import GainError, validate_gains
 from omni_robot.kinematics import wrap_angle
 
 WORLD_FRAME = 'world'
@@ -186,14 +187,11 @@ def gains_from_message(msg, max_gain, max_kd=0.9):
         raise MessageRejected('bad_length', f'expected 9 or 12 gains, got {data.size}')
     if not np.all(np.isfinite(data)):
         raise MessageRejected('non_finite', 'a gain is NaN or infinite')
-    kp, ki, kd = data[:3], data[3:6], data[6:9]
+    try:
+        kp, ki, kd = validate_gains(data[:3], data[3:6], data[6:9], max_gain, max_kd)
+    except GainError as error:
+        raise MessageRejected('out_of_range', str(error)) from None
     plant_gain = data[9:] if data.size == 12 else np.ones(3)
-    if np.any(kp <= 0.0) or np.any(ki < 0.0) or np.any(kd < 0.0):
-        raise MessageRejected('out_of_range', f'gains must be kp > 0, ki, kd >= 0: {data.tolist()}')
-    if np.any(data[:9] > max_gain):
-        raise MessageRejected('out_of_range', f'a gain exceeds max_gain {max_gain:g}')
-    if np.any(kd > max_kd):
-        raise MessageRejected('out_of_range', f'kd {kd.tolist()} exceeds max_kd {max_kd:g}')
     low, high = PLANT_GAIN_RANGE
     if np.any(plant_gain < low) or np.any(plant_gain > high):
         raise MessageRejected('out_of_range', f'plant gain {plant_gain.tolist()} outside '

@@ -24,7 +24,7 @@ from nav_msgs.msg import Odometry
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, Header
 
-from omni_robot.controller import GainError, validate_gains
+from omni_robot.controller import validate_gains
 from omni_robot.diagnostics import OK, WARN, DiagnosticsReporter, Health, rejected_values
 from omni_robot.kinematics import OmniGeometry
 from omni_robot.kinematics import predict_pose
@@ -77,12 +77,17 @@ PARAMETERS = [
               read_only=True),
     ParamSpec('control_on', 'estimate', "Feedback: 'estimate' (KF) or 'measurement' (raw)",
               read_only=True),
-    ParamSpec('kp', list(DEFAULT_KP), 'Default K_P diagonal (x, y, theta)'),
-    ParamSpec('ki', list(DEFAULT_KI), 'Default K_I diagonal (x, y, theta)'),
-    ParamSpec('kd', list(DEFAULT_KD), 'Default K_D diagonal (x, y, theta)'),
-    ParamSpec('max_gain', 50.0, 'Largest gain accepted on /<name>/gains', (0.0, 1e6)),
-    ParamSpec('max_kd', 0.9, 'Largest K_D accepted on /<name>/gains (discrete stability '
-              'needs kd < 1)', (0.0, 10.0)),
+    ParamSpec('kp', list(DEFAULT_KP), 'Initial K_P diagonal (x, y, theta); after the start '
+              'the gains come from /<name>/gains only (the current ones are on /diagnostics)',
+              read_only=True),
+    ParamSpec('ki', list(DEFAULT_KI), 'Initial K_I diagonal (x, y, theta); see kp',
+              read_only=True),
+    ParamSpec('kd', list(DEFAULT_KD), 'Initial K_D diagonal (x, y, theta); see kp',
+              read_only=True),
+    ParamSpec('max_gain', 50.0, 'Largest gain accepted (parameters and /<name>/gains)',
+              (0.0, 1e6), read_only=True),
+    ParamSpec('max_kd', 0.9, 'Largest K_D accepted (parameters and /<name>/gains; discrete '
+              'stability needs kd < 1)', (0.0, 10.0), read_only=True),
     ParamSpec('reference_timeout', 0.5, 'Hold still when the reference is older than this (s)',
               (0.01, 60.0)),
     ParamSpec('position_limit', 100.0, 'Largest |x|, |y| accepted in a reference (m)',
@@ -144,7 +149,8 @@ def robot_config_from_parameters(values):
                         motor_time_constant=values['motor_time_constant'],
                         wheel_speed_noise_std=values['wheel_speed_noise_std'],
                         slip=values['slip'])
-    kp, ki, kd = validate_gains(values['kp'], values['ki'], values['kd'])
+    kp, ki, kd = validate_gains(values['kp'], values['ki'], values['kd'], values['max_gain'],
+                                values['max_kd'])
     return RobotConfig(
         nominal_geometry=nominal, plant=plant,
         sensor=PoseSensor(values['sensor_sigma_xy'], values['sensor_sigma_theta']),
@@ -266,13 +272,6 @@ class RobotNode(Node):
 
     def _on_set_parameters(self, parameters):
         updates = {p.name: p.value for p in parameters}
-        if {'kp', 'ki', 'kd'} & updates.keys():
-            merged = {k: updates.get(k, self.params[k]) for k in ('kp', 'ki', 'kd')}
-            try:
-                gains = validate_gains(merged['kp'], merged['ki'], merged['kd'])
-            except GainError as error:
-                return SetParametersResult(successful=False, reason=str(error))
-            self.core.controller.set_gains(*gains)
         self.params.update(updates)
         return SetParametersResult(successful=True)
 

@@ -72,9 +72,9 @@ def test_gains_message_carries_the_plant_gain_last():
     ([1.0] * 6 + [0.1] * 3 + [1.0, 1.0, 0.05], r'out_of_range: plant gain \[1.0, 1.0, 0.05\]'),
     ([1.0] * 6 + [0.1] * 3 + [1.0, math.inf, 1.0], 'non_finite'),
     ([1.0] * 8 + [math.nan], 'non_finite'),
-    ([0.0] + [1.0] * 8, 'out_of_range: gains must be kp > 0'),
+    ([0.0] + [1.0] * 8, r'out_of_range: kp must be > 0, got \[0.0, 1.0, 1.0\]'),
     ([1.0] * 3 + [-1.0] + [1.0] * 5, 'out_of_range'),
-    ([1.0] * 8 + [1e9], 'out_of_range: a gain exceeds max_gain 100'),
+    ([1.0] * 8 + [1e9], r'out_of_range: kd \[1.0, 1.0, 1000000000.0\] exceeds max_gain 100'),
     ([1.0] * 8 + [0.95], r'out_of_range: kd \[1.0, 1.0, 0.95\] exceeds max_kd 0.9'),
 ])
 def test_bad_gains_are_rejected(data, message):

@@ -171,13 +171,17 @@ def test_rejects_bad_gains_and_applies_good_ones(harness, spin):
                 lambda: harness.robot.core.controller.kp.tolist() == [2.0, 2.0, 2.0], 3.0)
 
 
-def test_gain_parameters_are_validated_at_runtime(harness):
-    result = harness.robot.set_parameters([Parameter('kp', value=[1.0, -2.0, 1.0])])[0]
-    assert not result.successful
-    assert result.reason == 'kp must be > 0, got [1.0, -2.0, 1.0]'
+def test_gain_parameters_are_initial_gains_checked_like_the_topic(harness, ros_context):
+    # One truth: the parameters are the initial gains, read-only after the start; the gains
+    # topic changes the gains; both go through validate_gains with the same limits.
     result = harness.robot.set_parameters([Parameter('kp', value=[3.0, 3.0, 3.0])])[0]
-    assert result.successful
-    np.testing.assert_array_equal(harness.robot.core.controller.kp, (3.0, 3.0, 3.0))
+    assert not result.successful and 'read-only' in result.reason
+    with pytest.raises(ValueError, match=r'kd \[1.2, 1.2, 1.2\] exceeds max_kd 0.9'):
+        RobotNode(context=ros_context, parameter_overrides=[
+            Parameter('name', value='r2'), Parameter('kd', value=[1.2, 1.2, 1.2])])
+    from omni_robot.messages import MessageRejected, gains_from_message
+    with pytest.raises(MessageRejected, match=r'kd \[1.2, 1.2, 1.2\] exceeds max_kd 0.9'):
+        gains_from_message(Float64MultiArray(data=[2.0] * 3 + [0.1] * 3 + [1.2] * 3), 50.0)
 
 
 def test_published_wheel_speeds_integrated_with_pinv_reproduce_ground_truth(harness, spin):
