@@ -285,6 +285,15 @@ def read_channels(path):
             for c in summary.channels.values()}
 
 
+def read_time_range(path):
+    """``(first, last)`` log time (ns) of a bag's messages from its summary, or None if empty."""
+    with open(bag_file(path), 'rb') as stream:
+        statistics = make_reader(stream).get_summary().statistics
+    if statistics is None or statistics.message_count == 0:
+        return None
+    return statistics.message_start_time, statistics.message_end_time
+
+
 def recover(source, destination_directory, share_directory=_default_share_directory):
     """Rebuild a valid, indexed bag from a truncated MCAP file.
 

@@ -87,6 +87,23 @@ def type_hash_text(endpoint):
     return f'RIHS{version:02d}_' + bytes(digest).hex()
 
 
+def expected_topics(entries):
+    """``[(topic, type, latched)]`` from ``expected_topics`` entries ``'TOPIC TYPE [latched]'``.
+
+    Raises
+    ------
+    ValueError
+        Naming the entry that is not of that form.
+    """
+    result = []
+    for entry in (e.split() for e in entries if e):
+        if len(entry) not in (2, 3) or entry[2:] not in ([], ['latched']):
+            raise ValueError(f"expected_topics entry {' '.join(entry)!r} is not "
+                             "'TOPIC TYPE' or 'TOPIC TYPE latched'")
+        result.append((entry[0], entry[1], entry[2:] == ['latched']))
+    return result
+
+
 class RecorderNode(Node):
     """Records discovered topics into a :class:`BagWriter`."""
 
@@ -94,21 +111,31 @@ class RecorderNode(Node):
         super().__init__(node_name, **kwargs)
         self.params = declare_all(self, PARAMETERS)
         self.topic_filter = [t for t in self.params['topics'] if t]
-        self.exclude = re.compile(self.params['exclude_regex']) \
-            if self.params['exclude_regex'] else None
-        self.writer = BagWriter(self.params['output'], compression=self.params['compression'],
-                                max_chunk_age_ns=int(self.params['max_chunk_age'] * 1e9))
+        try:
+            self.exclude = re.compile(self.params['exclude_regex']) \
+                if self.params['exclude_regex'] else None
+        except re.error as error:
+            raise ValueError(f'exclude_regex {self.params["exclude_regex"]!r}: {error}') from None
+        expected = expected_topics(self.params['expected_topics'])
         self.subscriptions_ = {}
         self.types = {}
-        for entry in (e.split() for e in self.params['expected_topics'] if e):
-            if self.wanted(entry[0]):
-                latched = entry[2:] == ['latched']
-                offer = {'reliability': 'reliable', 'durability': 'transient_local'}
-                self.subscribe(entry[0], entry[1], subscription_qos([offer] if latched else []))
-        self.create_timer(self.params['discovery_period'], self.discover)
-        self.create_timer(self.params['max_chunk_age'] / 2.0, self.writer.flush)
-        self.discover()
-        self.diagnostics = DiagnosticsReporter(self, 'recorder', 'formation', self.health)
+        # Everything that can refuse the configuration is checked above: the bag is opened
+        # last, and closed (finalised) if anything after it fails.
+        self.writer = BagWriter(self.params['output'], compression=self.params['compression'],
+                                max_chunk_age_ns=int(self.params['max_chunk_age'] * 1e9))
+        try:
+            for topic, type_name, latched in expected:
+                if self.wanted(topic):
+                    offer = {'reliability': 'reliable', 'durability': 'transient_local'}
+                    self.subscribe(topic, type_name,
+                                   subscription_qos([offer] if latched else []))
+            self.create_timer(self.params['discovery_period'], self.discover)
+            self.create_timer(self.params['max_chunk_age'] / 2.0, self.writer.flush)
+            self.discover()
+            self.diagnostics = DiagnosticsReporter(self, 'recorder', 'formation', self.health)
+        except BaseException:
+            self.writer.close()
+            raise
         self.get_logger().info(f'recording into {self.writer.path}; ready')
 
     def wanted(self, topic):

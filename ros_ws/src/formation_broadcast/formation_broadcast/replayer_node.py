@@ -4,20 +4,24 @@
 [-p topics:=[...]] [-p start_offset:=0.0] [-p clock:=false]``
 
 Messages go out in log-time order, each when ``(log_time - start) / rate`` has
-elapsed on the node's clock, on publishers whose QoS is the first recorded
+elapsed, on publishers whose QoS is the first recorded
 offer of the topic. ``clock:=true`` also publishes ``/clock`` with the bag time.
-``done`` turns true when the last message went out (without ``loop``).
+The bag is streamed (read as it plays, its memory does not grow with the bag) and paced on
+a steady clock, so ``use_sim_time:=true`` works with its own ``/clock``. At the end of the
+bag it starts again with ``loop``, else ``done`` turns true and, as ``ros2 bag play``, the
+process exits 0.
 """
 
 from collections import Counter
 import sys
 
 import yaml
+from rclpy.clock import Clock as RosClock, ClockType
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 
-from formation_broadcast.bag import BagError, read_channels, read_messages
+from formation_broadcast.bag import BagError, read_channels, read_messages, read_time_range
 from formation_broadcast.recorder_node import message_class
 from omni_robot.node_runner import run_node
 from omni_robot.ros_params import ParamSpec, declare_all
@@ -55,19 +59,18 @@ def recorded_qos(metadata):
 
 
 class ReplayerNode(Node):
-    """Plays a bag back onto the graph."""
+    """Plays a bag back onto the graph, streaming it (memory does not grow with the bag)."""
 
     def __init__(self, node_name='replayer', **kwargs):
         super().__init__(node_name, **kwargs)
         self.params = declare_all(self, PARAMETERS)
         if not self.params['bag']:
             raise BagError('parameter bag is required (a bag directory or .mcap file)')
-        wanted = [t for t in self.params['topics'] if t] or None
-        channels = read_channels(self.params['bag'])
+        self.wanted = [t for t in self.params['topics'] if t] or None
         self.publishers_ = {}
         self.skipped = Counter()
-        for topic, (type_name, metadata) in channels.items():
-            if wanted is None or topic in wanted:
+        for topic, (type_name, metadata) in read_channels(self.params['bag']).items():
+            if self.wanted is None or topic in self.wanted:
                 try:
                     message_type = message_class(type_name)
                 except (ImportError, AttributeError, ValueError):
@@ -75,50 +78,68 @@ class ReplayerNode(Node):
                     continue
                 self.publishers_[topic] = self.create_publisher(
                     message_type, topic, recorded_qos(metadata))
-        self.messages = []
-        for message in read_messages(self.params['bag'], wanted):
-            if message[0] in self.publishers_:
-                self.messages.append(message)
-            else:
-                self.skipped[(message[0], 'unknown_type')] += 1
-        if not self.messages:
+        span = read_time_range(self.params['bag'])
+        if span is None or not self.publishers_:
             raise BagError(f'{self.params["bag"]}: no messages to play')
-        start = self.messages[0][2] + int(self.params['start_offset'] * 1e9)
-        self.messages = [m for m in self.messages if m[2] >= start]
-        self.bag_start = start
+        self.bag_start = span[0] + int(self.params['start_offset'] * 1e9)
         self.clock_pub = self.create_publisher(Clock, '/clock', 10) \
             if self.params['clock'] else None
-        self.index = 0
+        # Paced on a steady clock: with use_sim_time the node's clock follows the /clock this
+        # node publishes itself, and would wait for it for ever.
+        self.steady = RosClock(clock_type=ClockType.STEADY_TIME)
         self.published = 0
+        self.loops = 0
         self.done = False
+        self.finished = False  # read by run_node: the process exits 0 at the end
+        self.stream = None
+        self.rewind()
+        self.create_timer(self.params['tick_period'], self._on_tick, clock=self.steady)
+        self.get_logger().info(f'playing {self.params["bag"]} on {len(self.publishers_)} topics '
+                               f'at rate {self.params["rate"]:g}'
+                               + (', looping' if self.params['loop'] else ''))
+
+    def _messages(self):
+        """The bag's messages to play, in log-time order, read as they are needed."""
+        for message in read_messages(self.params['bag'], self.wanted):
+            if message[0] not in self.publishers_:
+                self.skipped[(message[0], 'unknown_type')] += 1
+            elif message[2] >= self.bag_start:
+                yield message
+
+    def rewind(self):
+        """Start again from the bag's start (plus ``start_offset``)."""
+        if self.stream is not None:
+            self.stream.close()
+        self.stream = self._messages()
+        self.pending = next(self.stream, None)
         self.started_ns = None
-        self.create_timer(self.params['tick_period'], self._on_tick)
-        self.get_logger().info(f'playing {len(self.messages)} messages on '
-                               f'{len(self.publishers_)} topics at rate {self.params["rate"]:g}'
-                               + (f'; skipping {dict(self.skipped)}' if self.skipped else ''))
 
     def _on_tick(self):
         if self.done:
             return
-        now = self.get_clock().now().nanoseconds
+        now = self.steady.now().nanoseconds
         if self.started_ns is None:
             self.started_ns = now
         bag_time = self.bag_start + int((now - self.started_ns) * self.params['rate'])
-        while self.index < len(self.messages) and self.messages[self.index][2] <= bag_time:
-            topic, _, _, _, data = self.messages[self.index]
+        while self.pending is not None and self.pending[2] <= bag_time:
+            topic, _, _, _, data = self.pending
             self.publishers_[topic].publish(data)
-            self.index += 1
             self.published += 1
+            self.pending = next(self.stream, None)
         if self.clock_pub is not None:
             clock = Clock()
             clock.clock.sec, clock.clock.nanosec = divmod(bag_time, 1_000_000_000)
             self.clock_pub.publish(clock)
-        if self.index >= len(self.messages):
+        if self.pending is None:
             if self.params['loop']:
-                self.index, self.started_ns = 0, None
+                self.loops += 1
+                self.get_logger().info(f'end of the bag: loop {self.loops}')
+                self.rewind()
             else:
-                self.done = True
-                self.get_logger().info(f'played {self.published} messages')
+                self.done = self.finished = True
+                self.get_logger().info(f'played {self.published} messages; done'
+                                       + (f' (skipped {dict(self.skipped)})'
+                                          if self.skipped else ''))
 
 
 def main(args=None):

@@ -70,7 +70,7 @@ def test_recorder_records_a_discovered_topic_and_the_replayer_plays_it_back(
         # The replayer starts at once: give discovery a moment by waiting for the match.
         assert spin(executor, lambda: replayer.publishers_['/chatter'].get_subscription_count()
                     > 0, 5.0)
-        replayer.index, replayer.published, replayer.started_ns = 0, 0, None
+        replayer.rewind()
         received.clear()
         assert spin(executor, lambda: replayer.done and len(received) == 100, 10.0)
     finally:
@@ -80,13 +80,13 @@ def test_recorder_records_a_discovered_topic_and_the_replayer_plays_it_back(
     assert received == [f'msg {k}' for k in range(100)]
 
 
-def recorder_executable():
+def installed(name):
     prefix = os.environ['COLCON_PREFIX_PATH'].split(':')[0]
-    return os.path.join(prefix, 'formation_broadcast', 'lib', 'formation_broadcast', 'recorder')
+    return os.path.join(prefix, 'formation_broadcast', 'lib', 'formation_broadcast', name)
 
 
 def test_unwritable_output_exits_non_zero_with_a_clear_error():
-    done = subprocess.run([recorder_executable(), '--ros-args', '-p', 'output:=/proc/no/bag'],
+    done = subprocess.run([installed('recorder'), '--ros-args', '-p', 'output:=/proc/no/bag'],
                           capture_output=True, text=True, timeout=60)
     assert done.returncode == 2
     assert 'cannot write bag /proc/no/bag' in done.stderr
@@ -95,7 +95,7 @@ def test_unwritable_output_exits_non_zero_with_a_clear_error():
 @pytest.mark.slow
 def test_sigkilled_recorder_loses_at_most_about_one_second(ros_context, tmp_path, spin):
     bag = tmp_path / 'bag'
-    process = subprocess.Popen([recorder_executable(), '--ros-args', '-p', f'output:={bag}',
+    process = subprocess.Popen([installed('recorder'), '--ros-args', '-p', f'output:={bag}',
                                 '-p', 'expected_topics:=["/chatter std_msgs/msg/String"]',
                                 '-p', 'topics:=["/chatter"]'],
                                stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
@@ -125,3 +125,33 @@ def test_sigkilled_recorder_loses_at_most_about_one_second(ros_context, tmp_path
     lost = published - saved
     assert lost <= 1.2 * 50  # at most ~1 s of 50 Hz data (the open chunk) plus a message
     assert data == sorted(data)
+
+
+def test_replayer_exits_0_at_the_end_of_the_bag(tmp_path):
+    from rclpy.serialization import serialize_message
+    from formation_broadcast.bag import BagWriter
+    writer = BagWriter(str(tmp_path / 'bag'))
+    writer.add_topic('/chatter', 'std_msgs/msg/String', [])
+    for k in range(50):
+        t = 10**9 + k * 20_000_000  # 1 s of bag
+        writer.write('/chatter', serialize_message(String(data=f'msg {k}')), t, t)
+    writer.close()
+    done = subprocess.run([installed('replayer'), '--ros-args', '-p', f'bag:={tmp_path / "bag"}',
+                           '-p', 'rate:=4.0', '-p', 'use_sim_time:=true', '-p', 'clock:=true'],
+                          capture_output=True, text=True, timeout=60)
+    # use_sim_time with its own /clock: paced on a steady clock, it does not wait for itself.
+    assert done.returncode == 0, done.stderr
+    assert 'played 50 messages; done' in done.stderr
+
+
+@pytest.mark.parametrize('parameter, says', [
+    ('expected_topics:=["/x"]', "expected_topics entry '/x' is not 'TOPIC TYPE'"),
+    ('exclude_regex:=(', 'exclude_regex \'(\': missing ), unterminated subpattern'),
+])
+def test_recorder_refuses_a_bad_configuration_before_opening_a_bag(tmp_path, parameter, says):
+    done = subprocess.run([installed('recorder'), '--ros-args', '-p',
+                           f'output:={tmp_path / "bag"}', '-p', parameter],
+                          capture_output=True, text=True, timeout=60)
+    assert done.returncode == 2
+    assert says in done.stderr and 'Traceback' not in done.stderr
+    assert not (tmp_path / 'bag').exists()

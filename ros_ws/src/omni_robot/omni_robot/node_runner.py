@@ -139,7 +139,8 @@ def run_node(node_factory, program, args=None, executor_kind=None, parameters=No
         if node is not None:
             executor = make_executor(executor_kind)
             executor.add_node(node)
-            while not stop.requested and rclpy.ok():
+            # A node that is done (the replayer at the end of its bag) sets ``finished``.
+            while not stop.requested and rclpy.ok() and not getattr(node, 'finished', False):
                 executor.spin_once(timeout_sec=0.1)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
