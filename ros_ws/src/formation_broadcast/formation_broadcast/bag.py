@@ -176,10 +176,12 @@ class BagWriter:
         self.chunk_opened_ns = None
         self.closed = False
 
-    def add_topic(self, topic, type_name, qos_profiles=(), type_hash='', definition=None):
+    def add_topic(self, topic, type_name, qos_profiles=(), type_hash='', definition=None,
+                  extra_metadata=None):
         """Register a topic (its schema once per type); returns the channel id.
 
-        ``definition`` overrides the schema text built from the ``.msg`` files.
+        ``definition`` overrides the schema text built from the ``.msg`` files;
+        ``extra_metadata`` adds keys to the channel's metadata (rosbag2 ignores them).
         """
         if topic in self.topics:
             return self.topics[topic]['channel']
@@ -193,7 +195,7 @@ class BagWriter:
             topic=topic, message_encoding='cdr', schema_id=self.schemas[type_name],
             metadata={'offered_qos_profiles': yaml.safe_dump(profiles, sort_keys=False)
                       if profiles else '',
-                      'topic_type_hash': type_hash})
+                      'topic_type_hash': type_hash, **(extra_metadata or {})})
         self.topics[topic] = {'channel': channel, 'type': type_name, 'qos': profiles,
                               'hash': type_hash}
         self.counts[topic] = 0
@@ -277,6 +279,14 @@ def read_messages(path, topics=None):
             yield channel.topic, schema.name, message.log_time, message.publish_time, message.data
 
 
+def twist_frames(channels):
+    """``{topic: 'body' | 'world'}`` of a bag's Odometry channels (``read_channels`` output):
+    the recorder marks them ``twist_frame: body``; bags recorded before have no mark and
+    world-frame twists."""
+    return {topic: metadata.get('twist_frame', 'world')
+            for topic, (schema, metadata) in channels.items() if schema == 'nav_msgs/msg/Odometry'}
+
+
 def read_channels(path):
     """``{topic: (schema_name, channel metadata)}`` from a bag's summary."""
     with open(bag_file(path), 'rb') as stream:
@@ -326,9 +336,11 @@ def recover(source, destination_directory, share_directory=_default_share_direct
         schema = schemas[channel.schema_id]
         qos_text = channel.metadata.get('offered_qos_profiles', '')
         qos = yaml.safe_load(qos_text) if qos_text else []
+        extra = {k: v for k, v in channel.metadata.items()
+                 if k not in ('offered_qos_profiles', 'topic_type_hash')}
         writer.add_topic(channel.topic, schema.name, qos or [],
                          channel.metadata.get('topic_type_hash', ''),
-                         definition=schema.data.decode())
+                         definition=schema.data.decode(), extra_metadata=extra)
     for message in sorted(usable, key=lambda m: m.log_time):
         writer.write(channels[message.channel_id].topic, message.data, message.log_time,
                      message.publish_time)

@@ -26,7 +26,7 @@ import re
 import numpy as np
 import yaml
 
-from formation_broadcast.bag import read_channels, read_messages
+from formation_broadcast.bag import read_channels, read_messages, twist_frames
 from formation_broadcast.bag_states import UsableMessages
 from formation_broadcast.formation import Offset, follower_reference, formation_error
 from formation_broadcast.run_metrics import interpolate_pose
@@ -244,7 +244,7 @@ def load_bag(path):
     from formation_broadcast.recorder_node import message_class
     channels = read_channels(path)
     classes = {t: message_class(schema) for t, (schema, _) in channels.items()}
-    usable = UsableMessages()
+    usable = UsableMessages(twist_frames(channels))
     rows = {}
     non_finite = {t: 0 for t in channels}
     counts = {t: 0 for t in channels}

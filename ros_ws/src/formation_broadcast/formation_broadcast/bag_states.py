@@ -23,11 +23,15 @@ class UsableMessages:
 
     Parameters
     ----------
+    twist_frames : mapping of str to str, optional
+        Frame of each Odometry topic's twist (:func:`formation_broadcast.bag.twist_frames`);
+        a topic not in it is read as body frame.
     settings : GateSettings
         The plausibility gate's settings (the nodes' defaults unless given).
     """
 
-    def __init__(self, settings=GateSettings()):
+    def __init__(self, twist_frames=None, settings=GateSettings()):
+        self.twist_frames = dict(twist_frames or {})
         self.gate = PlausibilityGate(settings)
         self.skipped = Counter()
         self.pending = {}
@@ -52,7 +56,8 @@ class UsableMessages:
         messages refused while acquiring come first.
         """
         try:
-            pose, velocity = pose_velocity_from_odometry(msg)
+            pose, velocity = pose_velocity_from_odometry(
+                msg, twist_frame=self.twist_frames.get(topic, 'body'))
         except MessageRejected as error:
             self.skip(topic, error.reason)
             return []

@@ -178,8 +178,12 @@ class RecorderNode(Node):
     def _register(self, topic):
         publishers = self.get_publishers_info_by_topic(topic)
         type_hash = type_hash_text(publishers[0]) if publishers else ''
+        # Every Odometry of the project has its twist in child_frame_id (nav_msgs); the mark
+        # tells readers of this bag from one recorded before, whose twists were world-frame.
+        extra = {'twist_frame': 'body'} if self.types[topic] == 'nav_msgs/msg/Odometry' else None
         self.writer.add_topic(topic, self.types[topic],
-                              [offered_profile(p.qos_profile) for p in publishers], type_hash)
+                              [offered_profile(p.qos_profile) for p in publishers], type_hash,
+                              extra_metadata=extra)
         self.get_logger().info(f'first message on {topic}')
 
     def _on_message(self, topic, data, info):

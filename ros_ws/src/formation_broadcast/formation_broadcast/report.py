@@ -24,7 +24,8 @@ import yaml
 matplotlib.use('Agg')
 import matplotlib.pyplot as plt  # noqa: E402
 
-from formation_broadcast.bag import BagError, read_messages  # noqa: E402
+from formation_broadcast.bag import (BagError, read_channels, read_messages,  # noqa: E402
+                                     twist_frames)
 from formation_broadcast.formation import Offset  # noqa: E402
 from formation_broadcast.run_metrics import RunMetrics, interpolate_pose  # noqa: E402
 from omni_robot.kinematics import wrap_angle  # noqa: E402
@@ -46,7 +47,7 @@ def load_run(bag):
     """
     from nav_msgs.msg import Odometry
     from std_msgs.msg import Float64MultiArray, String
-    usable = UsableMessages()
+    usable = UsableMessages(twist_frames(read_channels(bag)))
     info, states, gains = None, [], {}
     first = last = None
     for topic, _, log_time, _, data in read_messages(bag):

@@ -12,6 +12,7 @@ from formation_broadcast.bag import BagError, BagWriter
 from formation_broadcast.report import make_report
 from formation_broadcast.scenario import RUN_INFO_TOPIC
 from omni_robot.messages import make_gains_message, make_odometry
+from omni_robot.plausibility import GateSettings
 
 RUN_INFO = {'scenario': 'line', 'leader': 'leader',
             'followers': {'follower_1': {'offset': [-1.0, 0.6, 0.0], 'frame': 'leader'}},
@@ -99,3 +100,20 @@ def test_a_bag_with_nothing_usable_is_an_error(tmp_path):
     bag = write(tmp_path / 'bag', messages)
     with pytest.raises(BagError, match='no usable ground_truth message'):
         make_report(bag, str(tmp_path / 'out'))
+
+
+def test_a_bag_recorded_before_the_body_frame_twist_is_read_as_world_frame(tmp_path):
+    from formation_broadcast.bag import read_channels, twist_frames
+    from formation_broadcast.bag_states import UsableMessages
+    msg = make_odometry(stamp_of(100.0), 'leader', (0.0, 0.0, math.pi / 2), (1.0, 0.0, 0.0))
+    for marked in (True, False):
+        writer = BagWriter(str(tmp_path / str(marked)))
+        writer.add_topic('/leader/ground_truth', 'nav_msgs/msg/Odometry', [],
+                         extra_metadata={'twist_frame': 'body'} if marked else None)
+        writer.close()
+        frames = twist_frames(read_channels(str(tmp_path / str(marked))))
+        assert frames == {'/leader/ground_truth': 'body' if marked else 'world'}
+        usable = UsableMessages(frames, GateSettings(reacquire_count=1))
+        (_, _, velocity), = usable.states('/leader/ground_truth', msg, 100.0)
+        expected = (1.0, 0.0, 0.0) if marked else (0.0, -1.0, 0.0)
+        assert velocity == pytest.approx(expected, abs=1e-12)

@@ -172,3 +172,19 @@ def predict_pose(pose, velocity, horizon):
         velocity, dtype=float)
     predicted[..., 2] = wrap_angle(predicted[..., 2])
     return predicted
+
+
+def world_to_body(theta, velocity):
+    """World-frame ``(x_dot, y_dot, theta_dot)`` expressed in the body frame at heading
+    ``theta`` (``R(theta)^T`` on the linear part; the turn rate is the same in both)."""
+    velocity = np.asarray(velocity, dtype=float)
+    c, s = np.cos(theta), np.sin(theta)
+    body = velocity.copy()
+    body[..., 0] = c * velocity[..., 0] + s * velocity[..., 1]
+    body[..., 1] = -s * velocity[..., 0] + c * velocity[..., 1]
+    return body
+
+
+def body_to_world(theta, velocity):
+    """Body-frame ``(v_x, v_y, omega)`` at heading ``theta`` in the world frame (``R(theta)``)."""
+    return world_to_body(-np.asarray(theta, dtype=float), velocity)

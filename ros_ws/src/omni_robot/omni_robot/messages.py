@@ -14,9 +14,13 @@ from nav_msgs.msg import Odometry
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
 from omni_robot.controller import GainError, validate_gains
-from omni_robot.kinematics import wrap_angle
+from omni_robot.kinematics import body_to_world, world_to_body, wrap_angle
 
 WORLD_FRAME = 'world'
+#: Frames an Odometry twist may be in: ``'body'`` (``child_frame_id``, as nav_msgs defines it
+#: and as every Odometry of this project is written) and ``'world'`` (bags recorded before
+#: 2026-12-15, whose Odometry channels carry no ``twist_frame`` metadata).
+TWIST_FRAMES = ('body', 'world')
 
 
 class MessageRejected(ValueError):
@@ -44,7 +48,8 @@ def stamp_to_seconds(stamp):
 
 
 def fill_odometry(msg, stamp, child_frame_id, pose, velocity, covariance=None):
-    """Fill an Odometry message with a planar pose and world-frame velocity.
+    """Fill an Odometry message with a planar pose and a velocity given in the world frame,
+    written as nav_msgs defines it: the twist in the body frame (``child_frame_id``).
 
     Parameters
     ----------
@@ -73,10 +78,11 @@ def fill_odometry(msg, stamp, child_frame_id, pose, velocity, covariance=None):
     qx, qy, qz, qw = yaw_to_quaternion(float(pose[2]))
     orientation = msg.pose.pose.orientation
     orientation.x, orientation.y, orientation.z, orientation.w = qx, qy, qz, qw
-    msg.twist.twist.linear.x = float(velocity[0])
-    msg.twist.twist.linear.y = float(velocity[1])
+    body = world_to_body(float(pose[2]), velocity)
+    msg.twist.twist.linear.x = float(body[0])
+    msg.twist.twist.linear.y = float(body[1])
     msg.twist.twist.linear.z = 0.0
-    msg.twist.twist.angular.z = float(velocity[2])
+    msg.twist.twist.angular.z = float(body[2])
     if covariance is not None:
         full = np.zeros((6, 6))
         index = [0, 1, 5]
@@ -90,7 +96,8 @@ def make_odometry(stamp, child_frame_id, pose, velocity, covariance=None):
     return fill_odometry(Odometry(), stamp, child_frame_id, pose, velocity, covariance)
 
 
-def pose_velocity_from_odometry(msg, position_limit=1e3, speed_limit=1e2, rate_limit=1e2):
+def pose_velocity_from_odometry(msg, position_limit=1e3, speed_limit=1e2, rate_limit=1e2,
+                                twist_frame='body'):
     """Validated planar pose and world-frame velocity from an Odometry message.
 
     Parameters
@@ -102,6 +109,9 @@ def pose_velocity_from_odometry(msg, position_limit=1e3, speed_limit=1e2, rate_l
         Largest accepted linear speed in m/s.
     rate_limit : float
         Largest accepted ``|theta_dot|`` in rad/s.
+    twist_frame : str
+        Frame of the message's twist, one of :data:`TWIST_FRAMES` (``'body'``: rotated to
+        the world frame by the message's heading).
 
     Returns
     -------
@@ -134,6 +144,10 @@ def pose_velocity_from_odometry(msg, position_limit=1e3, speed_limit=1e2, rate_l
                               f'{t.angular.z:.6g} rad/s) beyond limits')
     pose = np.array([p.x, p.y, quaternion_to_yaw(q.x, q.y, q.z, q.w)])
     velocity = np.array([t.linear.x, t.linear.y, t.angular.z])
+    if twist_frame == 'body':
+        velocity = body_to_world(pose[2], velocity)
+    elif twist_frame != 'world':
+        raise ValueError(f'twist_frame must be one of {TWIST_FRAMES}, got {twist_frame!r}')
     return pose, velocity
 
 

@@ -80,3 +80,17 @@ def test_gains_message_carries_the_plant_gain_last():
 def test_bad_gains_are_rejected(data, message):
     with pytest.raises(MessageRejected, match=message):
         gains_from_message(Float64MultiArray(data=data), max_gain=100.0)
+
+
+def test_odometry_twist_is_written_in_the_body_frame_and_read_back_in_the_world():
+    # Heading +90 deg, moving along world +x at 1 m/s and turning at 0.5 rad/s: in the body
+    # frame that is 1 m/s to the robot's right (-y).
+    msg = make_odometry(Odometry().header.stamp, 'r1', (2.0, 1.0, math.pi / 2), (1.0, 0.0, 0.5))
+    twist = msg.twist.twist
+    assert (twist.linear.x, twist.linear.y, twist.angular.z) == pytest.approx((0.0, -1.0, 0.5))
+    _, velocity = pose_velocity_from_odometry(msg)
+    np.testing.assert_allclose(velocity, (1.0, 0.0, 0.5), atol=1e-12)
+    _, as_recorded_before = pose_velocity_from_odometry(msg, twist_frame='world')
+    np.testing.assert_allclose(as_recorded_before, (0.0, -1.0, 0.5), atol=1e-12)
+    with pytest.raises(ValueError, match="twist_frame must be one of"):
+        pose_velocity_from_odometry(msg, twist_frame='map')
