@@ -47,6 +47,7 @@ from omni_robot.plausibility import GATE_PARAMETERS, PlausibilityGate, \
 from omni_robot.node_runner import run_node
 from omni_robot.robot_node import BROADCAST_TOPIC
 from omni_robot.ros_params import ParamSpec, declare_all
+from omni_robot.sim_time import ClockJumpDetector, clock_started
 
 PARAMETERS = [
     ParamSpec('name', 'follower_1', 'Follower robot name', read_only=True),
@@ -96,6 +97,7 @@ class FollowerNode(Node):
         self.latest = {}
         self.rejected = Counter()
         self.gate = PlausibilityGate(gate_settings_from_parameters(self.params))
+        self.clock_jump = ClockJumpDetector()
         self.holding = False
         self.hold_pose = None
         self.last_published_s = -math.inf
@@ -134,9 +136,12 @@ class FollowerNode(Node):
         return self.succession.leader == self.robot_name
 
     def _make_succession(self, leader):
+        now_ns = self.get_clock().now().nanoseconds
+        # Under simulated time the clock reads 0 until /clock: the grace starts at the
+        # first reading instead (_on_timer), or it would have expired long before.
         return LeaderSuccession(leader, self.params['successors'],
                                 self.params['handover_timeout'], self.params['leader_return'],
-                                started_s=self.get_clock().now().nanoseconds * 1e-9,
+                                started_s=now_ns * 1e-9 if clock_started(now_ns) else None,
                                 startup_grace_s=STARTUP_GRACE_S)
 
     def _successor_trajectory(self):
@@ -227,6 +232,17 @@ class FollowerNode(Node):
         if self.params['publish_on_broadcast'] and name == self.leader and not self.leading:
             self._on_tick()
 
+    def _forget(self, why, now_s):
+        """Clear every stamp-ordered state (a replayed bag looped): the robots are acquired
+        anew from their next broadcasts."""
+        self.latest = {}
+        self.gate = PlausibilityGate(self.gate.settings)
+        self.holding = False
+        self.last_published_s = -math.inf
+        self.succession = self._make_succession(self.params['leader_name'])
+        self.succession.start(now_s)
+        self.get_logger().warning(f'{why}: cleared the broadcasts and the leader succession')
+
     def _on_trajectory_clock(self, msg):
         origin_s = stamp_to_seconds(msg.stamp)
         if not math.isfinite(origin_s) or origin_s <= 0.0:
@@ -259,7 +275,14 @@ class FollowerNode(Node):
         """Staleness check; with ``publish_on_broadcast`` the leader's broadcasts drive
         the references and the timer only acts while the leader is silent."""
         now = self.get_clock().now()
+        if not clock_started(now.nanoseconds):
+            return
         now_s = now.nanoseconds * 1e-9
+        if self.succession.assumed_heard_s is None:
+            self.succession.start(now_s)
+        jump = self.clock_jump.jumped_back(now_s)
+        if jump:
+            self._forget(f'the clock jumped back by {jump:.2f} s', now_s)
         self._update_leader(now_s)
         if self.leading:
             self._lead(now, now_s)
@@ -284,6 +307,8 @@ class FollowerNode(Node):
 
     def _on_tick(self):
         now = self.get_clock().now()
+        if not clock_started(now.nanoseconds):
+            return
         now_s = now.nanoseconds * 1e-9
         age = self.leader_age(now_s)
         if age is not None and age <= self.params['leader_timeout']:

@@ -79,7 +79,15 @@ class LeaderSuccession:
         self.on_return = on_return
         self.leader = original
         self.changes = []
-        self.assumed_heard_s = None if started_s is None else started_s + startup_grace_s
+        self.startup_grace_s = float(startup_grace_s)
+        self.assumed_heard_s = None
+        if started_s is not None:
+            self.start(started_s)
+
+    def start(self, started_s):
+        """Count a never-heard leader as heard at ``started_s + startup_grace_s`` (a node
+        under simulated time calls this at its clock's first reading, not at construction)."""
+        self.assumed_heard_s = started_s + self.startup_grace_s
 
     def _fresh(self, name, now_s, last_heard):
         stamp = last_heard.get(name)

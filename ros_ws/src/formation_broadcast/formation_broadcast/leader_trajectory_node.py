@@ -29,6 +29,7 @@ from omni_robot.diagnostics import OK, WARN, DiagnosticsReporter, Health
 from omni_robot.messages import fill_odometry
 from omni_robot.node_runner import run_node
 from omni_robot.ros_params import ParamSpec, declare_all
+from omni_robot.sim_time import clock_started
 
 LATCHED_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -110,8 +111,15 @@ class LeaderTrajectoryNode(Node):
         return now_s - self.origin + self.params['time_offset']
 
     def _publish_clock(self):
-        """Latch the clock time of trajectory time 0 (``origin - time_offset``)."""
+        """Latch the clock time of trajectory time 0 (``origin - time_offset``); a time before
+        the clock's zero (a simulated clock started later than ``time_offset``) cannot be
+        stamped: it is not published, and successors cannot take this trajectory over."""
         zero_s = self.origin - self.params['time_offset']
+        if zero_s <= 0.0:
+            self.get_logger().error(
+                f'trajectory time 0 falls at clock time {zero_s:.3f} s, before the clock '
+                'started: the trajectory clock is not published (no handover to a successor)')
+            return
         self.clock_pub.publish(Header(stamp=Time(nanoseconds=round(zero_s * 1e9)).to_msg(),
                                       frame_id=str(self.trajectory_type)))
 
@@ -143,7 +151,7 @@ class LeaderTrajectoryNode(Node):
 
     def _on_tick(self):
         now = self.get_clock().now()
-        if self._waiting(now.nanoseconds * 1e-9):
+        if not clock_started(now.nanoseconds) or self._waiting(now.nanoseconds * 1e-9):
             return
         pose, velocity = self.trajectory.sample(self.trajectory_time(now.nanoseconds * 1e-9))
         fill_odometry(self.message, now.to_msg(), self.params['robot'], pose, velocity)

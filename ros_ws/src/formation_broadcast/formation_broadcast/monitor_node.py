@@ -27,6 +27,7 @@ from omni_robot.node_runner import run_node
 from omni_robot.plausibility import GATE_PARAMETERS, PlausibilityGate, \
     gate_settings_from_parameters
 from omni_robot.ros_params import ParamSpec, declare_all
+from omni_robot.sim_time import ClockJumpDetector
 
 LATCHED_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -68,8 +69,10 @@ class MonitorNode(Node):
         self.params = declare_all(self, PARAMETERS)
         offsets = offsets_from_parameters(self.params['followers'], self.params['offsets'],
                                           self.params['offset_frames'])
-        self.metrics = RunMetrics(LEADER, offsets, self.params['rate_hz'],
-                                  self.params['steady_from_s'])
+        self.offsets = offsets
+        self.metrics = self._new_metrics()
+        self.clock_jump = ClockJumpDetector()
+        self.restarts = 0
         self.rejected = Counter()
         self.gate = PlausibilityGate(gate_settings_from_parameters(self.params))
         self.start_s = None
@@ -102,6 +105,23 @@ class MonitorNode(Node):
         values.update(rejected_values(self.gate.rejected, 'gated'))
         return Health(OK, 'monitoring', values)
 
+    def _new_metrics(self):
+        return RunMetrics(LEADER, self.offsets, self.params['rate_hz'],
+                          self.params['steady_from_s'])
+
+    def _check_clock(self):
+        """Start the metrics again when the clock jumped back (a replayed bag looped)."""
+        now_s = self.get_clock().now().nanoseconds * 1e-9
+        jump = self.clock_jump.jumped_back(now_s)
+        if jump:
+            self.metrics = self._new_metrics()
+            self.start_s = self.last_reference_s = None
+            self.gate = PlausibilityGate(self.gate.settings)
+            self.restarts += 1
+            self.get_logger().warning(f'the clock jumped back by {jump:.2f} s: the metrics '
+                                      'start again from here')
+        return now_s
+
     def _samples(self, msg, track):
         """Validated and gated ``[(stamp_s, pose, velocity)]`` of ``msg`` (with the
         consistent messages refused while its sender was acquired)."""
@@ -111,8 +131,7 @@ class MonitorNode(Node):
             self.rejected[error.reason] += 1
             return []
         stamp_s = stamp_to_seconds(msg.header.stamp)
-        verdict = self.gate.check(track, stamp_s, pose, velocity,
-                                  self.get_clock().now().nanoseconds * 1e-9)
+        verdict = self.gate.check(track, stamp_s, pose, velocity, self._check_clock())
         if not verdict.accepted:
             return []
         return [*verdict.earlier, (stamp_s, pose, velocity)]

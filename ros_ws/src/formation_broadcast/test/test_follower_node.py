@@ -176,3 +176,4 @@ def test_reference_follows_each_leader_broadcast_not_the_timer(ros_context, spin
         follower.destroy_node()
         peer.destroy_node()
     assert len(references) >= 5
+

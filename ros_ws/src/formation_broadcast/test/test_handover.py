@@ -23,6 +23,14 @@ def test_a_never_heard_leader_is_replaced_after_the_start_up_grace():
     assert (change.leader, change.reason) == ('f1', 'leader silent for 1.10 s')
 
 
+def test_the_grace_starts_at_the_first_clock_reading_not_at_construction():
+    # Under simulated time a node is built while its clock reads 0; /clock then says 1.7e9.
+    s = LeaderSuccession('leader', ['f1'], 1.0, started_s=None, startup_grace_s=5.0)
+    s.start(1.7e9)
+    assert s.update(1.7e9 + 0.1, heard(f1=1.7e9 + 0.1)) is None  # not handed over at once
+    assert s.update(1.7e9 + 6.1, heard(f1=1.7e9 + 6.1)).leader == 'f1'
+
+
 def test_silent_leader_goes_to_the_first_fresh_successor_in_order():
     s = LeaderSuccession('leader', ['f1', 'f2'], 1.0)
     change = s.update(10.0, heard(leader=8.9, f1=9.98, f2=9.99))

@@ -36,6 +36,7 @@ from omni_robot.plausibility import GATE_PARAMETERS, PlausibilityGate, \
     gate_settings_from_parameters
 from omni_robot.robot_node import BROADCAST_TOPIC
 from omni_robot.ros_params import ParamSpec, declare_all
+from omni_robot.sim_time import ClockJumpDetector, clock_started
 
 RELIABLE_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 #: The robots' geometry the tuner maps a command to wheel speeds with (saturation check).
@@ -92,6 +93,14 @@ class RobotTuning:
         self.published = None
         self.published_ns = None
 
+    def forget(self):
+        """Drop the samples waiting to be paired and the last step's stamp."""
+        self.estimates.clear()
+        self.commands.clear()
+        self.references.clear()
+        self.last_stamp = None
+        self.published_ns = None
+
     def reference_at(self, stamp):
         """``(pose, velocity, stamp)`` of the newest reference stamped at or before ``stamp``
         (the oldest one kept if all are newer), or None before the first."""
@@ -126,6 +135,7 @@ class TunerNode(Node):
         self.tuning = {r: RobotTuning(parameters, self.params['adapt']) for r in self.robots}
         self.rejected = Counter()
         self.gate = PlausibilityGate(gate_settings_from_parameters(self.params))
+        self.clock_jump = ClockJumpDetector()
         self.period = 1.0 / self.params['rate_hz']
         self.publishers_ = {r: self.create_publisher(Float64MultiArray, f'/{r}/gains',
                                                      RELIABLE_QOS) for r in self.robots}
@@ -222,6 +232,11 @@ class TunerNode(Node):
 
     def _on_tick(self):
         now_ns = self.get_clock().now().nanoseconds
+        if not clock_started(now_ns):
+            return
+        jump = self.clock_jump.jumped_back(now_ns * 1e-9)
+        if jump:
+            self._forget_pairs(jump)
         for robot, tuning in self.tuning.items():
             self._adapt(tuning)
             a = tuning.adapter
@@ -232,10 +247,20 @@ class TunerNode(Node):
                 continue
             values = np.concatenate(gains)
             unchanged = tuning.published is not None and np.array_equal(values, tuning.published)
-            if unchanged and now_ns - tuning.published_ns < UNCHANGED_REPUBLISH_S * 1e9:
+            if unchanged and tuning.published_ns is not None \
+                    and now_ns - tuning.published_ns < UNCHANGED_REPUBLISH_S * 1e9:
                 continue
             self.publishers_[robot].publish(make_gains_message(*gains))
             tuning.published, tuning.published_ns = values, now_ns
+
+    def _forget_pairs(self, jump_s):
+        """Clear the stamp-ordered pairing state (a replayed bag looped); the adapters keep
+        what they learned."""
+        for tuning in self.tuning.values():
+            tuning.forget()
+        self.gate = PlausibilityGate(self.gate.settings)
+        self.get_logger().warning(f'the clock jumped back by {jump_s:.2f} s: cleared the '
+                                  'estimates, commands and references waiting to be paired')
 
     def health(self):
         """Per robot: adapting or stale (no step for a second), steps, resets, gains."""

@@ -146,3 +146,12 @@ def test_settings_are_validated(field, value, message):
     with pytest.raises(ValueError) as error:
         GateSettings(**{field: value})
     assert str(error.value) == message
+
+
+def test_clock_jump_detector_reports_backward_jumps_only():
+    from omni_robot.sim_time import ClockJumpDetector, clock_started
+    detector = ClockJumpDetector(tolerance_s=0.5)
+    assert [detector.jumped_back(t) for t in (10.0, 10.02, 9.7, 12.0, 10.0)] == \
+        [0.0, 0.0, 0.0, 0.0, 2.0]
+    assert detector.jumps == 1
+    assert not clock_started(0) and clock_started(1)
