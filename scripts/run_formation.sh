@@ -6,7 +6,7 @@
 #                            [--tuner on|fixed|off] [--artifact FILE] [--record on|off]
 #                            [--loss P] [--delay S] [--jitter S] [--reorder on|off]
 #                            [--handover on|off] [--network on|off] [--respawn on|off]
-#                            [--transport udp|shm]
+#                            [--transport udp|shm] [--namespace NAME]
 #
 # --loss/--delay/--jitter/--reorder put a seeded fault relay on the broadcast. DDS stays on
 # this host (UDP whitelisted to 127.0.0.1; with shm, ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST)
@@ -15,6 +15,9 @@
 # and the observers are never restarted); DIR/exits.tsv lists how every process ended.
 # --transport udp (default): Fast DDS over UDP only, on the loopback unless --network on;
 # shm: its shared memory (faster, but a killed process can leave a port locked for seconds).
+# --namespace NAME runs every node in /NAME (its topics /NAME/formation/odom, /NAME/leader/...,
+# /NAME/diagnostics): two formations with different names share a ROS domain without hearing
+# each other.
 # Writes DIR/logs/<node>.log, DIR/params/, DIR/pids.tsv, DIR/metrics.json,
 # DIR/ground_truth.npz, the bag DIR/bag/ and its report DIR/report/, and prints a summary.
 # Stops every child with SIGINT at the end, on Ctrl-C or on SIGTERM and waits for it; exits
@@ -24,10 +27,10 @@
 set -euo pipefail
 
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
-usage() { sed -n '2,23p' "$0" | sed 's/^# \{0,1\}//'; }
+usage() { sed -n '2,26p' "$0" | sed 's/^# \{0,1\}//'; }
 
 scenario="circle"; duration=""; noise=""; out=""; seed=0; tuner="on"; artifact=""; record="on"
-fault_args=(); handover="on"; network="off"; respawn="off"; transport="udp"
+fault_args=(); handover="on"; network="off"; respawn="off"; transport="udp"; namespace=""
 
 while [[ $# -gt 0 ]]; do
     case "$1" in
@@ -44,6 +47,7 @@ while [[ $# -gt 0 ]]; do
         --network) network="${2:?--network needs on or off}"; shift 2 ;;
         --respawn) respawn="${2:?--respawn needs on or off}"; shift 2 ;;
         --transport) transport="${2:?--transport needs udp or shm}"; shift 2 ;;
+        --namespace) namespace="${2:?--namespace needs a name}"; shift 2 ;;
         -h|--help) usage; exit 0 ;;
         *) echo "run_formation: unknown argument '$1'" >&2; usage >&2; exit 2 ;;
     esac
@@ -53,6 +57,10 @@ done
 [[ "$network" == on || "$network" == off ]] || { echo "run_formation: --network must be on or off" >&2; exit 2; }
 [[ "$respawn" == on || "$respawn" == off ]] || { echo "run_formation: --respawn must be on or off" >&2; exit 2; }
 [[ "$transport" == shm || "$transport" == udp ]] || { echo "run_formation: --transport must be udp or shm" >&2; exit 2; }
+[[ -z "$namespace" || "$namespace" =~ ^[A-Za-z][A-Za-z0-9_]*$ ]] || { echo "run_formation: --namespace must be a ROS name (a letter, then letters, digits or _), got '$namespace'" >&2; exit 2; }
+ns_prefix="${namespace:+/$namespace}"
+ns_args=()
+[[ -n "$namespace" ]] && ns_args=(-r "__ns:=$ns_prefix" -r "/diagnostics:=$ns_prefix/diagnostics")
 out="${out:-$ROOT/runs/$(date +%Y%m%d-%H%M%S)-$scenario}"
 if [[ "$record" == on && -n "$(ls -A "$out/bag" 2>/dev/null)" ]]; then
     echo "run_formation: $out/bag already holds a bag; choose another --out" >&2; exit 2
@@ -110,7 +118,7 @@ wait_until_observed() {
         for robot in $(awk -F'\t' '$3 == "robot" {print $1}' "$out/nodes.tsv"); do
             for log in recorder formation_monitor; do
                 [[ -f "$out/logs/$log.log" ]] || continue
-                grep -q "first message on /$robot/ground_truth" "$out/logs/$log.log" || missing=1
+                grep -q "first message on $ns_prefix/$robot/ground_truth" "$out/logs/$log.log" || missing=1
             done
         done
         [[ $missing -eq 0 || $interrupted -ne 0 ]] && return 0
@@ -127,7 +135,8 @@ launch() {
     if [[ -n "${OMNI_NETNS:-}" && " ${OMNI_NETNS_NODES:-} " == *" $node "* ]]; then
         netns_prefix=(ip netns exec "$OMNI_NETNS")
     fi
-    start_node "$pkg" "$exe" --ros-args -r "__node:=$node" --params-file "$params" "$@" \
+    start_node "$pkg" "$exe" --ros-args -r "__node:=$node" ${ns_args[@]+"${ns_args[@]}"} \
+        --params-file "$params" "$@" \
         >> "$out/logs/$node.log" 2>&1 &
     printf '%s\t%s\n' "$node" "$!" >> "$out/pids.tsv"
 }

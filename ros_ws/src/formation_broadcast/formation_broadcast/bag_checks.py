@@ -27,7 +27,7 @@ import numpy as np
 import yaml
 
 from formation_broadcast.bag import read_channels, read_messages, twist_frames
-from formation_broadcast.bag_states import UsableMessages
+from formation_broadcast.bag_states import UsableMessages, matches, robot_of
 from formation_broadcast.formation import Offset, follower_reference, formation_error
 from formation_broadcast.run_metrics import interpolate_pose
 from formation_broadcast.scenario import HANDOVER_TOPIC, LEADER, RUN_INFO_TOPIC
@@ -256,11 +256,11 @@ def load_bag(path):
             continue
         non_finite[topic] += sum(not math.isfinite(v) for v in _floats(msg))
         kind = topic.rsplit('/', 1)[-1]
-        robot = topic.split('/')[1]
-        if topic == RUN_INFO_TOPIC:
+        robot = robot_of(topic) if topic.count('/') >= 2 else ''
+        if matches(topic, RUN_INFO_TOPIC):
             parsed = usable.run_info(topic, msg.data)
             info = info or parsed or {}  # the monitor's, published once at the start
-        elif topic == '/diagnostics':
+        elif matches(topic, 'diagnostics'):
             for status in msg.status:
                 if status.name.endswith(': robot'):
                     values = {kv.key: kv.value for kv in status.values}
@@ -270,7 +270,7 @@ def load_bag(path):
                         usable.skip(topic, 'bad_diagnostics')
                         continue
                     published.setdefault(status.hardware_id, []).append((_stamp(msg), count))
-        elif topic == HANDOVER_TOPIC:
+        elif matches(topic, HANDOVER_TOPIC):
             match = HANDOVER_LINE.search(msg.data)
             if match:
                 changes.append((float(match.group(3)), match.group(2)))

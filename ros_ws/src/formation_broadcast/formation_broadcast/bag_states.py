@@ -18,6 +18,17 @@ from omni_robot.messages import (MessageRejected, pose_velocity_from_odometry,
 from omni_robot.plausibility import GateSettings, PlausibilityGate
 
 
+def matches(topic, relative):
+    """Whether the recorded ``topic`` is ``relative`` (``'formation/run_info'``,
+    ``'leader/reference'``) in whatever namespace the formation ran."""
+    return topic.endswith('/' + relative.lstrip('/'))
+
+
+def robot_of(topic):
+    """The robot of a recorded per-robot topic: ``/[ns/]<robot>/<leaf>``."""
+    return topic.split('/')[-2]
+
+
 class UsableMessages:
     """Decoder and filter of one pass over a bag; ``skipped`` counts ``(topic, reason)``.
 

@@ -110,9 +110,9 @@ class FollowerNode(Node):
         self.create_subscription(Header, TRAJECTORY_CLOCK_TOPIC, self._on_trajectory_clock,
                                  LATCHED_QOS)
         self.reference_pub = self.create_publisher(
-            Odometry, f'/{self.robot_name}/reference', qos_profile_sensor_data)
+            Odometry, f'{self.robot_name}/reference', qos_profile_sensor_data)
         self.error_pub = self.create_publisher(
-            Float64MultiArray, f'/{self.robot_name}/formation_error', qos_profile_sensor_data)
+            Float64MultiArray, f'{self.robot_name}/formation_error', qos_profile_sensor_data)
         self.create_subscription(Odometry, BROADCAST_TOPIC, self._on_broadcast,
                                  qos_profile_sensor_data)
         self.reference_msg = Odometry()

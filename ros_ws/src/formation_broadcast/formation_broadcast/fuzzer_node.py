@@ -100,10 +100,10 @@ class FuzzerNode(Node):
         self.rng = np.random.default_rng(self.params['seed'])
         self.broadcast = self.create_publisher(Odometry, BROADCAST_TOPIC,
                                                qos_profile_sensor_data)
-        self.references = {r: self.create_publisher(Odometry, f'/{r}/reference',
+        self.references = {r: self.create_publisher(Odometry, f'{r}/reference',
                                                     qos_profile_sensor_data)
                            for r in self.robots}
-        self.gains = {r: self.create_publisher(Float64MultiArray, f'/{r}/gains', RELIABLE_QOS)
+        self.gains = {r: self.create_publisher(Float64MultiArray, f'{r}/gains', RELIABLE_QOS)
                       for r in self.robots}
         self.sent = {}
         self.started_s = None
@@ -123,7 +123,7 @@ class FuzzerNode(Node):
         if target == 2:
             kind = GAINS_KINDS[int(self.rng.integers(len(GAINS_KINDS)))]
             self.gains[robot].publish(bad_gains(kind, self.rng))
-            topic = f'/{robot}/gains'
+            topic = self.gains[robot].topic_name
         else:
             kind = ODOMETRY_KINDS[int(self.rng.integers(len(ODOMETRY_KINDS)))]
             publisher = self.broadcast if target == 0 else self.references[robot]

@@ -15,7 +15,9 @@ import sys
 import numpy as np
 
 from formation_broadcast.bag import BagError, read_messages
+from formation_broadcast.bag_states import matches, robot_of
 from formation_broadcast.scenario import LEADER
+from omni_robot.robot_node import BROADCAST_TOPIC
 from omni_robot.messages import stamp_to_seconds
 from omni_robot.results import emit_json
 
@@ -48,15 +50,15 @@ def stamps_from_bag(path):
     from nav_msgs.msg import Odometry
     leader, references = [], {}
     for topic, _, _, _, data in read_messages(path):
-        if topic != '/formation/odom' and not topic.endswith('/reference'):
+        if not matches(topic, BROADCAST_TOPIC) and not topic.endswith('/reference'):
             continue
         msg = deserialize_message(data, Odometry)
         stamp = stamp_to_seconds(msg.header.stamp)
-        if topic == '/formation/odom':
+        if matches(topic, BROADCAST_TOPIC):
             if msg.child_frame_id == LEADER:
                 leader.append(stamp)
-        elif topic != f'/{LEADER}/reference':
-            references.setdefault(topic.split('/')[1], []).append(stamp)
+        elif not matches(topic, f'{LEADER}/reference'):
+            references.setdefault(robot_of(topic), []).append(stamp)
     return leader, references
 
 

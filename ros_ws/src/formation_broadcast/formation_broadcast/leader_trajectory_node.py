@@ -89,7 +89,7 @@ class LeaderTrajectoryNode(Node):
         self.origin = self.params['time_origin'] or None
         self.wait_started = None
         self.message = Odometry()
-        topic = f'/{self.params["robot"]}/reference'
+        topic = f'{self.params["robot"]}/reference'
         self.publisher = self.create_publisher(Odometry, topic, qos_profile_sensor_data)
         self.clock_pub = self.create_publisher(Header, TRAJECTORY_CLOCK_TOPIC, LATCHED_QOS)
         if self.origin is not None:
@@ -98,7 +98,8 @@ class LeaderTrajectoryNode(Node):
         self.timer = self.create_timer(1.0 / self.params['rate_hz'], self._on_tick)
         self.diagnostics = DiagnosticsReporter(self, 'trajectory', self.params['robot'],
                                                self.health)
-        self.get_logger().info(f'publishing {config.get("type")} trajectory on {topic} at '
+        self.get_logger().info(f'publishing {config.get("type")} trajectory on '
+                               f'{self.publisher.topic_name} at '
                                f'{self.params["rate_hz"]:g} Hz')
 
     def trajectory_time(self, now_s):

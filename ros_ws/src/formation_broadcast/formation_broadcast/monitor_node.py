@@ -77,11 +77,12 @@ class MonitorNode(Node):
         self.gate = PlausibilityGate(gate_settings_from_parameters(self.params))
         self.start_s = None
         self.last_reference_s = None
+        self.truth_topics = {}
         for robot in [LEADER] + list(offsets):
-            self.create_subscription(Odometry, f'/{robot}/ground_truth',
-                                     lambda msg, r=robot: self._on_truth(r, msg),
-                                     qos_profile_sensor_data)
-        self.create_subscription(Odometry, f'/{LEADER}/reference', self._on_reference,
+            self.truth_topics[robot] = self.create_subscription(
+                Odometry, f'{robot}/ground_truth', lambda msg, r=robot: self._on_truth(r, msg),
+                qos_profile_sensor_data).topic_name
+        self.create_subscription(Odometry, f'{LEADER}/reference', self._on_reference,
                                  qos_profile_sensor_data)
         self.run_info_pub = self.create_publisher(String, RUN_INFO_TOPIC, LATCHED_QOS)
         self.run_info_pub.publish(String(data=yaml.safe_dump(self.run_info(), sort_keys=False)))
@@ -137,13 +138,13 @@ class MonitorNode(Node):
         return [*verdict.earlier, (stamp_s, pose, velocity)]
 
     def _on_truth(self, robot, msg):
-        for sample in self._samples(msg, f'/{robot}/ground_truth'):
+        for sample in self._samples(msg, f'{robot}/ground_truth'):
             if not self.metrics.truth[robot].stamps:
-                self.get_logger().info(f'first message on /{robot}/ground_truth')
+                self.get_logger().info(f'first message on {self.truth_topics[robot]}')
             self.metrics.add_ground_truth(robot, *sample)
 
     def _on_reference(self, msg):
-        for sample in self._samples(msg, f'/{LEADER}/reference'):
+        for sample in self._samples(msg, f'{LEADER}/reference'):
             if self.start_s is None:
                 self.start_s = sample[0]
             self.metrics.add_reference(*sample)

@@ -110,7 +110,8 @@ class RecorderNode(Node):
     def __init__(self, node_name='recorder', **kwargs):
         super().__init__(node_name, **kwargs)
         self.params = declare_all(self, PARAMETERS)
-        self.topic_filter = [t for t in self.params['topics'] if t]
+        # Relative names resolve in this node's namespace (a formation run with --namespace).
+        self.topic_filter = [self.resolve_topic_name(t) for t in self.params['topics'] if t]
         try:
             self.exclude = re.compile(self.params['exclude_regex']) \
                 if self.params['exclude_regex'] else None
@@ -125,6 +126,7 @@ class RecorderNode(Node):
                                 max_chunk_age_ns=int(self.params['max_chunk_age'] * 1e9))
         try:
             for topic, type_name, latched in expected:
+                topic = self.resolve_topic_name(topic)
                 if self.wanted(topic):
                     offer = {'reliability': 'reliable', 'durability': 'transient_local'}
                     self.subscribe(topic, type_name,
@@ -139,8 +141,12 @@ class RecorderNode(Node):
         self.get_logger().info(f'recording into {self.writer.path}; ready')
 
     def wanted(self, topic):
-        """Whether ``topic`` passes the topics list and the exclude regex."""
+        """Whether ``topic`` passes the topics list and the exclude regex, and lies in this
+        node's namespace (another formation in the same domain is not recorded)."""
         if self.topic_filter and topic not in self.topic_filter:
+            return False
+        namespace = self.get_namespace().rstrip('/')
+        if namespace and not topic.startswith(namespace + '/'):
             return False
         return not (self.exclude and self.exclude.search(topic))
 

@@ -29,9 +29,13 @@ from formation_broadcast.bag import (BagError, read_channels, read_messages,  # 
 from formation_broadcast.formation import Offset  # noqa: E402
 from formation_broadcast.run_metrics import RunMetrics, interpolate_pose  # noqa: E402
 from omni_robot.kinematics import wrap_angle  # noqa: E402
-from formation_broadcast.scenario import RUN_INFO_TOPIC  # noqa: E402
-from formation_broadcast.bag_states import UsableMessages  # noqa: E402
+from formation_broadcast.scenario import LEADER, RUN_INFO_TOPIC  # noqa: E402
+from formation_broadcast.bag_states import UsableMessages, matches, robot_of  # noqa: E402
 from omni_robot.messages import MessageRejected, gains_from_message  # noqa: E402
+
+
+#: The leader's reference, relative to the formation's namespace.
+LEADER_REFERENCE = f'{LEADER}/reference'
 
 
 def load_run(bag):
@@ -53,11 +57,11 @@ def load_run(bag):
     for topic, _, log_time, _, data in read_messages(bag):
         first = log_time if first is None else first
         last = log_time
-        if topic == RUN_INFO_TOPIC:
+        if matches(topic, RUN_INFO_TOPIC):
             msg = usable.decode(topic, data, String)
             parsed = None if msg is None else usable.run_info(topic, msg.data)
             info = info or parsed  # the monitor's, published once at the start
-        elif topic.endswith('/ground_truth') or topic == '/leader/reference':
+        elif topic.endswith('/ground_truth') or matches(topic, LEADER_REFERENCE):
             msg = usable.decode(topic, data, Odometry)
             if msg is not None:
                 states += [(topic, *s) for s in usable.states(topic, msg, log_time * 1e-9)]
@@ -66,13 +70,13 @@ def load_run(bag):
             try:
                 if msg is not None:
                     gains_from_message(msg, max_gain=math.inf, max_kd=math.inf)
-                    gains.setdefault(topic.split('/')[1], []).append(
+                    gains.setdefault(robot_of(topic), []).append(
                         (log_time * 1e-9, list(msg.data[:9])))
             except MessageRejected as error:
                 usable.skip(topic, error.reason)
     if info is None:
         raise BagError(f'{bag}: no usable {RUN_INFO_TOPIC} message (was the monitor running?)')
-    for wanted in ('/ground_truth', '/leader/reference'):
+    for wanted in ('/ground_truth', '/' + LEADER_REFERENCE):
         if not any(topic.endswith(wanted) for topic, *_ in states):
             raise BagError(f'{bag}: no usable {wanted.lstrip("/")} message '
                            f'(skipped: {usable.summary()})')
@@ -80,10 +84,10 @@ def load_run(bag):
                for name, f in info['followers'].items()}
     metrics = RunMetrics(info['leader'], offsets, info['rate_hz'], info['steady_from_s'])
     for topic, stamp, pose, velocity in states:
-        if topic == '/leader/reference':
+        if matches(topic, LEADER_REFERENCE):
             metrics.add_reference(stamp, pose, velocity)
         else:
-            metrics.add_ground_truth(topic.split('/')[1], stamp, pose, velocity)
+            metrics.add_ground_truth(robot_of(topic), stamp, pose, velocity)
     span = 0.0 if first is None else (last - first) * 1e-9
     return info, metrics, gains, span, usable.summary()
 

@@ -22,11 +22,11 @@ from omni_robot.plant import PLANT_CHANGE_FIELDS, PlantConfig, PlantConfigError,
 LEADER = 'leader'
 #: Latched description of a run (scenario, offsets, rates): published by the monitor,
 #: recorded into the bag, read by the report.
-RUN_INFO_TOPIC = '/formation/run_info'
+RUN_INFO_TOPIC = 'formation/run_info'
 #: Latched clock time of the leader trajectory's t = 0 (a successor leads on it).
-TRAJECTORY_CLOCK_TOPIC = '/formation/trajectory_clock'
+TRAJECTORY_CLOCK_TOPIC = 'formation/trajectory_clock'
 #: Latched leader changes, one line per follower and change.
-HANDOVER_TOPIC = '/formation/handover'
+HANDOVER_TOPIC = 'formation/handover'
 #: Noise applied when a run asks for ``--noise on`` and the scenario gives none (documented).
 DEFAULT_NOISE = {'sensor_sigma_xy': 0.01, 'sensor_sigma_theta': 0.01,
                  'wheel_speed_noise_std': 0.2}
@@ -261,12 +261,13 @@ TUNER_MODES = ('on', 'fixed', 'off')
 
 
 #: Where robots broadcast when a fault relay sits between them and ``/formation/odom``.
-SENT_TOPIC = '/formation/odom_sent'
+SENT_TOPIC = 'formation/odom_sent'
 
 
 def formation_topics(robots, tuned, relayed=False):
-    """``'topic type'`` of every topic a formation run publishes (for the recorder)."""
-    topics = ['/formation/odom nav_msgs/msg/Odometry',
+    """``'topic type'`` of every topic a formation run publishes (for the recorder; names
+    relative to the formation's namespace, but ``/diagnostics``)."""
+    topics = ['formation/odom nav_msgs/msg/Odometry',
               f'{RUN_INFO_TOPIC} std_msgs/msg/String latched',
               f'{TRAJECTORY_CLOCK_TOPIC} std_msgs/msg/Header latched',
               f'{HANDOVER_TOPIC} std_msgs/msg/String latched',
@@ -274,14 +275,14 @@ def formation_topics(robots, tuned, relayed=False):
     if relayed:
         topics.append(f'{SENT_TOPIC} nav_msgs/msg/Odometry')
     for robot in robots:
-        topics += [f'/{robot}/reference nav_msgs/msg/Odometry',
-                   f'/{robot}/ground_truth nav_msgs/msg/Odometry',
-                   f'/{robot}/cmd geometry_msgs/msg/TwistStamped',
-                   f'/{robot}/wheel_speeds sensor_msgs/msg/JointState']
+        topics += [f'{robot}/reference nav_msgs/msg/Odometry',
+                   f'{robot}/ground_truth nav_msgs/msg/Odometry',
+                   f'{robot}/cmd geometry_msgs/msg/TwistStamped',
+                   f'{robot}/wheel_speeds sensor_msgs/msg/JointState']
         if robot != LEADER:
-            topics.append(f'/{robot}/formation_error std_msgs/msg/Float64MultiArray')
+            topics.append(f'{robot}/formation_error std_msgs/msg/Float64MultiArray')
         if tuned:
-            topics.append(f'/{robot}/gains std_msgs/msg/Float64MultiArray')
+            topics.append(f'{robot}/gains std_msgs/msg/Float64MultiArray')
     return topics
 
 

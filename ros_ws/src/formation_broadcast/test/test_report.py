@@ -10,7 +10,9 @@ from std_msgs.msg import Float64MultiArray, String
 
 from formation_broadcast.bag import BagError, BagWriter
 from formation_broadcast.report import make_report
-from formation_broadcast.scenario import RUN_INFO_TOPIC
+from formation_broadcast.scenario import RUN_INFO_TOPIC as RELATIVE_RUN_INFO
+
+RUN_INFO_TOPIC = '/' + RELATIVE_RUN_INFO
 from omni_robot.messages import make_gains_message, make_odometry
 from omni_robot.plausibility import GateSettings
 

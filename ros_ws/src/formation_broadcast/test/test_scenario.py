@@ -42,7 +42,8 @@ def test_node_plan_and_parameter_files(tmp_path):
     no_tuner = [s.executable for s in node_plan(scenario, str(tmp_path), tuner='off',
                                                  record=False)]
     assert 'tuner' not in no_tuner and 'recorder' not in no_tuner
-    assert '/leader/gains std_msgs/msg/Float64MultiArray' in plan[0].parameters['expected_topics']
+    # Relative names: they resolve in the formation's namespace (run_formation --namespace).
+    assert 'leader/gains std_msgs/msg/Float64MultiArray' in plan[0].parameters['expected_topics']
     assert [s.parameters.get('seed') for s in plan[2:5]] == [5, 6, 7]
     write_parameter_file(plan[6], tmp_path / 'f1.yaml')
     data = yaml.safe_load((tmp_path / 'f1.yaml').read_text())
@@ -57,8 +58,8 @@ def test_handover_and_fault_relay_in_the_plan(tmp_path):
     assert plan['follower_2_formation'].parameters['handover_timeout'] == 1.0
     relay = plan['fault_relay'].parameters
     assert (relay['drop'], relay['delay'], relay['seed']) == (0.2, 0.1, 2)
-    assert plan['leader'].parameters['broadcast_topic'] == '/formation/odom_sent'
-    assert '/formation/odom_sent nav_msgs/msg/Odometry' in plan['recorder'].parameters[
+    assert plan['leader'].parameters['broadcast_topic'] == 'formation/odom_sent'
+    assert 'formation/odom_sent nav_msgs/msg/Odometry' in plan['recorder'].parameters[
         'expected_topics']
     plain = {s.node_name: s for s in node_plan(scenario, str(tmp_path), handover=False)}
     assert 'fault_relay' not in plain and 'broadcast_topic' not in plain['leader'].parameters

@@ -137,15 +137,15 @@ class TunerNode(Node):
         self.gate = PlausibilityGate(gate_settings_from_parameters(self.params))
         self.clock_jump = ClockJumpDetector()
         self.period = 1.0 / self.params['rate_hz']
-        self.publishers_ = {r: self.create_publisher(Float64MultiArray, f'/{r}/gains',
+        self.publishers_ = {r: self.create_publisher(Float64MultiArray, f'{r}/gains',
                                                      RELIABLE_QOS) for r in self.robots}
         self.create_subscription(Odometry, BROADCAST_TOPIC, self._on_broadcast,
                                  qos_profile_sensor_data)
         for robot in self.robots:
-            self.create_subscription(TwistStamped, f'/{robot}/cmd',
+            self.create_subscription(TwistStamped, f'{robot}/cmd',
                                      lambda msg, r=robot: self._on_command(r, msg),
                                      qos_profile_sensor_data)
-            self.create_subscription(Odometry, f'/{robot}/reference',
+            self.create_subscription(Odometry, f'{robot}/reference',
                                      lambda msg, r=robot: self._on_reference(r, msg),
                                      qos_profile_sensor_data)
         self.add_on_set_parameters_callback(self._on_set_parameters)
@@ -208,7 +208,7 @@ class TunerNode(Node):
             commands.pop(next(iter(commands)))
 
     def _on_reference(self, robot, msg):
-        parsed = self._parse(msg, f'/{robot}/reference')
+        parsed = self._parse(msg, f'{robot}/reference')
         if parsed is not None:
             self.tuning[robot].references.append((*parsed, stamp_ns(msg.header.stamp)))
 

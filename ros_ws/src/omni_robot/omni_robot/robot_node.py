@@ -31,6 +31,7 @@ from omni_robot.kinematics import predict_pose
 from omni_robot.messages import (MessageRejected, gains_from_message, make_odometry,
                                  make_twist_stamped, pose_velocity_from_odometry,
                                  stamp_to_seconds)
+from omni_robot.naming import robot_names
 from omni_robot.node_runner import run_node
 from omni_robot.plant import PLANT_CHANGE_FIELDS, PlantConfig, changed_plant
 from omni_robot.plausibility import GATE_PARAMETERS, PlausibilityGate, \
@@ -40,9 +41,9 @@ from omni_robot.robot_core import (DEFAULT_KD, DEFAULT_KI, DEFAULT_KP, RobotConf
 from omni_robot.ros_params import ParamSpec, declare_all
 from omni_robot.sensor import PoseSensor
 
-BROADCAST_TOPIC = '/formation/odom'
+BROADCAST_TOPIC = 'formation/odom'
 #: formation_broadcast's latched trajectory clock (that package depends on this one).
-TRAJECTORY_CLOCK_TOPIC = '/formation/trajectory_clock'
+TRAJECTORY_CLOCK_TOPIC = 'formation/trajectory_clock'
 LATCHED_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
 WHEEL_NAMES = ['wheel_1', 'wheel_2', 'wheel_3', 'wheel_4']
@@ -51,7 +52,9 @@ RELIABLE_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 MAX_STEP_S = 0.25
 
 PARAMETERS = [
-    ParamSpec('name', 'leader', 'Robot name: topic prefix and child_frame_id', read_only=True),
+    ParamSpec('name', '', "Robot name: child_frame_id and its topics' prefix ('': the last "
+              'segment of the namespace, if any, else the node name; see omni_robot.naming)',
+              read_only=True),
     ParamSpec('initial_pose', [0.0, 0.0, 0.0], 'True start pose [x m, y m, theta rad]',
               read_only=True),
     ParamSpec('rate_hz', 50.0, 'Control and publish rate', (1.0, 1000.0), read_only=True),
@@ -165,7 +168,8 @@ class RobotNode(Node):
     def __init__(self, node_name='robot', **kwargs):
         super().__init__(node_name, **kwargs)
         self.params = declare_all(self, PARAMETERS)
-        self.robot_name = self.params['name']
+        self.names = robot_names(self.params['name'], self.get_namespace(), self.get_name())
+        self.robot_name = self.names.robot
         config = robot_config_from_parameters(self.params)
         initial_pose = np.asarray(self.params['initial_pose'], dtype=float)
         self.core = RobotCore(config, initial_pose, np.random.default_rng(self.params['seed']))
@@ -183,29 +187,29 @@ class RobotNode(Node):
         self.gain_updates = 0
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
-        prefix = f'/{self.robot_name}'
-        self.odom_pub = self.create_publisher(Odometry, self.params['broadcast_topic'],
+        own, shared = self.names.own, self.names.shared
+        self.odom_pub = self.create_publisher(Odometry, shared(self.params['broadcast_topic']),
                                               qos_profile_sensor_data)
-        self.cmd_pub = self.create_publisher(TwistStamped, f'{prefix}/cmd', qos_profile_sensor_data)
-        self.wheel_pub = self.create_publisher(JointState, f'{prefix}/wheel_speeds',
+        self.cmd_pub = self.create_publisher(TwistStamped, own('cmd'), qos_profile_sensor_data)
+        self.wheel_pub = self.create_publisher(JointState, own('wheel_speeds'),
                                                qos_profile_sensor_data)
-        self.truth_pub = self.create_publisher(Odometry, f'{prefix}/ground_truth',
+        self.truth_pub = self.create_publisher(Odometry, own('ground_truth'),
                                                qos_profile_sensor_data)
-        self.create_subscription(Odometry, f'{prefix}/reference', self._on_reference,
-                                 qos_profile_sensor_data)
-        self.create_subscription(Float64MultiArray, f'{prefix}/gains', self._on_gains,
+        reference = self.create_subscription(Odometry, own('reference'), self._on_reference,
+                                             qos_profile_sensor_data)
+        self.create_subscription(Float64MultiArray, own('gains'), self._on_gains,
                                  RELIABLE_QOS)
         self.plant_changes = plant_changes_from_parameters(self.params)
         self.trajectory_origin_ns = None
         if self.plant_changes:
-            self.create_subscription(Header, self.params['trajectory_clock_topic'],
+            self.create_subscription(Header, shared(self.params['trajectory_clock_topic']),
                                      self._on_trajectory_clock, LATCHED_QOS)
         self.timer = self.create_timer(self.period, self._on_tick)
         self.diagnostics = DiagnosticsReporter(self, 'robot', self.robot_name, self.health)
         self.get_logger().info(
             f'robot {self.robot_name!r} at {initial_pose.tolist()} running at '
             f'{self.params["rate_hz"]:g} Hz; holding until a reference arrives on '
-            f'{prefix}/reference')
+            f'{reference.topic_name}')
 
     def _reject(self, topic, error):
         self.rejected[error.reason] += 1
