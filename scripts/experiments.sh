@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
-# The offline studies of issue 6: controller study, GA study (Lévy vs fixed probabilities)
-# and delay study (broadcast vs directed chain).
+# The offline studies: controller study, ablation of the robust adaptation law, GA study (Lévy
+# vs fixed probabilities) and delay study (broadcast vs directed chain).
 #   scripts/experiments.sh [--quick] [--out DIR]      (default DIR: docs/results)
 # --quick takes well under a minute (3 replications/seeds, short runs); the full mode takes
 # about 15 minutes on 2 cores and is not part of CI.
@@ -19,5 +19,6 @@ if [[ ! -f "$ROOT/ros_ws/install/setup.bash" ]]; then "$ROOT/scripts/setup.sh"; 
 # shellcheck disable=SC1091
 source "$ROOT/scripts/env.sh"
 python -m gakf_tuner.controller_study --out "$out" "${quick[@]}"
+python -m gakf_tuner.ablation --out "$out" "${quick[@]}"
 python -m gakf_tuner.ga_study --out "$out" "${quick[@]}"
 python -m gakf_tuner.delay_study --out "$out" "${quick[@]}"

@@ -20,6 +20,19 @@ def results(tmp_path_factory):
     return out
 
 
+def test_ablation_of_the_robust_law(results):
+    with open(results / 'ablation.json', encoding='utf-8') as stream:
+        rows = json.load(stream)['rows']
+    assert len(rows) == 2 * 2 * 3 * 6  # scenarios x noise x plants x variants
+    by = {(r['scenario'], r['noise'], r['plant'], r['variant']): r['leader_rms_m_mean']
+          for r in rows}
+    for scenario in ('circle', 'daisy'):
+        # The feedforward correction is what recovers a wheel-radius mismatch.
+        assert by[(scenario, 'off', 'radius_-20%', 'shipped')] < 0.5 * by[
+            (scenario, 'off', 'radius_-20%', 'no_feedforward_correction')]
+    assert '| circle | on | radius_-20% |' in (results / 'ablation.md').read_text()
+
+
 def test_controller_study_tables(results):
     with open(results / 'controllers.json', encoding='utf-8') as stream:
         data = json.load(stream)
