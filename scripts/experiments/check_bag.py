@@ -40,7 +40,9 @@ def main():
     for topic, count in counts.items():
         span = (spans[topic][1] - spans[topic][0]) * 1e-9
         expected = span * args.rate + 1
-        if count > 0.5 * expected and span > 1.0 and topic != '/formation/odom':
+        # The broadcast carries every robot; gains go out only when they change (issue 17).
+        periodic = not topic.endswith(('/formation/odom', '/gains'))
+        if periodic and count > 0.5 * expected and span > 1.0:
             rate_topics[topic] = {'count': count, 'expected': round(expected),
                                   'deviation_percent': 100.0 * (count - expected) / expected}
     result = {'messages': sum(counts.values()), 'decode_failures': failures,

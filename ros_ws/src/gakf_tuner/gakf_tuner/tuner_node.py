@@ -6,7 +6,8 @@ Loads the artifact (``params_file``, default: the shipped one), subscribes
 ``/formation/odom`` (the robots' Kalman estimates, keyed by ``child_frame_id``),
 ``/<robot>/cmd`` and ``/<robot>/reference``, and publishes
 ``/<robot>/gains`` every tick in which they changed (12 values, the identified plant gain
-last, when the artifact's law corrects the feedforward), and unchanged ones once a second. An estimate and a command with the same stamp
+last, when the artifact's law corrects the feedforward), and unchanged ones once a second
+(names relative to the node's namespace). An estimate and a command with the same stamp
 come from the same robot tick; each such pair is one adapter step. With
 ``adapt:=false`` the artifact's initial gains are published unchanged (plant gain 1).
 """
