@@ -30,6 +30,7 @@ from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from rclpy.serialization import deserialize_message
 from std_msgs.msg import Float64MultiArray, Header, String
 
 from formation_broadcast.formation import (FRAMES, FormationConfigError, follower_reference,
@@ -40,12 +41,13 @@ from formation_broadcast.leader_trajectory_node import LATCHED_QOS, load_traject
 from formation_broadcast.scenario import HANDOVER_TOPIC, TRAJECTORY_CLOCK_TOPIC
 from formation_broadcast.trajectories import trajectory_from_config
 from omni_robot.diagnostics import OK, WARN, DiagnosticsReporter, Health, rejected_values
-from omni_robot.messages import (MessageRejected, fill_odometry, pose_velocity_from_odometry,
-                                 position_sigma_from_odometry, stamp_to_seconds)
+from omni_robot.messages import (MessageRejected, child_frame_id_from_cdr, fill_odometry,
+                                 pose_velocity_from_odometry, position_sigma_from_odometry,
+                                 stamp_to_seconds)
 from omni_robot.plausibility import GATE_PARAMETERS, PlausibilityGate, \
     gate_settings_from_parameters
 from omni_robot.node_runner import run_node
-from omni_robot.robot_node import BROADCAST_TOPIC
+from omni_robot.robot_node import BROADCAST_TOPIC, broadcast_qos
 from omni_robot.ros_params import ParamSpec, declare_all
 from omni_robot.sim_time import ClockJumpDetector, clock_started
 
@@ -113,8 +115,11 @@ class FollowerNode(Node):
             Odometry, f'{self.robot_name}/reference', qos_profile_sensor_data)
         self.error_pub = self.create_publisher(
             Float64MultiArray, f'{self.robot_name}/formation_error', qos_profile_sensor_data)
-        self.create_subscription(Odometry, BROADCAST_TOPIC, self._on_broadcast,
-                                 qos_profile_sensor_data)
+        # Raw bytes: only the broadcasts this follower uses are converted (issue 15).
+        self.create_subscription(Odometry, BROADCAST_TOPIC, self._on_broadcast_bytes,
+                                 broadcast_qos(max(len(self._robot_list()), 3)), raw=True)
+        self.unused_broadcasts = 0
+        self.leader_gaps = 0
         self.reference_msg = Odometry()
         self.timer = self.create_timer(1.0 / self.params['rate_hz'], self._on_timer)
         self.diagnostics = DiagnosticsReporter(self, 'follower', self.robot_name, self.health)
@@ -201,6 +206,31 @@ class FollowerNode(Node):
             self.succession = self._make_succession(self.params['leader_name'])
         self.offset = offset
 
+    def _robot_list(self):
+        return [n for n in self.params['robots'] if n]
+
+    def _uses(self, name):
+        """Whether this follower needs ``name``'s broadcasts: its leader, itself, and the
+        robots the leader succession may pick."""
+        return name in (self.leader, self.robot_name, self.succession.original) \
+            or name in self.succession.successors
+
+    def _on_broadcast_bytes(self, data):
+        try:
+            name = child_frame_id_from_cdr(data)
+        except MessageRejected as error:
+            self.rejected[error.reason] += 1
+            return
+        if self._allowed(name) and not self._uses(name):
+            self.unused_broadcasts += 1
+            return
+        try:
+            msg = deserialize_message(data, Odometry)
+        except Exception:  # noqa: BLE001 - any malformed CDR; rclpy raises several types
+            self.rejected['malformed'] += 1
+            return
+        self._on_broadcast(msg)
+
     def _on_broadcast(self, msg):
         name = msg.child_frame_id
         if not self._allowed(name):
@@ -228,6 +258,8 @@ class FollowerNode(Node):
             if name in self.latest:
                 self.get_logger().info(f're-acquired {name!r} at {np.round(pose, 3).tolist()}')
             self.latest[name] = BroadcastPredictor(self.params['acceleration_window'])
+        elif name == self.leader:
+            self.leader_gaps += self._missed_between(self.latest[name], stamp_s)
         self.latest[name].add(pose, velocity, stamp_s)
         if self.params['publish_on_broadcast'] and name == self.leader and not self.leading:
             self._on_tick()
@@ -242,6 +274,15 @@ class FollowerNode(Node):
         self.succession = self._make_succession(self.params['leader_name'])
         self.succession.start(now_s)
         self.get_logger().warning(f'{why}: cleared the broadcasts and the leader succession')
+
+    @staticmethod
+    def _missed_between(predictor, stamp_s):
+        """Broadcasts missing between the sender's last one and ``stamp_s`` (its period from
+        the stamps' spacing)."""
+        period = 2.0 * predictor.half_period()
+        if period <= 0.0:
+            return 0
+        return max(int(round((stamp_s - predictor.stamp) / period)) - 1, 0)
 
     def _on_trajectory_clock(self, msg):
         origin_s = stamp_to_seconds(msg.stamp)
@@ -351,7 +392,9 @@ class FollowerNode(Node):
         values = {'state': state, 'leader': self.leader, 'leader_age_s': age,
                   'handovers': len(self.succession.changes), **rejected_values(self.rejected),
                   **rejected_values(self.gate.rejected, 'gated'),
-                  'acquisitions': sum(self.gate.acquisitions.values())}
+                  'acquisitions': sum(self.gate.acquisitions.values()),
+                  'leader_broadcasts_missed': self.leader_gaps,
+                  'broadcasts_not_used': self.unused_broadcasts}
         if self.holding:
             return Health(WARN, f'holding: leader {self.leader!r} silent', values)
         if self.leading:

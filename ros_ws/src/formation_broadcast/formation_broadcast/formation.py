@@ -112,8 +112,11 @@ def shape_offsets(shape, count, spacing=1.0):
     shape : str
         ``'triangle'`` (2 followers, the default isosceles triangle: 1.0 m behind,
         0.6 m to each side), ``'line'`` (single file behind the leader),
-        ``'wedge'`` (a V opening backwards, 45 degrees) or ``'polygon'`` (all
-        robots on a regular polygon of side ``spacing``, the leader at one vertex).
+        ``'wedge'`` (a V opening backwards, 45 degrees), ``'polygon'`` (all
+        robots on a regular polygon of side ``spacing``, the leader at one vertex) or
+        ``'grid'`` (all robots on a square-ish grid of pitch ``spacing``,
+        ``ceil(sqrt(count + 1))`` wide, the leader in the middle of the front row, the
+        followers filling the other places row by row, left to right).
     count : int
         Number of followers.
     spacing : float
@@ -144,7 +147,14 @@ def shape_offsets(shape, count, spacing=1.0):
         # Leader at angle 0 on the circle; the centre is behind it on the x axis.
         points = [(circumradius * (math.cos(2 * math.pi * k / sides) - 1.0),
                    circumradius * math.sin(2 * math.pi * k / sides)) for k in range(1, sides)]
+    elif shape == 'grid':
+        columns = math.ceil(math.sqrt(count + 1))
+        leader_column = (columns - 1) // 2
+        places = [(row, column) for row in range(count // columns + 2)
+                  for column in range(columns) if (row, column) != (0, leader_column)]
+        points = [(-row * spacing, (leader_column - column) * spacing)
+                  for row, column in places[:count]]
     else:
         raise FormationConfigError(f"formation shape {shape!r} is not one of "
-                                   "'triangle', 'line', 'wedge', 'polygon', 'explicit'")
+                                   "'triangle', 'line', 'wedge', 'polygon', 'grid', 'explicit'")
     return {name: Offset(dx, dy) for name, (dx, dy) in zip(names, points)}

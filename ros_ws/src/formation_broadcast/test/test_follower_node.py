@@ -177,3 +177,27 @@ def test_reference_follows_each_leader_broadcast_not_the_timer(ros_context, spin
         peer.destroy_node()
     assert len(references) >= 5
 
+
+
+def test_only_the_broadcasts_it_uses_are_converted_and_garbage_is_counted(ros_context, spin):
+    follower = FollowerNode(context=ros_context, parameter_overrides=[
+        Parameter('name', value='f1'), Parameter('robots', value=['leader', 'f1', 'f2'])])
+    peer = Node('peer', context=ros_context)
+    broadcast = peer.create_publisher(Odometry, '/formation/odom', qos_profile_sensor_data)
+    executor = SingleThreadedExecutor(context=ros_context)
+    try:
+        executor.add_node(follower)
+        executor.add_node(peer)
+        assert spin(executor, lambda: broadcast.get_subscription_count() > 0, 5.0)
+        for k in range(3):
+            broadcast.publish(make_odometry(peer.get_clock().now().to_msg(), 'f2',
+                                            (0.01 * k, 0.0, 0.0), (0.0, 0.0, 0.0)))
+        broadcast.publish(b'\x00\x01\x00\x00 not an odometry')  # raw bytes on the wire
+        assert spin(executor, lambda: follower.unused_broadcasts == 3 and
+                    follower.rejected['malformed'] == 1, 3.0)
+        assert 'f2' not in follower.latest  # never converted nor gated
+        assert sum(follower.gate.rejected.values()) == 0
+    finally:
+        executor.shutdown()
+        follower.destroy_node()
+        peer.destroy_node()

@@ -50,6 +50,13 @@ def test_shapes():
     points = np.array([(0.0, 0.0)] + [(o.dx, o.dy) for o in polygon.values()])
     sides = np.linalg.norm(np.diff(np.vstack([points, points[:1]]), axis=0), axis=1)
     np.testing.assert_allclose(sides, 1.0)
+    # 8 followers: a 3 x 3 grid, the leader in the middle of the front row.
+    grid = shape_offsets('grid', 8, spacing=0.5)
+    assert [(o.dx, o.dy) for o in grid.values()] == [
+        (0.0, 0.5), (0.0, -0.5), (-0.5, 0.5), (-0.5, 0.0), (-0.5, -0.5),
+        (-1.0, 0.5), (-1.0, 0.0), (-1.0, -0.5)]
+    places = {(o.dx, o.dy) for o in shape_offsets('grid', 49, spacing=1.0).values()}
+    assert len(places) == 49 and (0.0, 0.0) not in places  # 50 robots, 8 wide, no overlap
 
 
 def test_errors_name_the_problem():

@@ -35,7 +35,7 @@ from omni_robot.messages import (WORLD_FRAME, MessageRejected, make_gains_messag
 from omni_robot.node_runner import run_node
 from omni_robot.plausibility import GATE_PARAMETERS, PlausibilityGate, \
     gate_settings_from_parameters
-from omni_robot.robot_node import BROADCAST_TOPIC
+from omni_robot.robot_node import BROADCAST_TOPIC, broadcast_qos
 from omni_robot.ros_params import ParamSpec, declare_all
 from omni_robot.sim_time import ClockJumpDetector, clock_started
 
@@ -141,7 +141,7 @@ class TunerNode(Node):
         self.publishers_ = {r: self.create_publisher(Float64MultiArray, f'{r}/gains',
                                                      RELIABLE_QOS) for r in self.robots}
         self.create_subscription(Odometry, BROADCAST_TOPIC, self._on_broadcast,
-                                 qos_profile_sensor_data)
+                                 broadcast_qos(len(self.robots)))
         for robot in self.robots:
             self.create_subscription(TwistStamped, f'{robot}/cmd',
                                      lambda msg, r=robot: self._on_command(r, msg),

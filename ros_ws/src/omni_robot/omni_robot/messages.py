@@ -151,6 +151,49 @@ def pose_velocity_from_odometry(msg, position_limit=1e3, speed_limit=1e2, rate_l
     return pose, velocity
 
 
+#: CDR encapsulation identifiers (first two bytes of a serialized message) and byte orders.
+_CDR_BYTE_ORDER = {b'\x00\x00': 'big', b'\x00\x01': 'little'}
+#: An Odometry's ``child_frame_id`` this long or longer is refused (a robot name is short).
+MAX_NAME_BYTES = 256
+
+
+def child_frame_id_from_cdr(data):
+    """``child_frame_id`` of a serialized ``nav_msgs/Odometry`` without deserializing it.
+
+    The CDR layout: a 4-byte encapsulation header, then ``header.stamp`` (two 4-byte integers),
+    ``header.frame_id`` and ``child_frame_id`` as strings (a 4-byte length, 4-aligned from the
+    end of the encapsulation header, counting the terminating NUL, then the bytes). A
+    subscriber of the shared broadcast reads the sender's name this way and converts only the
+    messages it uses (converting all of them costs N^2 per second in a formation).
+
+    Raises
+    ------
+    MessageRejected
+        ``malformed`` for bytes that are not such a message.
+    """
+    data = bytes(data)
+    order = _CDR_BYTE_ORDER.get(data[:2])
+    if order is None:
+        raise MessageRejected('malformed', 'not a CDR message')
+    offset = 4 + 8  # encapsulation header, header.stamp
+    strings = []
+    for _ in range(2):  # header.frame_id, child_frame_id
+        offset += (-(offset - 4)) % 4
+        if offset + 4 > len(data):
+            raise MessageRejected('malformed', 'truncated before a string length')
+        length = int.from_bytes(data[offset:offset + 4], order)
+        offset += 4
+        if not 1 <= length <= MAX_NAME_BYTES or offset + length > len(data) \
+                or data[offset + length - 1] != 0:
+            raise MessageRejected('malformed', f'bad string of length {length}')
+        try:
+            strings.append(data[offset:offset + length - 1].decode('utf-8'))
+        except UnicodeDecodeError:
+            raise MessageRejected('malformed', 'a name that is not UTF-8') from None
+        offset += length
+    return strings[1]
+
+
 def position_sigma_from_odometry(msg):
     """Position standard deviation (m) of an Odometry message: the square root of the larger
     of its x and y pose variances (0 for an all-zero covariance).

@@ -42,6 +42,19 @@ from omni_robot.ros_params import ParamSpec, declare_all
 from omni_robot.sensor import PoseSensor
 
 BROADCAST_TOPIC = 'formation/odom'
+
+
+def broadcast_qos(robot_count):
+    """The sensor-data profile with a queue of two broadcasts per robot of the formation.
+
+    Every robot publishes on the one broadcast topic, so a keep-last queue of 5 (the
+    sensor-data depth) holds 100/N ms of a formation of N robots at 50 Hz: two periods of every
+    robot lets a subscriber stall 40 ms without losing a broadcast.
+    """
+    return QoSProfile(history=qos_profile_sensor_data.history,
+                      depth=max(qos_profile_sensor_data.depth, 2 * int(robot_count)),
+                      reliability=qos_profile_sensor_data.reliability,
+                      durability=qos_profile_sensor_data.durability)
 #: formation_broadcast's latched trajectory clock (that package depends on this one).
 TRAJECTORY_CLOCK_TOPIC = 'formation/trajectory_clock'
 LATCHED_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,

@@ -94,3 +94,28 @@ def test_odometry_twist_is_written_in_the_body_frame_and_read_back_in_the_world(
     np.testing.assert_allclose(as_recorded_before, (0.0, -1.0, 0.5), atol=1e-12)
     with pytest.raises(ValueError, match="twist_frame must be one of"):
         pose_velocity_from_odometry(msg, twist_frame='map')
+
+
+@pytest.mark.parametrize('name', ['', 'r', 'leader', 'follower_1', 'robot_with_a_long_name_x'])
+@pytest.mark.parametrize('frame', ['world', 'map', 'w'])
+def test_child_frame_id_from_cdr_matches_rclpy(name, frame):
+    from rclpy.serialization import serialize_message
+    from omni_robot.messages import child_frame_id_from_cdr
+    msg = make_odometry(Odometry().header.stamp, name, (1.0, 2.0, 0.3), (0.1, 0.0, 0.0))
+    msg.header.frame_id = frame  # the alignment of child_frame_id depends on its length
+    assert child_frame_id_from_cdr(serialize_message(msg)) == name
+
+
+@pytest.mark.parametrize('data, why', [
+    (b'', 'not a CDR message'),
+    (b'\x00\x07\x00\x00' + bytes(40), 'not a CDR message'),
+    (b'\x00\x01\x00\x00' + bytes(8), 'truncated before a string length'),
+    (b'\x00\x01\x00\x00' + bytes(8) + (1000).to_bytes(4, 'little') + bytes(20),
+     'bad string of length 1000'),
+    (b'\x00\x01\x00\x00' + bytes(8) + (2).to_bytes(4, 'little') + b'ab' + bytes(8),
+     'bad string of length 2'),  # no terminating NUL
+])
+def test_malformed_bytes_are_rejected_not_a_crash(data, why):
+    from omni_robot.messages import child_frame_id_from_cdr
+    with pytest.raises(MessageRejected, match=f'malformed: {why}'):
+        child_frame_id_from_cdr(data)
