@@ -88,7 +88,7 @@ run_seconds="$(python -m formation_broadcast.run_tools "${plan_args[@]}")"
 # Nodes named in OMNI_NETNS_NODES run in network namespace OMNI_NETNS (scripts/netns_formation.sh).
 start_node() {
     local pkg="$1" exe="$2"; shift 2
-    if command -v ros2 >/dev/null 2>&1; then
+    if type -P ros2 >/dev/null 2>&1; then  # a real ros2, not env.sh's function
         exec "${netns_prefix[@]}" ros2 run "$pkg" "$exe" "$@"
     else
         exec "${netns_prefix[@]}" "$ROOT/ros_ws/install/$pkg/lib/$pkg/$exe" "$@"

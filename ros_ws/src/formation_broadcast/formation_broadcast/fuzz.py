@@ -26,6 +26,7 @@ import argparse
 import json
 import os
 import re
+import shutil
 import signal
 import subprocess
 import sys
@@ -54,7 +55,7 @@ def root():
 
 def executable(package, name):
     """``ros2 run`` where it exists, else the installed executable it would run."""
-    if subprocess.run(['sh', '-c', 'command -v ros2'], capture_output=True).returncode == 0:
+    if shutil.which('ros2'):
         return ['ros2', 'run', package, name]
     return [os.path.join(root(), 'ros_ws', 'install', package, 'lib', package, name)]
 

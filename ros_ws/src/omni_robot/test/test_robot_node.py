@@ -216,3 +216,20 @@ def test_published_wheel_speeds_integrated_with_pinv_reproduce_ground_truth(harn
         moved += np.linalg.norm(step[:2])
         np.testing.assert_allclose(pose, pose_of(truth[stamp]), atol=1e-9)
     assert moved > 0.3
+
+
+def test_whole_numbers_for_float_parameters_are_accepted_strings_are_not(ros_context):
+    from rclpy.exceptions import InvalidParameterTypeException
+    robot = RobotNode(context=ros_context, parameter_overrides=[
+        Parameter('name', value='r3'), Parameter('rate_hz', value=50),
+        Parameter('initial_pose', value=[1, 0, 0])])
+    try:
+        assert robot.params['rate_hz'] == 50.0 and isinstance(robot.params['rate_hz'], float)
+        assert robot.params['initial_pose'] == [1.0, 0.0, 0.0]
+        result = robot.set_parameters([Parameter('reference_timeout', value=1)])[0]
+        assert result.successful and robot.get_parameter('reference_timeout').value == 1.0
+    finally:
+        robot.destroy_node()
+    with pytest.raises(InvalidParameterTypeException, match="'rate_hz'"):
+        RobotNode(context=ros_context, parameter_overrides=[
+            Parameter('name', value='r4'), Parameter('rate_hz', value='fifty')])
