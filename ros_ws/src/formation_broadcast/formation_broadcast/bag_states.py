@@ -83,7 +83,6 @@ class UsableMessages:
         # The refusals that (re-)acquired the sender are used after all: uncount them.
         for reason in pending[len(pending) - len(verdict.earlier):]:
             self.skipped[(topic, reason)] -= 1
-        self.skipped += Counter()  # drops the zero counts
         pending.clear()
         return [*verdict.earlier, (stamp_s, pose, velocity)]
 
@@ -104,6 +103,7 @@ class UsableMessages:
         """``{topic: {reason: count}}`` of every skipped message, sorted."""
         table = {}
         for (topic, reason), count in sorted(self.skipped.items()):
-            table.setdefault(topic, {})[reason] = count
+            if count > 0:  # refusals later used (an acquisition) were uncounted
+                table.setdefault(topic, {})[reason] = count
         return table
 

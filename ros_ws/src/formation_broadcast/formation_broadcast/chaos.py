@@ -96,10 +96,14 @@ def kill_node(out, node):
     return time.time(), pid
 
 
+def root():
+    """The repository: ``OMNI_FORMATION_ROOT`` (set by the scripts), else the current folder."""
+    return os.environ.get(ROOT_ENV) or os.getcwd()
+
+
 def start_run(args):
     """Start the run script (its own process group) for the chaos run."""
-    root = os.environ.get(ROOT_ENV) or os.getcwd()
-    command = [os.path.join(root, 'scripts', 'run_formation.sh'), '--scenario', args.scenario,
+    command = [os.path.join(root(), 'scripts', 'run_formation.sh'), '--scenario', args.scenario,
                '--duration', str(args.duration), '--seed', str(args.seed), '--out', args.out,
                '--respawn', 'on', '--loss', str(args.loss), '--delay', str(args.delay),
                '--jitter', str(args.jitter), '--transport', args.transport]

@@ -267,8 +267,7 @@ class FollowerNode(Node):
     def _forget(self, why, now_s):
         """Clear every stamp-ordered state (a replayed bag looped): the robots are acquired
         anew from their next broadcasts."""
-        self.latest = {}
-        self.gate = PlausibilityGate(self.gate.settings)
+        self.latest = {}  # the gate voids its own tracks on the jump
         self.holding = False
         self.last_published_s = -math.inf
         self.succession = self._make_succession(self.params['leader_name'])

@@ -37,8 +37,8 @@ import yaml
 
 from formation_broadcast import bag_checks
 from formation_broadcast.bag_checks import Check
-from formation_broadcast.chaos import (ROOT_ENV, check_exits, clock_started, kill_node,
-                                       robot_limits, wait_for)
+from formation_broadcast.chaos import (check_exits, clock_started, kill_node, robot_limits,
+                                       root, wait_for)
 from formation_broadcast.scenario import LEADER
 from formation_broadcast.transport import for_this_process
 
@@ -46,11 +46,6 @@ from formation_broadcast.transport import for_this_process
 ROBOT_OUTPUTS = ('/ground_truth', '/wheel_speeds', '/cmd')
 #: ``[WARN] [1797366681.500698928] [follower_1_formation]: ... holding at``
 HOLD_LINE = re.compile(r'\[(\d+\.\d+)\] \[[^\]]+\]: leader .* holding at')
-
-
-def root():
-    """The repository (from the environment, as the chaos run)."""
-    return os.environ.get(ROOT_ENV) or os.getcwd()
 
 
 def executable(package, name):

@@ -117,7 +117,6 @@ class MonitorNode(Node):
         if jump:
             self.metrics = self._new_metrics()
             self.start_s = self.last_reference_s = None
-            self.gate = PlausibilityGate(self.gate.settings)
             self.restarts += 1
             self.get_logger().warning(f'the clock jumped back by {jump:.2f} s: the metrics '
                                       'start again from here')

@@ -259,7 +259,6 @@ class TunerNode(Node):
         what they learned."""
         for tuning in self.tuning.values():
             tuning.forget()
-        self.gate = PlausibilityGate(self.gate.settings)
         self.get_logger().warning(f'the clock jumped back by {jump_s:.2f} s: cleared the '
                                   'estimates, commands and references waiting to be paired')
 

@@ -37,10 +37,6 @@ import numpy as np
 from omni_robot.kinematics import predict_pose, wrap_angle
 from omni_robot.ros_params import ParamSpec
 
-#: Reasons a message is refused, as counted on /diagnostics.
-REASONS = ('zero_stamp', 'future_stamp', 'implausible_velocity', 'implausible_jump',
-           'out_of_order', 'acquiring')
-
 
 @dataclass(frozen=True)
 class GateSettings:
