@@ -32,7 +32,16 @@ That is the paper's law (:class:`AdaptationSettings` at its defaults). The robus
   ``sign(eps) max(|eps| - d, 0)``;
 * ``increment_penalty`` ``lambda``: the criterion is ``E = eps^2/2 + lambda du^2/2``, so
   ``dk = eta (eps J - lambda du(k)) x(k-1)`` with ``x`` the error, integral or derivative;
-* ``leakage`` ``sigma``: ``dk -= sigma dt (k - k_0)``, toward the initial gains.
+* ``leakage`` ``sigma``: ``dk -= sigma dt (k - k_0)``, toward the initial gains;
+* ``lead_rate`` ``gamma`` and ``initial_lead`` ``tau_0``: a feedforward lead ``tau`` per axis
+  (the controller adds ``tau s_r_ddot`` to its feedforward, docs/ALGORITHMS.md) starts at
+  ``tau_0`` and follows the gradient of the tracking error, ``dtau = gamma dt dz(eps) z``,
+  clipped to ``lead_bounds``. ``z`` is the error's sensitivity to the lead: the reference
+  acceleration through the closed loop's error dynamics, ``z = s / (s^2 + k_P s + k_I)
+  s_r_ddot`` (a velocity error ``d`` in eq. 17's loop moves the error by that filter; the raw
+  ``s_r_ddot`` would be up to 90 degrees off on a circle and drive the lead the wrong way).
+  The regressor comes from the reference, not from a measured signal, so noise in the
+  estimate enters the step linearly and averages out.
 """
 
 from dataclasses import dataclass, field
@@ -40,6 +49,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from gakf_tuner.rbf import NetworkError, RBFNetwork, TrainingSettings
+from omni_robot.controller import MAX_LEAD
 from omni_robot.kinematics import wrap_angle
 from omni_robot.plant import check_time_step
 
@@ -51,6 +61,8 @@ GAIN_NAMES = ('kp', 'ki', 'kd')
 #: the unit circle. ``kd <= 0.5`` keeps that margin for a plant up to twice as fast as nominal.
 DEFAULT_BOUNDS = {'kp': (0.5, 20.0), 'ki': (0.0, 5.0), 'kd': (0.0, 0.5)}
 IDENTIFICATION = ('velocity', 'gain')
+#: The adaptation coefficients that may differ per element of a batch (GA genes); all >= 0.
+COEFFICIENTS = ('dead_zone', 'leakage', 'increment_penalty', 'lead_rate', 'initial_lead')
 
 
 class AdapterError(ValueError):
@@ -77,7 +89,13 @@ class AdaptationSettings:
         ``sigma`` in 1/s pulling the gains back to their initial values; >= 0.
     increment_penalty : float or numpy.ndarray
         ``lambda`` in s weighting the command increment in the criterion; >= 0.
-        These three may hold one value per element of a batch (the GA's genes).
+    lead_rate : float or numpy.ndarray
+        ``gamma`` in 1/(m^2) of the feedforward lead's gradient step; >= 0 (0: fixed lead).
+    initial_lead : float or numpy.ndarray
+        ``tau_0`` in s, the lead before any adaptation.
+        These five may hold one value per element of a batch (the GA's genes).
+    lead_bounds : tuple
+        ``(lo, hi)`` in s the lead is clipped to.
     """
 
     identification: str = 'velocity'
@@ -86,6 +104,9 @@ class AdaptationSettings:
     dead_zone: float = 0.0
     leakage: float = 0.0
     increment_penalty: float = 0.0
+    lead_rate: float = 0.0
+    initial_lead: float = 0.0
+    lead_bounds: tuple = (0.0, 0.3)
 
     def __post_init__(self):
         if self.identification not in IDENTIFICATION:
@@ -100,11 +121,25 @@ class AdaptationSettings:
         if not (np.isfinite(lo) and np.isfinite(hi) and 0.1 <= lo <= 1.0 <= hi <= 10.0):
             raise AdapterError('adaptation.plant_gain_bounds must satisfy 0.1 <= lo <= 1 <= '
                                f'hi <= 10, got {[lo, hi]}')
-        for name in ('dead_zone', 'leakage', 'increment_penalty'):
+        for name in COEFFICIENTS:
             value = np.asarray(getattr(self, name), dtype=float)
             if not (np.all(np.isfinite(value)) and np.all(value >= 0.0)):
                 raise AdapterError(f'adaptation.{name} must be finite and >= 0, got '
                                    f'{value.tolist()!r}')
+        lo, hi = self.lead_bounds
+        if not (np.isfinite(lo) and np.isfinite(hi) and 0.0 <= lo <= hi <= MAX_LEAD):
+            raise AdapterError(f'adaptation.lead_bounds must satisfy 0 <= lo <= hi <= '
+                               f'{MAX_LEAD:g}, got {[lo, hi]}')
+        initial = np.asarray(self.initial_lead, dtype=float)
+        if np.any(initial < lo) or np.any(initial > hi):
+            raise AdapterError(f'adaptation.initial_lead {initial.tolist()!r} outside '
+                               f'adaptation.lead_bounds {[lo, hi]}')
+
+    @property
+    def uses_lead(self):
+        """Whether the controller needs the lead (a non-zero one, or one that adapts)."""
+        return bool(np.any(np.asarray(self.lead_rate) > 0.0)
+                    or np.any(np.asarray(self.initial_lead) > 0.0))
 
     def as_dict(self):
         """Plain-data form (the artifact's ``adaptation`` block)."""
@@ -112,7 +147,9 @@ class AdaptationSettings:
                 'feedforward_correction': bool(self.feedforward_correction),
                 'plant_gain_bounds': [float(v) for v in self.plant_gain_bounds],
                 'dead_zone': float(self.dead_zone), 'leakage': float(self.leakage),
-                'increment_penalty': float(self.increment_penalty)}
+                'increment_penalty': float(self.increment_penalty),
+                'lead_rate': float(self.lead_rate), 'initial_lead': float(self.initial_lead),
+                'lead_bounds': [float(v) for v in self.lead_bounds]}
 
 
 def dead_zone(error, width):
@@ -232,6 +269,9 @@ class GainAdapter:
             self.initial_gains = initial_gains
             shape = self.batch_shape + (3,)
             self.plant_gain = np.ones(shape)
+            self.lead = self._initial_lead()
+            self.lead_sensitivity = np.zeros(shape)
+            self.lead_sensitivity_integral = np.zeros(shape)
             self.previous_pose = None
             self.previous_command = np.zeros(shape)
             self.previous_velocity = np.zeros(shape)
@@ -254,6 +294,14 @@ class GainAdapter:
                          np.where(axis_mask, net.weights, old_w))
         self.gains = np.where(mask[..., None, None], initial_gains, self.gains)
         self.plant_gain = np.where(mask[..., None], 1.0, self.plant_gain)
+        self.lead = np.where(mask[..., None], self._initial_lead(), self.lead)
+        self.lead_sensitivity = np.where(mask[..., None], 0.0, self.lead_sensitivity)
+        self.lead_sensitivity_integral = np.where(mask[..., None], 0.0,
+                                                  self.lead_sensitivity_integral)
+
+    def _initial_lead(self):
+        initial = np.asarray(self.parameters.adaptation.initial_lead, dtype=float)[..., None]
+        return np.broadcast_to(initial, self.batch_shape + (3,)).astype(float)
 
     @property
     def kp(self):
@@ -270,7 +318,8 @@ class GainAdapter:
         """Current K_D diagonal, shape (..., 3)."""
         return self.gains[..., 2, :]
 
-    def step(self, pose, command, reference_pose, dt, saturated=False):
+    def step(self, pose, command, reference_pose, dt, saturated=False,
+             reference_acceleration=None):
         """Identify the plant on the newest sample and take one gain step.
 
         Parameters
@@ -286,6 +335,9 @@ class GainAdapter:
         saturated : bool or array_like of bool, shape (...)
             Whether the wheel limit scaled ``u(k)`` down: the controller then held its
             integral (conditional integration), and so does the adapter's copy of it.
+        reference_acceleration : array_like, shape (..., 3), optional
+            The ``s_r_ddot`` the controller weighted by the lead in ``u(k)``; without it
+            the lead does not adapt.
 
         Returns
         -------
@@ -320,6 +372,8 @@ class GainAdapter:
             self.network.train(x, velocity / scale)
             sensitivity = np.maximum(self.network.jacobian(x)[..., 0], 0.0)
         if self.adapt:
+            if reference_acceleration is not None:
+                self._lead_step(error, np.asarray(reference_acceleration, dtype=float), dt)
             self._gain_step(error, sensitivity, command - self.previous_command, dt)
             if settings.feedforward_correction:
                 # The model's steady-state gain at this command (u(k) = u(k-1) = v(k-1)): what
@@ -345,6 +399,23 @@ class GainAdapter:
         eta = np.asarray(self.parameters.eta_gains, dtype=float)[..., :, None]
         leak = leakage[..., None] * dt * (self.gains - self.initial_gains)
         self.gains = np.clip(self.gains + eta * step - leak, self.gain_low, self.gain_high)
+
+    def _lead_step(self, error, acceleration, dt):
+        """``dtau = gamma dt dz(eps) z``, clipped to the lead bounds.
+
+        ``z`` (:attr:`lead_sensitivity`) is advanced first by one semi-implicit Euler step of
+        ``z' = s_r_ddot - k_P z - k_I w``, ``w' = z`` with the gains ``u(k)`` used.
+        """
+        settings = self.parameters.adaptation
+        kp, ki = self.kp, self.ki
+        z = self.lead_sensitivity + dt * (acceleration - kp * self.lead_sensitivity
+                                          - ki * self.lead_sensitivity_integral)
+        self.lead_sensitivity = z
+        self.lead_sensitivity_integral = self.lead_sensitivity_integral + dt * z
+        zone, rate = (np.asarray(getattr(settings, name), dtype=float)[..., None]
+                      for name in ('dead_zone', 'lead_rate'))
+        self.lead = np.clip(self.lead + rate * dt * dead_zone(error, zone) * z,
+                            *settings.lead_bounds)
 
     def _guard(self):
         net = self.network

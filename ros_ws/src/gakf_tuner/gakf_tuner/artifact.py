@@ -110,6 +110,10 @@ class _Reader:
         return array
 
 
+#: Options added after format 2 shipped; absent, they take their defaults (no lead).
+LEAD_OPTIONS = ('lead_rate', 'initial_lead', 'lead_bounds')
+
+
 def _adaptation(reader):
     """The ``adaptation`` block (absent in version 1: the paper's law); unknown options refused."""
     if reader.data.get('format_version') == 1 and 'adaptation' not in reader.data:
@@ -121,6 +125,8 @@ def _adaptation(reader):
             reader.fail(f'adaptation.{name}', f'unknown option (known: {", ".join(known)})')
     values = {}
     for name, default in known.items():
+        if name not in block and name in LEAD_OPTIONS:
+            continue  # an artifact from before the feedforward lead: no lead
         if name not in block:
             reader.fail(f'adaptation.{name}', 'missing')
         if isinstance(default, bool):

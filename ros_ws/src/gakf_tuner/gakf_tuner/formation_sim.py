@@ -15,6 +15,7 @@ import numpy as np
 from formation_broadcast.formation import Offset, follower_reference
 from formation_broadcast.trajectories import trajectory_from_config
 from gakf_tuner.adapter import GainAdapter
+from omni_robot.controller import reference_acceleration
 from omni_robot.kinematics import OmniGeometry
 from omni_robot.metrics import error_summary
 from omni_robot.plant import PlantConfig, changed_plant
@@ -115,12 +116,21 @@ def simulate_formation(case, replications, seed, gains=None, adapter_parameters=
     start = np.broadcast_to(np.asarray(case.start_poses, dtype=float), batch + (3,))
     core = RobotCore(case.robot_config(), start, np.random.default_rng(seed))
     adapter = None
+    # Only the leader's reference acceleration is a clean signal (the trajectory's); the
+    # followers' is a difference of the leader's noisy broadcast velocity, and their
+    # feedforward (the leader's command) already carries the leader's lead: with a lead law
+    # they keep the zero-order hold's half step, dt / 2.
+    leads = np.zeros(batch, dtype=bool)
+    leads[:, 0] = True
+    follower_lead = 0.0
     if adapter_parameters is not None:
         params = adapter_parameters
+        follower_lead = case.dt / 2 if params.adaptation.uses_lead else 0.0
         if np.ndim(params.kp) == 1:
             params = broadcast_parameters(params, batch)
         adapter = GainAdapter(params)
         core.controller.set_gains(adapter.kp, adapter.ki, adapter.kd)
+        core.controller.set_lead(np.where(leads[..., None], adapter.lead, follower_lead))
     elif gains is not None:
         core.controller.set_gains(*[np.broadcast_to(g, batch + (3,)) for g in gains])
     errors_leader = np.empty((steps, replications))
@@ -128,6 +138,7 @@ def simulate_formation(case, replications, seed, gains=None, adapter_parameters=
     references = np.empty(batch + (3,))
     velocities = np.empty(batch + (3,))
     broadcast_velocity = np.zeros(batch + (3,))
+    previous_velocities = None
     pending = sorted(case.plant_changes)
     for k in range(steps):
         while pending and pending[0][0] <= k * case.dt:
@@ -140,7 +151,9 @@ def simulate_formation(case, replications, seed, gains=None, adapter_parameters=
         for f, offset in enumerate(case.offsets, start=1):
             references[:, f], velocities[:, f] = follower_reference(
                 leader_estimate, broadcast_velocity[:, 0], offset)
-        result = core.step(references, velocities, case.dt)
+        acceleration = reference_acceleration(previous_velocities, velocities, case.dt)
+        previous_velocities = velocities.copy()
+        result = core.step(references, velocities, case.dt, acceleration)
         broadcast_velocity = result.expected_velocity
         if adapter is not None:
             # s_r(k+1) of every robot, as the tuner node pairs an estimate with the reference
@@ -151,9 +164,10 @@ def simulate_formation(case, replications, seed, gains=None, adapter_parameters=
                 target[:, f] = follower_reference(result.estimate[:, 0],
                                                   broadcast_velocity[:, 0], offset)[0]
             new = adapter.step(result.estimate, result.velocity_command, target, case.dt,
-                               saturated=result.saturated)
+                               saturated=result.saturated, reference_acceleration=acceleration)
             core.controller.set_gains(new[..., 0, :], new[..., 1, :], new[..., 2, :])
             core.controller.set_plant_gain(adapter.plant_gain)
+            core.controller.set_lead(np.where(leads[..., None], adapter.lead, follower_lead))
         truth = result.true_pose
         errors_leader[k] = np.hypot(*(truth[:, 0, :2] - reference_pose[k + 1, :2]).T)
         for f, offset in enumerate(case.offsets, start=1):

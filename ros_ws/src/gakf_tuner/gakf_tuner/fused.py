@@ -207,7 +207,8 @@ def _closed_loop(reference_pose, reference_velocity, dt, start, centres, widths,
     ``noise_levels`` = (sensor sigma xy, sensor sigma theta, wheel sigma); ``sensor_noise``
     (steps + 1, 3) and ``wheel_noise`` (steps, 4) are the standard normals they scale;
     ``error_weights`` (steps,) weighs each step's squared error; ``adaptation`` is
-    (feedforward correction, plant gain lo, hi, dead zone, leakage, increment penalty).
+    (feedforward correction, plant gain lo, hi, dead zone, leakage, increment penalty,
+    lead rate, initial lead, lead lo, lead hi).
     """
     nominal_radius, true_radius, lever, delta, max_wheel, lag, slip = robot
     sigma_xy, sigma_theta, sigma_wheel = noise_levels[0], noise_levels[1], noise_levels[2]
@@ -217,6 +218,7 @@ def _closed_loop(reference_pose, reference_velocity, dt, start, centres, widths,
     correct = adaptation[0] > 0.5
     plant_lo, plant_hi, zone, leakage, penalty = (adaptation[1], adaptation[2], adaptation[3],
                                                   adaptation[4], adaptation[5])
+    lead_rate, lead0, lead_lo, lead_hi = adaptation[6], adaptation[7], adaptation[8], adaptation[9]
     steps, m = reference_pose.shape[0] - 1, widths.shape[1]
     blend = 1.0 - math.exp(-dt / lag) if lag > 0.0 else 0.0
     pose = start.copy()
@@ -233,6 +235,8 @@ def _closed_loop(reference_pose, reference_velocity, dt, start, centres, widths,
     error, derivative, candidate, command = np.zeros(3), np.zeros(3), np.zeros(3), np.zeros(3)
     gains = gains0.copy()
     plant_gain = np.ones(3)
+    lead, acceleration = np.full(3, lead0), np.zeros(3)
+    lead_z, lead_w = np.zeros(3), np.zeros(3)
     c, b, w = centres.copy(), widths.copy(), weights.copy()
     old_c, old_b, old_w = c.copy(), b.copy(), w.copy()
     cov = np.zeros((3, m, m))
@@ -249,8 +253,11 @@ def _closed_loop(reference_pose, reference_velocity, dt, start, centres, widths,
     work = (np.zeros(m), np.zeros((m, 3)), np.zeros(m), np.zeros(m), np.zeros(m))
     squared, total_weight, resets = 0.0, 0.0, 0
     for k in range(steps):
-        # Eq. 17 on the estimate, divided by the plant gain, wheel limit by common scaling,
-        # conditional integration.
+        # Eq. 17 on the estimate with the lead on the reference acceleration, divided by the
+        # plant gain, wheel limit by common scaling, conditional integration.
+        for i in range(3):
+            acceleration[i] = (reference_velocity[k, i] - reference_velocity[k - 1, i]) / dt \
+                if k > 0 else 0.0
         for i in range(3):
             error[i] = estimate[i] - reference_pose[k, i]
         error[2] = _wrap(error[2])
@@ -265,7 +272,8 @@ def _closed_loop(reference_pose, reference_velocity, dt, start, centres, widths,
         for attempt in range(2):
             for i in range(3):
                 command[i] = (-gains[0, i] * error[i] - gains[1, i] * candidate[i]
-                              - gains[2, i] * derivative[i] + reference_velocity[k, i]) \
+                              - gains[2, i] * derivative[i]
+                              + (reference_velocity[k, i] + lead[i] * acceleration[i])) \
                     / plant_gain[i]
             wheels[0] = (-s * command[0] + co * command[1] + lever * command[2]) / nominal_radius
             wheels[1] = (-co * command[0] - s * command[1] + lever * command[2]) / nominal_radius
@@ -359,6 +367,12 @@ def _closed_loop(reference_pose, reference_velocity, dt, start, centres, widths,
                 for a in range(3):
                     magnitude = max(abs(tracking[a]) - zone, 0.0)
                     zoned = magnitude if tracking[a] > 0.0 else -magnitude
+                    # The lead's sensitivity filter with the gains u(k) used, then its step.
+                    lead_z[a] = lead_z[a] + dt * (acceleration[a] - gains[0, a] * lead_z[a]
+                                                  - gains[1, a] * lead_w[a])
+                    lead_w[a] = lead_w[a] + dt * lead_z[a]
+                    lead[a] = _clip(lead[a] + lead_rate * dt * zoned * lead_z[a],
+                                    lead_lo, lead_hi)
                     drive = zoned * sensitivity[a] - penalty * (command[a] - prev_command[a])
                     regressors = (prev_error[a], prev_integral[a], prev_derivative[a])
                     for g in range(3):
@@ -377,6 +391,9 @@ def _closed_loop(reference_pose, reference_velocity, dt, start, centres, widths,
                         cov[a, j, j] = p0_weights
                 gains[:] = gains0
                 plant_gain[:] = 1.0
+                lead[:] = lead0
+                lead_z[:] = 0.0
+                lead_w[:] = 0.0
             for i in range(3):
                 prev_derivative[i] = (tracking[i] - prev_error[i]) / dt
             prev_derivative[2] = _wrap(tracking[2] - prev_error[2]) / dt
@@ -460,7 +477,8 @@ def fitness(parameters, members, configs, reference_pose, reference_velocity, no
     adaptation = np.column_stack([np.broadcast_to(np.asarray(value, dtype=float), (individuals,))
                                   for value in (float(a.feedforward_correction),
                                                 *a.plant_gain_bounds, a.dead_zone, a.leakage,
-                                                a.increment_penalty)])
+                                                a.increment_penalty, a.lead_rate,
+                                                a.initial_lead, *a.lead_bounds)])
     bounds = np.array([p.bounds[g] for g in ('kp', 'ki', 'kd')], dtype=float)
 
     def batch(array):

@@ -56,10 +56,11 @@ def training_scenarios(name_or_path, duration, which, seed):
 
 
 def encoding_for(law, hidden):
-    """The chromosome layout of the ``law`` ('robust' or 'paper')."""
+    """The chromosome layout of the ``law`` ('robust', 'robust-lead' or 'paper')."""
     if law == 'paper':
         return Encoding(hidden=hidden)
-    return Encoding(hidden=hidden, training=ROBUST_TRAINING, adaptation=ROBUST, robust_genes=True)
+    return Encoding(hidden=hidden, training=ROBUST_TRAINING, adaptation=ROBUST, robust_genes=True,
+                    lead_genes=law == 'robust-lead')
 
 
 def parse_arguments(argv):
@@ -77,9 +78,11 @@ def parse_arguments(argv):
                         help='noisy: the scenario set (4 noisy plants and a noise-free one, '
                              'fresh draws every generation); single: one noise-free '
                              'mismatched run')
-    parser.add_argument('--law', choices=('robust', 'paper'), default='robust',
+    parser.add_argument('--law', choices=('robust', 'robust-lead', 'paper'), default='robust',
                         help="robust: gain identification, feedforward correction, dead zone, "
-                             "leakage, increment penalty; paper: the paper's gradient law")
+                             "leakage, increment penalty; robust-lead: also an adaptive "
+                             "feedforward lead (offline studies only: the tuner node refuses "
+                             "it); paper: the paper's gradient law")
     parser.add_argument('--hidden', type=int, default=5, help='hidden units per axis network')
     parser.add_argument('--fixed-probabilities', action='store_true',
                         help='keep p_c and p_m fixed (the baseline) instead of Lévy flights')

@@ -30,10 +30,11 @@ import numpy as np
 from formation_broadcast.scenario import DEFAULT_NOISE
 from formation_broadcast.trajectories import trajectory_from_config
 from gakf_tuner import fused
-from gakf_tuner.adapter import (DEFAULT_BOUNDS, AdaptationSettings, AdapterParameters,
-                                GainAdapter)
+from gakf_tuner.adapter import (COEFFICIENTS, DEFAULT_BOUNDS, AdaptationSettings,
+                                AdapterParameters, GainAdapter)
 from gakf_tuner.artifact import plain_dict
 from gakf_tuner.rbf import TrainingSettings
+from omni_robot.controller import reference_acceleration
 from omni_robot.kinematics import OmniGeometry, wrap_angle
 from omni_robot.plant import PlantConfig
 from omni_robot.robot_core import RobotConfig, RobotCore, matched_measurement_variance
@@ -49,6 +50,9 @@ LOG_ETA_RANGE = (-2.0, 2.0)
 DEAD_ZONE_RANGE = (0.0, 0.01)
 LOG_LEAKAGE_RANGE = (-3.0, 0.0)
 LOG_PENALTY_RANGE = (-4.0, 0.0)
+#: log10 of the feedforward lead's rate (1/m^2) and the initial lead (s).
+LOG_LEAD_RATE_RANGE = (0.0, 3.0)
+INITIAL_LEAD_RANGE = (0.0, 0.1)
 
 
 @dataclass(frozen=True)
@@ -251,6 +255,9 @@ class Encoding:
         Also evolve the dead zone and the log10 leakage and increment penalty (3 genes; the
         values in ``adaptation`` are then replaced by the genes'), and give the x and y axes
         one initial gain gene each for K_P, K_I, K_D.
+    lead_genes : bool
+        Also evolve the log10 lead rate and the initial feedforward lead (2 genes; needs
+        ``robust_genes``; an offline study option, docs/ALGORITHMS.md "Feedforward lead").
     """
 
     hidden: int = 5
@@ -258,6 +265,11 @@ class Encoding:
     training: TrainingSettings = field(default_factory=TrainingSettings)
     adaptation: AdaptationSettings = field(default_factory=AdaptationSettings)
     robust_genes: bool = False
+    lead_genes: bool = False
+
+    def __post_init__(self):
+        if self.lead_genes and not self.robust_genes:
+            raise ValueError('lead_genes needs robust_genes')
 
     def _blocks(self):
         m = self.hidden
@@ -271,6 +283,9 @@ class Encoding:
         if self.robust_genes:
             blocks += [('dead_zone', (), DEAD_ZONE_RANGE), ('log10_leakage', (), LOG_LEAKAGE_RANGE),
                        ('log10_increment_penalty', (), LOG_PENALTY_RANGE)]
+        if self.lead_genes:
+            blocks += [('log10_lead_rate', (), LOG_LEAD_RATE_RANGE),
+                       ('initial_lead', (), INITIAL_LEAD_RANGE)]
         return blocks
 
     @property
@@ -305,6 +320,9 @@ class Encoding:
             adaptation = replace(adaptation, dead_zone=values['dead_zone'],
                                  leakage=10.0 ** values['log10_leakage'],
                                  increment_penalty=10.0 ** values['log10_increment_penalty'])
+        if self.lead_genes:
+            adaptation = replace(adaptation, lead_rate=10.0 ** values['log10_lead_rate'],
+                                 initial_lead=values['initial_lead'])
         return AdapterParameters(
             centres=values['centres'], widths=values['widths'], weights=values['weights'],
             kp=values['kp'], ki=values['ki'], kd=values['kd'],
@@ -364,15 +382,20 @@ def simulate(parameters, scenario, adapt=True, record=False, noise=None, error_w
     start = np.broadcast_to(np.asarray(scenario.start_pose, dtype=float), batch + (3,))
     core = RobotCore(config, start, noise)
     core.controller.set_gains(adapter.kp, adapter.ki, adapter.kd)
+    core.controller.set_lead(adapter.lead)
     squared = np.zeros(batch)
     errors, gains = [], []
     for k in range(steps):
-        result = core.step(reference_pose[k], reference_velocity[k], scenario.dt)
+        acceleration = reference_acceleration(reference_velocity[k - 1] if k else None,
+                                              reference_velocity[k], scenario.dt)
+        result = core.step(reference_pose[k], reference_velocity[k], scenario.dt, acceleration)
         new_gains = adapter.step(result.estimate, result.velocity_command,
-                                 reference_pose[k + 1], scenario.dt, saturated=result.saturated)
+                                 reference_pose[k + 1], scenario.dt, saturated=result.saturated,
+                                 reference_acceleration=acceleration)
         core.controller.set_gains(new_gains[..., 0, :], new_gains[..., 1, :],
                                   new_gains[..., 2, :])
         core.controller.set_plant_gain(adapter.plant_gain)
+        core.controller.set_lead(adapter.lead)
         error2 = pose_error_squared(result.true_pose, reference_pose[k + 1], heading_length)
         squared += weights[k] * error2
         if record:
@@ -391,7 +414,7 @@ def take(parameters, index):
     adaptation = parameters.adaptation
     coefficients = {name: float(np.broadcast_to(getattr(adaptation, name),
                                                 np.shape(parameters.kp)[:-1])[index])
-                    for name in ('dead_zone', 'leakage', 'increment_penalty')}
+                    for name in COEFFICIENTS}
     return replace(parameters, **arrays, adaptation=replace(adaptation, **coefficients))
 
 

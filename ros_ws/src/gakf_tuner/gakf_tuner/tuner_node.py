@@ -130,6 +130,10 @@ class TunerNode(Node):
         self.params = declare_all(self, PARAMETERS)
         path = self.params['params_file'] or default_artifact()
         parameters, provenance = load_artifact(path)
+        if parameters.adaptation.uses_lead:
+            raise ValueError(f'{path}: adaptation.lead_rate/initial_lead set a feedforward lead, '
+                             'which the tuner node does not hand to the robots yet (offline '
+                             'studies only, docs/ALGORITHMS.md)')
         self.robots = [r for r in self.params['robots'] if r]
         if not self.robots:
             raise ValueError('robots must name at least one robot')

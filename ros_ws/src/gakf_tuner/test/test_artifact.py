@@ -44,6 +44,9 @@ def mutate(path, change):
      'adaptation.dead_zone: must be >= 0, got -0.001'),
     (lambda d: d['adaptation'].update(leakage=-1.0), 'adaptation.leakage: must be >= 0'),
     (lambda d: d['adaptation'].pop('increment_penalty'), 'adaptation.increment_penalty: missing'),
+    (lambda d: d['adaptation'].update(lead_rate=-2.0), 'adaptation.lead_rate: must be >= 0'),
+    (lambda d: d['adaptation'].update(lead_bounds=[0.0, 2.0]),
+     'adaptation.lead_bounds must satisfy 0 <= lo <= hi <= 1'),
     (lambda d: d['adaptation'].update(identification='jacobian'),
      'adaptation.identification must be one of'),
     (lambda d: d['adaptation'].update(feedforward_correction='yes'),
@@ -77,16 +80,25 @@ def test_a_version_1_artifact_loads_as_the_papers_law(artifact):
     assert loaded.adaptation == AdaptationSettings()
 
 
+def test_an_artifact_from_before_the_lead_loads_without_one(artifact):
+    path, _ = artifact
+    mutate(path, lambda d: [d['adaptation'].pop(k) for k in ('lead_rate', 'initial_lead',
+                                                             'lead_bounds')])
+    loaded, _ = load_artifact(str(path))
+    assert not loaded.adaptation.uses_lead and loaded.adaptation.lead_bounds == (0.0, 0.3)
+
+
 def test_robust_settings_round_trip(tmp_path):
     encoding = Encoding(adaptation=AdaptationSettings(identification='gain',
                                                       feedforward_correction=True),
-                        robust_genes=True)
+                        robust_genes=True, lead_genes=True)
     params = take(encoding.decode(encoding.random(np.random.default_rng(1), 2)), 1)
     path = tmp_path / 'robust.yaml'
     save_artifact(str(path), params, {})
     loaded, _ = load_artifact(str(path))
     assert loaded.adaptation == params.adaptation
     assert loaded.adaptation.feedforward_correction and loaded.adaptation.dead_zone >= 0.0
+    assert loaded.adaptation.uses_lead
     np.testing.assert_array_equal(loaded.kp[:2], params.kp[:2])
 
 

@@ -8,7 +8,7 @@ import pytest
 from gakf_tuner.adapter import AdaptationSettings, AdapterError, GainAdapter, dead_zone
 from gakf_tuner.rbf import RBFNetwork, TrainingSettings
 from gakf_tuner.training import Encoding
-from omni_robot.controller import GainError, PidTrackingController
+from omni_robot.controller import GainError, PidTrackingController, reference_acceleration
 
 
 def adapter(**adaptation):
@@ -85,7 +85,79 @@ def test_the_controller_divides_its_command_by_the_plant_gain():
     ({'identification': 'jacobian'}, 'adaptation.identification must be one of'),
     ({'feedforward_correction': True}, "feedforward_correction needs identification 'gain'"),
     ({'identification': 'gain', 'plant_gain_bounds': (1.2, 2.0)}, 'plant_gain_bounds'),
+    ({'lead_rate': -1.0}, 'adaptation.lead_rate must be finite and >= 0'),
+    ({'lead_bounds': (0.2, 0.1)}, r'adaptation.lead_bounds must satisfy 0 <= lo <= hi <= 1'),
+    ({'initial_lead': 0.5}, r'adaptation.initial_lead 0.5 outside adaptation.lead_bounds'),
 ])
 def test_bad_settings_name_the_field(settings, message):
     with pytest.raises(AdapterError, match=message):
         AdaptationSettings(**settings)
+
+
+def lead_adapter(**adaptation):
+    encoding = Encoding(adaptation=AdaptationSettings(identification='gain', **adaptation))
+    params = encoding.decode(encoding.random(np.random.default_rng(0), 1)[0])
+    return GainAdapter(replace(params, kp=np.full(3, 2.0), ki=np.full(3, 1.0), kd=np.zeros(3),
+                               eta_gains=np.zeros(3)))
+
+
+def test_the_lead_follows_the_error_through_its_sensitivity_filter():
+    a = lead_adapter(lead_rate=100.0, initial_lead=0.01)
+    np.testing.assert_allclose(a.lead, 0.01)
+    pose, command = np.zeros(3), np.array([0.1, 0.0, 0.0])
+    acceleration = np.array([1.0, 0.0, 0.0])
+    reference = np.array([0.002, 0.0, 0.0])  # eps = s_r - y = 2 mm on x
+    a.step(pose, command, reference, 0.02, reference_acceleration=acceleration)  # first: no step
+    np.testing.assert_allclose(a.lead, 0.01)
+    a.step(pose, command, reference, 0.02, reference_acceleration=acceleration)
+    # z = 0.02 (1 - 2 * 0 - 1 * 0) = 0.02, w = 4e-4; tau = 0.01 + 100 * 0.02 * 0.002 * 0.02
+    np.testing.assert_allclose(a.lead_sensitivity, [0.02, 0.0, 0.0], rtol=1e-12)
+    np.testing.assert_allclose(a.lead, [0.01008, 0.01, 0.01], rtol=1e-12)
+    a.step(pose, command, reference, 0.02, reference_acceleration=acceleration)
+    # z = 0.02 + 0.02 (1 - 2 * 0.02 - 1 * 4e-4) = 0.039192; tau += 100 * 0.02 * 0.002 * z
+    np.testing.assert_allclose(a.lead_sensitivity[0], 0.039192, rtol=1e-12)
+    np.testing.assert_allclose(a.lead[0], 0.01008 + 4e-3 * 0.039192, rtol=1e-12)
+
+
+def test_the_lead_stays_within_its_bounds_and_without_acceleration():
+    a = lead_adapter(lead_rate=1e6, initial_lead=0.05, lead_bounds=(0.0, 0.1))
+    pose, command = np.zeros(3), np.zeros(3)
+    for _ in range(3):
+        a.step(pose, command, np.array([0.01, -0.01, 0.0]), 0.02,
+               reference_acceleration=np.array([1.0, 1.0, 0.0]))
+    np.testing.assert_allclose(a.lead, [0.1, 0.0, 0.05])
+    a.step(pose, command, np.array([0.01, -0.01, 0.0]), 0.02)  # no acceleration: no step
+    np.testing.assert_allclose(a.lead, [0.1, 0.0, 0.05])
+    a.reset()
+    np.testing.assert_allclose(a.lead, 0.05)
+
+
+def test_the_controller_adds_the_lead_on_the_reference_acceleration():
+    controller = PidTrackingController((1.0,) * 3, (0.0,) * 3, (0.0,) * 3)
+    controller.set_lead((0.1, 0.1, 0.0))
+    controller.set_plant_gain((0.5, 1.0, 1.0))
+    out = controller.step((0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.2, 0.0, 0.0), 0.02,
+                          reference_acceleration=(0.5, -1.0, 3.0))
+    # u = (s_r_dot + tau s_r_ddot) / g_hat = ((0.2 + 0.05) / 0.5, -0.1, 0)
+    np.testing.assert_allclose(out.velocity, (0.5, -0.1, 0.0), rtol=1e-12)
+    with pytest.raises(GainError, match=r'lead must be in \[0, 1\] s'):
+        controller.set_lead((-0.01, 0.0, 0.0))
+    np.testing.assert_allclose(controller.lead, (0.1, 0.1, 0.0))
+
+
+def test_reference_acceleration_is_a_difference_of_reference_velocities():
+    np.testing.assert_allclose(reference_acceleration(None, (1.0, 2.0, 3.0), 0.02), 0.0)
+    np.testing.assert_allclose(reference_acceleration((1.0, 2.0, 3.0), (1.1, 1.9, 3.0), 0.02),
+                               (5.0, -5.0, 0.0), rtol=1e-9)
+
+
+def test_lead_genes_are_an_opt_in_of_the_robust_layout():
+    plain = Encoding(robust_genes=True)
+    lead = Encoding(robust_genes=True, lead_genes=True)
+    assert lead.size == plain.size + 2
+    params = lead.decode(np.concatenate([lead.gene_bounds()[1][:-2], [2.0, 0.04]]))
+    assert params.adaptation.lead_rate == pytest.approx(100.0)
+    assert params.adaptation.initial_lead == pytest.approx(0.04)
+    assert not plain.decode(plain.gene_bounds()[0]).adaptation.uses_lead
+    with pytest.raises(ValueError, match='lead_genes needs robust_genes'):
+        Encoding(lead_genes=True)

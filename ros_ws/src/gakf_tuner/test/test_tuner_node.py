@@ -132,16 +132,31 @@ def test_commands_in_a_wrong_frame_and_unknown_robots_are_rejected(ros_context, 
         peer.destroy_node()
 
 
-def test_bad_artifact_exits_non_zero_naming_the_field(tmp_path):
+def run_tuner_on_edited_artifact(tmp_path, old, new):
+    """Exit code and stderr of the tuner executable on an artifact with ``old`` -> ``new``."""
     write_artifact(tmp_path / 'a.yaml')
-    text = (tmp_path / 'a.yaml').read_text().replace('format_version: 2', 'format_version: 7')
-    (tmp_path / 'a.yaml').write_text(text)
+    text = (tmp_path / 'a.yaml').read_text()
+    assert old in text
+    (tmp_path / 'a.yaml').write_text(text.replace(old, new))
     exe = os.path.join(os.environ['COLCON_PREFIX_PATH'].split(':')[0], 'gakf_tuner', 'lib',
                        'gakf_tuner', 'tuner')
     done = subprocess.run([exe, '--ros-args', '-p', f'params_file:={tmp_path / "a.yaml"}'],
                           capture_output=True, text=True, timeout=60)
-    assert done.returncode == 2
-    assert 'format_version: must be one of [1, 2], got 7' in done.stderr
+    return done.returncode, done.stderr
+
+
+def test_bad_artifact_exits_non_zero_naming_the_field(tmp_path):
+    code, stderr = run_tuner_on_edited_artifact(tmp_path, 'format_version: 2',
+                                                'format_version: 7')
+    assert code == 2
+    assert 'format_version: must be one of [1, 2], got 7' in stderr
+
+
+def test_an_artifact_with_a_feedforward_lead_is_refused(tmp_path):
+    """The lead is an offline study option: the robots would not apply it."""
+    code, stderr = run_tuner_on_edited_artifact(tmp_path, 'lead_rate: 0.0', 'lead_rate: 30.0')
+    assert code == 2
+    assert 'which the tuner node does not hand to the robots yet' in stderr
 
 
 def test_a_late_estimate_is_compared_with_the_reference_of_its_own_stamp(tmp_path):

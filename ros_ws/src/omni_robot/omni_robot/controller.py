@@ -1,11 +1,14 @@
 """PID tracking control law of eq. 17 for the omni robot.
 
 ``v = T(theta) (-K_P e - K_I int(e) - K_D de/dt + s_r_dot)`` with ``e = s - s_r``
-(heading error wrapped) and diagonal positive gains. An identified plant gain
-``g_hat`` (per world axis, default 1: the nominal robot) divides the whole
-command, ``u = v_d / g_hat``, so that a plant that moves at ``g u`` moves at the
-desired ``v_d`` when ``g_hat = g`` (the tuner's feedforward correction,
-docs/ALGORITHMS.md). The wheel angular speeds
+(heading error wrapped) and diagonal positive gains. Two identified plant
+properties (the tuner's feedforward correction, docs/ALGORITHMS.md) shape the
+command: a feedforward lead ``tau`` (per world axis, default 0) adds
+``tau s_r_ddot`` to the feedforward, so that a plant lagging its command by
+``tau`` (and the zero-order hold's half step) moves with the reference; and a
+plant gain ``g_hat`` (default 1: the nominal robot) divides the whole command,
+``u = v_d / g_hat``, so that a plant that moves at ``g u`` moves at the desired
+``v_d`` when ``g_hat = g``. The wheel angular speeds
 ``omega = v / r`` are limited by scaling all four wheels by the same factor, so
 the direction of motion is kept when a wheel saturates. Anti-windup is
 conditional integration: on a step whose output saturates, the integral is not
@@ -102,6 +105,25 @@ def validate_gains(kp, ki, kd, max_gain=math.inf, max_kd=math.inf):
     return tuple(arrays)
 
 
+#: Largest feedforward lead accepted (s).
+MAX_LEAD = 1.0
+
+
+def validate_lead(lead, high=MAX_LEAD):
+    """Check a feedforward lead ``tau`` (3 finite values in ``[0, high]`` s).
+
+    Raises
+    ------
+    GainError
+    """
+    array = np.array(lead, dtype=float)
+    if array.shape[-1:] != (3,) or not np.all(np.isfinite(array)):
+        raise GainError(f'lead must be 3 finite values, got {array.tolist()!r}')
+    if np.any(array < 0.0) or np.any(array > high):
+        raise GainError(f'lead must be in [0, {high:g}] s, got {array.tolist()!r}')
+    return array
+
+
 def validate_plant_gain(plant_gain, low=0.1, high=10.0):
     """Check an identified plant gain ``g_hat`` (3 finite values in ``[low, high]``).
 
@@ -141,6 +163,7 @@ class PidTrackingController:
         self.batch_shape = tuple(batch_shape)
         self.set_gains(kp, ki, kd)
         self.plant_gain = np.ones(3)
+        self.lead = np.zeros(3)
         self.reset()
 
     def set_gains(self, kp, ki, kd):
@@ -151,21 +174,25 @@ class PidTrackingController:
         """Replace the identified plant gain ``g_hat`` (validated; on error the old one stays)."""
         self.plant_gain = validate_plant_gain(plant_gain)
 
+    def set_lead(self, lead):
+        """Replace the feedforward lead ``tau`` in s (validated; on error the old one stays)."""
+        self.lead = validate_lead(lead)
+
     def reset(self):
         """Forget the integral and the previous error (e.g. after a hold)."""
         self.integral = np.zeros(self.batch_shape + (3,))
         self.previous_error = np.zeros(self.batch_shape + (3,))
         self.has_previous = False
 
-    def _command(self, error, integral, derivative, reference_velocity, heading):
+    def _command(self, error, integral, derivative, feedforward, heading):
         velocity = (-self.kp * error - self.ki * integral - self.kd * derivative
-                    + reference_velocity) / self.plant_gain
+                    + feedforward) / self.plant_gain
         wheels = wheel_speeds_from_velocity(heading, velocity, self.geometry)
         peak = np.max(np.abs(wheels), axis=-1)
         scale = np.minimum(1.0, self.max_wheel_speed / np.maximum(peak, 1e-300))
         return velocity * scale[..., None], wheels * scale[..., None], scale < 1.0
 
-    def step(self, pose, reference_pose, reference_velocity, dt):
+    def step(self, pose, reference_pose, reference_velocity, dt, reference_acceleration=None):
         """Compute one control step.
 
         Parameters
@@ -178,6 +205,8 @@ class PidTrackingController:
             Feedforward ``s_r_dot`` (world frame).
         dt : float
             Time since the previous step in s.
+        reference_acceleration : array_like, shape (..., 3), optional
+            ``s_r_ddot`` (:func:`reference_acceleration`), weighted by the lead; default 0.
 
         Returns
         -------
@@ -187,8 +216,11 @@ class PidTrackingController:
         pose = np.asarray(pose, dtype=float)
         reference_pose = np.asarray(reference_pose, dtype=float)
         reference_velocity = np.asarray(reference_velocity, dtype=float)
+        acceleration = np.zeros(3) if reference_acceleration is None \
+            else np.asarray(reference_acceleration, dtype=float)
         shape = np.broadcast_shapes(pose.shape, reference_pose.shape, reference_velocity.shape)
-        if not all(np.all(np.isfinite(a)) for a in (pose, reference_pose, reference_velocity)):
+        if not all(np.all(np.isfinite(a))
+                   for a in (pose, reference_pose, reference_velocity, acceleration)):
             zeros = np.zeros(shape)
             return ControlOutput(zeros, np.zeros(shape[:-1] + (4,)),
                                  np.zeros(shape[:-1], dtype=bool), zeros, valid=False,
@@ -201,12 +233,13 @@ class PidTrackingController:
         else:
             derivative = np.zeros_like(error)
         candidate = self.integral + error * dt
+        feedforward = reference_velocity + self.lead * acceleration
         velocity, wheels, saturated = self._command(
-            error, candidate, derivative, reference_velocity, pose[..., 2])
+            error, candidate, derivative, feedforward, pose[..., 2])
         if np.any(saturated):
             held = np.where(saturated[..., None], self.integral, candidate)
             velocity, wheels, saturated_held = self._command(
-                error, held, derivative, reference_velocity, pose[..., 2])
+                error, held, derivative, feedforward, pose[..., 2])
             saturated = saturated | saturated_held
             candidate = held
         self.integral = candidate
@@ -214,3 +247,14 @@ class PidTrackingController:
         self.has_previous = True
         return ControlOutput(velocity, wheels, saturated, error,
                              expected_velocity=velocity * self.plant_gain)
+
+
+def reference_acceleration(previous_velocity, velocity, dt):
+    """``s_r_ddot`` as the difference of two reference velocities ``dt`` apart (zero for a
+    first reference, ``previous_velocity`` None); heading rates are not wrapped (they are
+    rates)."""
+    check_time_step(dt)
+    velocity = np.asarray(velocity, dtype=float)
+    if previous_velocity is None:
+        return np.zeros_like(velocity)
+    return (velocity - np.asarray(previous_velocity, dtype=float)) / dt

@@ -124,7 +124,7 @@ class RobotCore:
             return self.measurement
         return self.filter.state
 
-    def step(self, reference_pose, reference_velocity, dt):
+    def step(self, reference_pose, reference_velocity, dt, reference_acceleration=None):
         """Advance the robot by ``dt``.
 
         Parameters
@@ -134,6 +134,8 @@ class RobotCore:
             wheel speeds and a reset controller.
         dt : float
             Step in s.
+        reference_acceleration : array_like, shape (..., 3), optional
+            ``s_r_ddot`` for the controller's feedforward lead (default 0).
 
         Returns
         -------
@@ -149,7 +151,7 @@ class RobotCore:
             saturated = np.zeros(batch, dtype=bool)
         else:
             output = self.controller.step(self.feedback_pose, reference_pose,
-                                          reference_velocity, dt)
+                                          reference_velocity, dt, reference_acceleration)
             holding = not output.valid
             velocity, wheels = output.velocity, output.wheel_speeds
             expected = output.expected_velocity
