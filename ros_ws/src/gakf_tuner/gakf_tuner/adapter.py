@@ -136,10 +136,14 @@ class AdaptationSettings:
                                f'adaptation.lead_bounds {[lo, hi]}')
 
     @property
+    def adapts_lead(self):
+        """Whether the lead adapts (a non-zero rate somewhere in the batch)."""
+        return bool(np.any(np.asarray(self.lead_rate) > 0.0))
+
+    @property
     def uses_lead(self):
         """Whether the controller needs the lead (a non-zero one, or one that adapts)."""
-        return bool(np.any(np.asarray(self.lead_rate) > 0.0)
-                    or np.any(np.asarray(self.initial_lead) > 0.0))
+        return self.adapts_lead or bool(np.any(np.asarray(self.initial_lead) > 0.0))
 
     def as_dict(self):
         """Plain-data form (the artifact's ``adaptation`` block)."""
@@ -337,7 +341,7 @@ class GainAdapter:
             integral (conditional integration), and so does the adapter's copy of it.
         reference_acceleration : array_like, shape (..., 3), optional
             The ``s_r_ddot`` the controller weighted by the lead in ``u(k)``; without it
-            the lead does not adapt.
+            (or with ``lead_rate`` 0) the lead does not adapt.
 
         Returns
         -------
@@ -372,7 +376,7 @@ class GainAdapter:
             self.network.train(x, velocity / scale)
             sensitivity = np.maximum(self.network.jacobian(x)[..., 0], 0.0)
         if self.adapt:
-            if reference_acceleration is not None:
+            if reference_acceleration is not None and settings.adapts_lead:
                 self._lead_step(error, np.asarray(reference_acceleration, dtype=float), dt)
             self._gain_step(error, sensitivity, command - self.previous_command, dt)
             if settings.feedforward_correction:

@@ -86,6 +86,21 @@ def broadcast_parameters(parameters, batch_shape):
     return replace(parameters, **arrays)
 
 
+def formation_leads(adapter, dt):
+    """Every robot's feedforward lead, shape ``(replications, robots, 3)``: the leader's
+    (robot 0) from its adapter; the followers' ``dt / 2`` with a lead law, else 0.
+
+    Only the leader's reference acceleration is a clean signal (the trajectory's); a
+    follower's is a difference of the leader's noisy broadcast velocity, and its feedforward
+    (the leader's command) already carries the leader's lead, so it keeps the zero-order
+    hold's half step.
+    """
+    follower = dt / 2 if adapter.parameters.adaptation.uses_lead else 0.0
+    leads = np.full(adapter.lead.shape, follower)
+    leads[:, 0] = adapter.lead[:, 0]
+    return leads
+
+
 def simulate_formation(case, replications, seed, gains=None, adapter_parameters=None,
                        steady_from_s=10.0):
     """Run ``replications`` independent noisy copies of the formation at once.
@@ -116,21 +131,13 @@ def simulate_formation(case, replications, seed, gains=None, adapter_parameters=
     start = np.broadcast_to(np.asarray(case.start_poses, dtype=float), batch + (3,))
     core = RobotCore(case.robot_config(), start, np.random.default_rng(seed))
     adapter = None
-    # Only the leader's reference acceleration is a clean signal (the trajectory's); the
-    # followers' is a difference of the leader's noisy broadcast velocity, and their
-    # feedforward (the leader's command) already carries the leader's lead: with a lead law
-    # they keep the zero-order hold's half step, dt / 2.
-    leads = np.zeros(batch, dtype=bool)
-    leads[:, 0] = True
-    follower_lead = 0.0
     if adapter_parameters is not None:
         params = adapter_parameters
-        follower_lead = case.dt / 2 if params.adaptation.uses_lead else 0.0
         if np.ndim(params.kp) == 1:
             params = broadcast_parameters(params, batch)
         adapter = GainAdapter(params)
         core.controller.set_gains(adapter.kp, adapter.ki, adapter.kd)
-        core.controller.set_lead(np.where(leads[..., None], adapter.lead, follower_lead))
+        core.controller.set_lead(formation_leads(adapter, case.dt))
     elif gains is not None:
         core.controller.set_gains(*[np.broadcast_to(g, batch + (3,)) for g in gains])
     errors_leader = np.empty((steps, replications))
@@ -167,7 +174,8 @@ def simulate_formation(case, replications, seed, gains=None, adapter_parameters=
                                saturated=result.saturated, reference_acceleration=acceleration)
             core.controller.set_gains(new[..., 0, :], new[..., 1, :], new[..., 2, :])
             core.controller.set_plant_gain(adapter.plant_gain)
-            core.controller.set_lead(np.where(leads[..., None], adapter.lead, follower_lead))
+            if adapter.parameters.adaptation.adapts_lead:
+                core.controller.set_lead(formation_leads(adapter, case.dt))
         truth = result.true_pose
         errors_leader[k] = np.hypot(*(truth[:, 0, :2] - reference_pose[k + 1, :2]).T)
         for f, offset in enumerate(case.offsets, start=1):

@@ -367,12 +367,13 @@ def _closed_loop(reference_pose, reference_velocity, dt, start, centres, widths,
                 for a in range(3):
                     magnitude = max(abs(tracking[a]) - zone, 0.0)
                     zoned = magnitude if tracking[a] > 0.0 else -magnitude
-                    # The lead's sensitivity filter with the gains u(k) used, then its step.
-                    lead_z[a] = lead_z[a] + dt * (acceleration[a] - gains[0, a] * lead_z[a]
-                                                  - gains[1, a] * lead_w[a])
-                    lead_w[a] = lead_w[a] + dt * lead_z[a]
-                    lead[a] = _clip(lead[a] + lead_rate * dt * zoned * lead_z[a],
-                                    lead_lo, lead_hi)
+                    if lead_rate > 0.0:
+                        # The lead's sensitivity filter with the gains u(k) used, then its step.
+                        lead_z[a] = lead_z[a] + dt * (acceleration[a] - gains[0, a] * lead_z[a]
+                                                      - gains[1, a] * lead_w[a])
+                        lead_w[a] = lead_w[a] + dt * lead_z[a]
+                        lead[a] = _clip(lead[a] + lead_rate * dt * zoned * lead_z[a],
+                                        lead_lo, lead_hi)
                     drive = zoned * sensitivity[a] - penalty * (command[a] - prev_command[a])
                     regressors = (prev_error[a], prev_integral[a], prev_derivative[a])
                     for g in range(3):

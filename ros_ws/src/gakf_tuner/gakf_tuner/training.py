@@ -395,7 +395,8 @@ def simulate(parameters, scenario, adapt=True, record=False, noise=None, error_w
         core.controller.set_gains(new_gains[..., 0, :], new_gains[..., 1, :],
                                   new_gains[..., 2, :])
         core.controller.set_plant_gain(adapter.plant_gain)
-        core.controller.set_lead(adapter.lead)
+        if parameters.adaptation.adapts_lead:
+            core.controller.set_lead(adapter.lead)
         error2 = pose_error_squared(result.true_pose, reference_pose[k + 1], heading_length)
         squared += weights[k] * error2
         if record:

@@ -116,12 +116,7 @@ def validate_lead(lead, high=MAX_LEAD):
     ------
     GainError
     """
-    array = np.array(lead, dtype=float)
-    if array.shape[-1:] != (3,) or not np.all(np.isfinite(array)):
-        raise GainError(f'lead must be 3 finite values, got {array.tolist()!r}')
-    if np.any(array < 0.0) or np.any(array > high):
-        raise GainError(f'lead must be in [0, {high:g}] s, got {array.tolist()!r}')
-    return array
+    return _three_in_range('lead', lead, 0.0, high, f'[0, {high:g}] s')
 
 
 def validate_plant_gain(plant_gain, low=0.1, high=10.0):
@@ -131,11 +126,16 @@ def validate_plant_gain(plant_gain, low=0.1, high=10.0):
     ------
     GainError
     """
-    array = np.array(plant_gain, dtype=float)
+    return _three_in_range('plant_gain', plant_gain, low, high, f'[{low}, {high}]')
+
+
+def _three_in_range(name, value, low, high, range_text):
+    """``value`` as 3 finite floats within ``[low, high]`` (``range_text`` in the message)."""
+    array = np.array(value, dtype=float)
     if array.shape[-1:] != (3,) or not np.all(np.isfinite(array)):
-        raise GainError(f'plant_gain must be 3 finite values, got {array.tolist()!r}')
+        raise GainError(f'{name} must be 3 finite values, got {array.tolist()!r}')
     if np.any(array < low) or np.any(array > high):
-        raise GainError(f'plant_gain must be in [{low}, {high}], got {array.tolist()!r}')
+        raise GainError(f'{name} must be in {range_text}, got {array.tolist()!r}')
     return array
 
 
