@@ -11,13 +11,28 @@ pytestmark = pytest.mark.slow
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 
+COMMITTED = os.path.join(ROOT, 'docs', 'results')
+
+
 @pytest.fixture(scope='module')
-def results(tmp_path_factory):
-    out = tmp_path_factory.mktemp('results')
-    done = subprocess.run([os.path.join(ROOT, 'scripts', 'experiments.sh'), '--quick',
-                           '--out', str(out)], capture_output=True, text=True, timeout=600)
+def quick_run(tmp_path_factory):
+    """``experiments.sh --quick`` without ``--out``: it must pick a scratch folder."""
+    scratch = tmp_path_factory.mktemp('scratch')
+    before = {name: os.path.getmtime(os.path.join(COMMITTED, name))
+              for name in os.listdir(COMMITTED) if name.endswith('.json')}
+    done = subprocess.run([os.path.join(ROOT, 'scripts', 'experiments.sh'), '--quick'],
+                          capture_output=True, text=True, timeout=600,
+                          env=dict(os.environ, TMPDIR=str(scratch)))
     assert done.returncode == 0, done.stderr
-    return out
+    return scratch, done.stdout, before
+
+
+@pytest.fixture(scope='module')
+def results(quick_run):
+    scratch, _, _ = quick_run
+    folders = list(scratch.glob('experiments-quick.*'))
+    assert len(folders) == 1
+    return folders[0]
 
 
 def test_ablation_of_the_robust_law(results):
@@ -55,15 +70,45 @@ def test_controller_study_tables(results):
     assert (results / 'controllers.csv').read_text().count('\n') == 37
 
 
-def test_ga_study_is_a_fair_comparison(results):
-    with open(results / 'ga_study.json', encoding='utf-8') as stream:
+def test_optimizer_study_is_a_fair_comparison(results):
+    with open(results / 'optimizers.json', encoding='utf-8') as stream:
         data = json.load(stream)
-    assert data['evaluations']['levy'] == data['evaluations']['fixed'] == 10 + 10 * 9
-    assert len(data['best_history']['levy']) == len(data['seeds']) == 3
-    for runs in data['best_history'].values():
-        for history in runs:
-            assert all(b <= a for a, b in zip(history, history[1:]))
-    assert os.path.getsize(results / 'ga_study.png') > 10_000
+    assert set(data['variants']) == {'ga_levy', 'ga_fixed', 'ga_levy_step', 'cmaes', 'de'}
+    for variant, runs in data['runs'].items():
+        assert len(runs) == len(data['seeds']) == 2
+        for run in runs:
+            # 4 batches of 6; the GA does not re-score its elite on this deterministic fitness.
+            assert run['evaluations'] == (6 + 3 * 5 if variant.startswith('ga') else 24)
+            assert all(b <= a for a, b in zip(run['curve'], run['curve'][1:]))
+            assert run['curve'][-1] == run['best_fitness']
+            assert run['daisy'] > 0.0 and run['validation'] > 0.0
+    assert 'levy_minus_fixed' in data and '| cmaes |' in (results / 'optimizers.md').read_text()
+    assert os.path.getsize(results / 'optimizers.png') > 10_000
+
+
+def test_consensus_study_covers_every_cell(results):
+    with open(results / 'consensus.json', encoding='utf-8') as stream:
+        data = json.load(stream)
+    rows = data['rows']
+    assert len(rows) == 2 * 2 * 2 * 6   # sizes x delays x noise x controllers
+    assert all(r['runs'] == 2 for r in rows)
+    tuned = data['meta']['tuned_gains']
+    assert set(tuned) == {'broadcast_pid', 'consensus_line_first', 'consensus_ring_first',
+                          'consensus_line_all', 'consensus_ring_all'}
+    cell = {(r['controller'], r['robots'], r['delay_ms'], r['noise']): r['max_rms_m']
+            for r in rows}
+    # Pinned to the first follower only, the leader's motion needs N - 1 hops.
+    assert cell[('consensus_line_first', 5, 100.0, False)] > cell[('consensus_line_first', 3,
+                                                                   100.0, False)]
+    assert data['verdict']['tuner'][1] == 8
+    assert os.path.getsize(results / 'consensus.png') > 10_000
+
+
+def test_quick_mode_without_out_leaves_the_committed_results_alone(quick_run, results):
+    _, stdout, before = quick_run
+    assert f'experiments: writing to {results}' in stdout
+    assert {name: os.path.getmtime(os.path.join(COMMITTED, name)) for name in before} == before
+    assert (results / 'controllers.json').exists()
 
 
 def test_delay_study_shows_the_chain_accumulating_delay(results):

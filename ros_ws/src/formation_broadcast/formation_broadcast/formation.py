@@ -158,3 +158,26 @@ def shape_offsets(shape, count, spacing=1.0):
         raise FormationConfigError(f"formation shape {shape!r} is not one of "
                                    "'triangle', 'line', 'wedge', 'polygon', 'grid', 'explicit'")
     return {name: Offset(dx, dy) for name, (dx, dy) in zip(names, points)}
+
+
+def virtual_leader(pose, velocity, offset):
+    """The leader pose and velocity that put a robot at ``pose`` in its ``offset`` slot: the
+    inverse of :func:`follower_reference` (``s_L = s (-) d``), for a consensus on the leader
+    every robot's state implies.
+
+    Parameters
+    ----------
+    pose, velocity : array_like, shape (..., 3)
+        The robot's pose and world-frame velocity.
+    offset : Offset
+
+    Returns
+    -------
+    tuple of numpy.ndarray
+        ``(pose, velocity)`` of the virtual leader, each shape (..., 3).
+    """
+    pose = np.asarray(pose, dtype=float).copy()
+    pose[..., 2] = wrap_angle(pose[..., 2] - offset.dtheta)
+    back = Offset(-offset.dx, -offset.dy, 0.0, offset.frame)
+    # With the leader's heading restored, R(theta_L) is the rotation the slot was built with.
+    return follower_reference(pose, velocity, back)

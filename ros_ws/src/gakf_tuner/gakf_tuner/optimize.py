@@ -1,5 +1,8 @@
 """``ros2 run gakf_tuner optimize``: evolve the KF-RBFNN adapter's initial parameters with the GA.
 
+``--method cmaes`` or ``--method de`` searches the same chromosome, bounds and fitness with
+a reference optimiser at the same budget (:mod:`gakf_tuner.optimizers`).
+
 Prints one progress line per generation and writes the YAML artifact that the
 tuner node loads. Example (the shipped artifact)::
 
@@ -24,7 +27,8 @@ import yaml
 
 import gakf_tuner
 from gakf_tuner.artifact import save_artifact
-from gakf_tuner.ga import GAConfigError, GASettings, run_ga
+from gakf_tuner.ga import OPERATORS, GAConfigError, GASettings
+from gakf_tuner.optimizers import CMAES_SIGMA0, METHODS, check_budget, run_method
 from gakf_tuner.levy import LevyError, mantegna_sigma
 from gakf_tuner.adapter import AdaptationSettings
 from gakf_tuner.rbf import TrainingSettings
@@ -63,11 +67,32 @@ def encoding_for(law, hidden):
                     lead_genes=law == 'robust-lead')
 
 
+def fitness_for(encoding, scenarios):
+    """``(fitness, noisy)``: the batched fitness of chromosomes of ``encoding`` on
+    ``scenarios``; a ScenarioSet is noisy and scored on fresh draws per batch
+    (``fitness(genes, batch)``)."""
+    if isinstance(scenarios, ScenarioSet):
+        def noisy_fitness(genes, batch):
+            return evaluate_population(genes, encoding, scenarios, scenarios.draw(batch))
+        return noisy_fitness, True
+    return (lambda genes: evaluate_population(genes, encoding, scenarios)), False
+
+
 def parse_arguments(argv):
     """Command-line options."""
     parser = argparse.ArgumentParser(prog='optimize', description=__doc__.split('\n')[0])
+    parser.add_argument('--method', default='ga',
+                        help=f"{'|'.join(METHODS)} (default ga, the paper's). Every method "
+                             "gets generations+1 batches of population evaluations. cmaes: "
+                             f"the cmaes library, genes scaled to [0, 1], sigma0 {CMAES_SIGMA0} "
+                             "from the centre, population >= 4; de: SciPy's "
+                             "differential_evolution (best1bin, mutation 0.5-1, recombination "
+                             "0.7, deferred updating, no polish), population >= 5")
     parser.add_argument('--generations', type=int, default=150)
     parser.add_argument('--population', type=int, default=40)
+    parser.add_argument('--operators', choices=OPERATORS, default='paper',
+                        help="GA operators: paper (single-point crossover and mutation) or "
+                             "levy (blend crossover, Lévy-step mutation)")
     parser.add_argument('--seed', type=int, default=1)
     parser.add_argument('--scenario', default='circle',
                         help='formation scenario name or YAML file (its trajectory and leader '
@@ -96,8 +121,10 @@ def main(argv=None):
     """Entry point."""
     args = parse_arguments(sys.argv[1:] if argv is None else argv)
     try:
+        check_budget(args.method, args.generations, args.population)
         settings = GASettings(generations=args.generations, population=args.population,
-                              fixed_probabilities=args.fixed_probabilities, beta=args.beta)
+                              fixed_probabilities=args.fixed_probabilities, beta=args.beta,
+                              operators=args.operators)
         scenarios = training_scenarios(args.scenario, args.duration, args.which, args.seed)
         encoding = encoding_for(args.law, args.hidden)
         mantegna_sigma(args.beta)
@@ -106,22 +133,17 @@ def main(argv=None):
         return 2
     low, high = encoding.gene_bounds()
 
-    def progress(generation, best, mean, p_c, p_m, elapsed):
+    def progress(batch, best, mean, spread, elapsed):
         if not args.quiet:
-            print(f'gen {generation:4d}/{settings.generations} best {best:.6f} mean {mean:.6f} '
-                  f'p_c {p_c:.3f} p_m {p_m:.3f} elapsed {elapsed:7.1f} s', flush=True)
+            print(f'gen {batch:4d}/{settings.generations} best {best:.6f} mean {mean:.6f} '
+                  f'diversity {spread:.4f} elapsed {elapsed:7.1f} s', flush=True)
 
-    noisy = isinstance(scenarios, ScenarioSet)
-    if noisy:
-        def fitness(genes, generation):
-            return evaluate_population(genes, encoding, scenarios, scenarios.draw(generation))
-    else:
-        def fitness(genes):
-            return evaluate_population(genes, encoding, scenarios)
-    result = run_ga(fitness, low, high, settings, np.random.default_rng(args.seed),
-                    progress=progress, fresh_draws=noisy)
+    fitness, noisy = fitness_for(encoding, scenarios)
+    result = run_method(args.method, fitness, low, high, settings,
+                        np.random.default_rng(args.seed), fresh_draws=noisy, progress=progress)
     provenance = {
-        'ga': settings.as_dict(), 'seed': args.seed, 'scenario': args.scenario,
+        'method': args.method, 'optimizer': result.settings, 'seed': args.seed,
+        'scenario': args.scenario,
         'law': args.law, 'training': scenarios.as_dict(),
         'best_fitness_rmse_m': result.best_fitness,
         'evaluations': result.evaluations, 'fitness_history': result.history,

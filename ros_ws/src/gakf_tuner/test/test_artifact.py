@@ -113,11 +113,14 @@ def test_unreadable_and_non_yaml_files(tmp_path):
 
 def test_shipped_artifact_loads_with_its_provenance():
     params, provenance = load_artifact(SHIPPED)
-    assert provenance['ga']['generations'] == 150 and provenance['ga']['population'] == 40
-    assert len(provenance['fitness_history']['best']) == 150
+    assert provenance['method'] == 'ga' and provenance['optimizer']['operators'] == 'paper'
+    assert provenance['optimizer']['generations'] == 150
+    assert provenance['optimizer']['population'] == 40
+    # One entry per batch: the initial population and 150 generations.
+    assert len(provenance['fitness_history']['batch_best']) == 151
     assert provenance['command'].startswith('ros2 run gakf_tuner optimize')
     assert provenance['package_version'] == gakf_tuner.__version__
-    best = provenance['fitness_history']['best']
+    best = provenance['fitness_history']['batch_best']
     assert best[-1] == pytest.approx(provenance['best_fitness_rmse_m'])
     # Scored on fresh noise every generation: the held-out set is scored once at the end.
     assert len(provenance['training']['members']) == 5

@@ -1,7 +1,8 @@
 import numpy as np
 import pytest
 
-from gakf_tuner.ga import (GAConfigError, GASettings, levy_probability, run_ga,
+from gakf_tuner.ga import (GAConfigError, GASettings, blend_crossover, diversity,
+                           levy_probability, levy_step_mutation, reflect_into, run_ga,
                            single_point_crossover, single_point_mutation, tournament_select)
 
 LOW, HIGH = np.full(6, -5.0), np.full(6, 5.0)
@@ -82,3 +83,59 @@ def test_settings_validation():
         GASettings(crossover_probability=0.2)
     with pytest.raises(GAConfigError, match='tournament must be in'):
         GASettings(population=4, tournament=5)
+
+
+def test_reflect_into_mirrors_at_the_bounds():
+    low, high = np.array([0.0, -1.0]), np.array([1.0, 1.0])
+    np.testing.assert_allclose(reflect_into(np.array([1.25, -1.5]), low, high), [0.75, -0.5])
+    np.testing.assert_allclose(reflect_into(np.array([2.25, 3.5]), low, high), [0.25, -0.5])
+    np.testing.assert_allclose(reflect_into(np.array([-0.25, 0.5]), low, high), [0.25, 0.5])
+
+
+def test_blend_crossover_draws_within_the_widened_parent_interval():
+    parents = np.array([[0.0, 1.0, 2.0], [1.0, 1.0, 4.0]])
+    low, high = np.full(3, -10.0), np.full(3, 10.0)
+    children = blend_crossover(parents, 1.0, 0.5, low, high, np.random.default_rng(0))
+    assert np.all(children[:, 0] >= -0.5) and np.all(children[:, 0] <= 1.5)
+    np.testing.assert_array_equal(children[:, 1], [1.0, 1.0])   # equal parents: no spread
+    assert np.all(children[:, 2] >= 1.0) and np.all(children[:, 2] <= 5.0)
+    assert not np.array_equal(children, parents)
+    untouched = blend_crossover(parents, 0.0, 0.5, low, high, np.random.default_rng(0))
+    np.testing.assert_array_equal(untouched, parents)
+
+
+def test_levy_step_mutation_moves_every_gene_of_a_mutated_child_within_bounds():
+    children = np.zeros((200, 4))
+    low, high = np.full(4, -1.0), np.full(4, 1.0)
+    mutated = levy_step_mutation(children, 0.5, low, high, 0.01, 1.5, np.random.default_rng(2))
+    moved = np.any(mutated != 0.0, axis=1)
+    assert 70 < moved.sum() < 130
+    assert np.all(mutated[moved] != 0.0)
+    assert np.all(np.abs(mutated) <= 1.0)
+    steps = np.abs(mutated[moved]).ravel() / 0.02
+    # Mostly small steps of the range, and a heavy tail (Lévy, beta 1.5).
+    assert np.median(steps) < 1.0 and np.max(steps) > 10.0
+
+
+def test_diversity_of_a_collapsed_and_a_uniform_population():
+    low, high = np.zeros(3), np.full(3, 2.0)
+    assert diversity(np.ones((5, 3)), low, high) == 0.0
+    assert diversity(np.array([[0.0, 0.0, 0.0], [2.0, 2.0, 2.0]]), low, high) == 0.5
+    uniform = np.random.default_rng(0).uniform(low, high, (20000, 3))
+    assert diversity(uniform, low, high) == pytest.approx(12 ** -0.5, rel=0.01)
+
+
+def test_levy_operators_converge_and_record_diversity():
+    settings = GASettings(generations=60, population=20, mutation_probability=0.6,
+                          operators='levy')
+    result = run_ga(sphere, LOW, HIGH, settings, np.random.default_rng(0))
+    assert result.best_fitness < 0.005   # the paper's operators on this budget: 0.17
+    assert len(result.history['diversity']) == 60
+    assert result.history['diversity'][-1] < result.history['diversity'][0]
+
+
+def test_operator_settings_are_checked():
+    with pytest.raises(GAConfigError, match="operators must be one of paper, levy, got 'sbx'"):
+        GASettings(operators='sbx')
+    with pytest.raises(GAConfigError, match='levy_step_scale > 0'):
+        GASettings(levy_step_scale=0.0)
