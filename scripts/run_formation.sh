@@ -6,7 +6,7 @@
 #                            [--tuner on|fixed|off] [--artifact FILE] [--record on|off]
 #                            [--loss P] [--delay S] [--jitter S] [--reorder on|off]
 #                            [--handover on|off] [--network on|off] [--respawn on|off]
-#                            [--transport udp|shm] [--namespace NAME]
+#                            [--transport udp|shm] [--namespace NAME] [--base sim|external]
 #
 # --loss/--delay/--jitter/--reorder put a seeded fault relay on the broadcast. DDS stays on
 # this host (UDP whitelisted to 127.0.0.1; with shm, ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST)
@@ -18,6 +18,8 @@
 # --namespace NAME runs every node in /NAME (its topics /NAME/formation/odom, /NAME/leader/...,
 # /NAME/diagnostics): two formations with different names share a ROS domain without hearing
 # each other.
+# --base external runs each robot as a base_sim node (plant and sensor behind body-frame
+# cmd_vel and odom, as a ros2_control omni base) plus its robot node with base:=external.
 # Writes DIR/logs/<node>.log, DIR/params/, DIR/pids.tsv, DIR/metrics.json,
 # DIR/ground_truth.npz, the bag DIR/bag/ and its report DIR/report/, and prints a summary.
 # Stops every child with SIGINT at the end, on Ctrl-C or on SIGTERM and waits for it; exits
@@ -27,10 +29,10 @@
 set -euo pipefail
 
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
-usage() { sed -n '2,26p' "$0" | sed 's/^# \{0,1\}//'; }
+usage() { sed -n '2,28p' "$0" | sed 's/^# \{0,1\}//'; }
 
 scenario="circle"; duration=""; noise=""; out=""; seed=0; tuner="on"; artifact=""; record="on"
-fault_args=(); handover="on"; network="off"; respawn="off"; transport="udp"; namespace=""
+fault_args=(); handover="on"; network="off"; respawn="off"; transport="udp"; namespace=""; base="sim"
 
 while [[ $# -gt 0 ]]; do
     case "$1" in
@@ -48,6 +50,7 @@ while [[ $# -gt 0 ]]; do
         --respawn) respawn="${2:?--respawn needs on or off}"; shift 2 ;;
         --transport) transport="${2:?--transport needs udp or shm}"; shift 2 ;;
         --namespace) namespace="${2:?--namespace needs a name}"; shift 2 ;;
+        --base) base="${2:?--base needs sim or external}"; shift 2 ;;
         -h|--help) usage; exit 0 ;;
         *) echo "run_formation: unknown argument '$1'" >&2; usage >&2; exit 2 ;;
     esac
@@ -56,6 +59,7 @@ done
 [[ "$record" == on || "$record" == off ]] || { echo "run_formation: --record must be on or off" >&2; exit 2; }
 [[ "$network" == on || "$network" == off ]] || { echo "run_formation: --network must be on or off" >&2; exit 2; }
 [[ "$respawn" == on || "$respawn" == off ]] || { echo "run_formation: --respawn must be on or off" >&2; exit 2; }
+[[ "$base" == sim || "$base" == external ]] || { echo "run_formation: --base must be sim or external" >&2; exit 2; }
 [[ "$transport" == shm || "$transport" == udp ]] || { echo "run_formation: --transport must be udp or shm" >&2; exit 2; }
 [[ -z "$namespace" || "$namespace" =~ ^[A-Za-z][A-Za-z0-9_]*$ ]] || { echo "run_formation: --namespace must be a ROS name (a letter, then letters, digits or _), got '$namespace'" >&2; exit 2; }
 ns_prefix="${namespace:+/$namespace}"
@@ -79,7 +83,7 @@ eval "$transport_env"
 
 mkdir -p "$out/logs"; : > "$out/pids.tsv"; : > "$out/exits.tsv"
 plan_args=(plan --scenario "$scenario" --out "$out" --seed "$seed" --tuner "$tuner"
-           --artifact "$artifact" --record "$record" --handover "$handover" ${fault_args[@]+"${fault_args[@]}"})
+           --artifact "$artifact" --record "$record" --handover "$handover" --base "$base" ${fault_args[@]+"${fault_args[@]}"})
 [[ -n "$duration" ]] && plan_args+=(--duration "$duration")
 [[ -n "$noise" ]] && plan_args+=(--noise "$noise")
 run_seconds="$(python -m formation_broadcast.run_tools "${plan_args[@]}")"

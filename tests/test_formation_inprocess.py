@@ -5,10 +5,11 @@ import time
 import pytest
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
+from visualization_msgs.msg import Marker, MarkerArray
 
 from formation_broadcast.follower_node import FollowerNode
 from formation_broadcast.leader_trajectory_node import LeaderTrajectoryNode
-from formation_broadcast.monitor_node import MonitorNode
+from formation_broadcast.monitor_node import MARKERS_TOPIC, MonitorNode
 from omni_robot.robot_node import RobotNode
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
@@ -33,6 +34,8 @@ def test_triangle_formation_on_the_circle(ros_context, tmp_path):
         Parameter('steady_from_s', value=5.0),
         Parameter('output', value=str(tmp_path / 'metrics.json'))])
     nodes.append(monitor)
+    received = []
+    monitor.create_subscription(MarkerArray, MARKERS_TOPIC, received.append, 10)
     executor = SingleThreadedExecutor(context=ros_context)
     try:
         for node in nodes:
@@ -52,3 +55,22 @@ def test_triangle_formation_on_the_circle(ros_context, tmp_path):
         assert follower['settling_time_s'] < 4.0
         assert follower['rms_formation_error_m'] < 0.02
         assert follower['max_formation_error_m'] < 0.05
+    check_markers(received)
+
+
+def check_markers(received):
+    """10 Hz of MarkerArrays in ``world``: per robot footprint, heading, name, trail; the
+    formation polygon and the leader's reference."""
+    assert 80 <= len(received) <= 101
+    last = {(m.ns, m.id): m for m in received[-1].markers}
+    assert set(last) == {(ns, i) for ns in ('footprint', 'heading', 'name', 'trail')
+                         for i in range(3)} | {('formation', 0), ('reference', 0)}
+    assert {m.header.frame_id for m in received[-1].markers} == {'world'}
+    assert [last[('name', i)].text for i in range(3)] == list(START)
+    assert last[('heading', 0)].type == Marker.ARROW and len(last[('heading', 0)].points) == 2
+    polygon = last[('formation', 0)].points
+    assert len(polygon) == 4 and (polygon[0].x, polygon[0].y) == (polygon[3].x, polygon[3].y)
+    assert len(last[('trail', 1)].points) > 50     # 10 Hz for ~9 s, a moving robot
+    leader = last[('footprint', 0)].points[0]
+    reference = last[('reference', 0)].pose.position
+    assert abs(leader.x - reference.x) < 0.3 and abs(leader.y - reference.y) < 0.3

@@ -47,6 +47,28 @@ def test_short_run_writes_metrics_and_leaves_no_process(tmp_path):
     check_bag_and_report(out, metrics)
 
 
+def test_external_bases_run_behind_cmd_vel_and_odom(tmp_path):
+    out = str(tmp_path / 'run')
+    done = subprocess.run([SCRIPT, '--scenario', 'circle', '--duration', '12', '--base',
+                           'external', '--tuner', 'off', '--out', out],
+                          capture_output=True, text=True, timeout=180)
+    assert done.returncode == 0, done.stderr
+    with open(os.path.join(out, 'metrics.json'), encoding='utf-8') as stream:
+        metrics = json.load(stream)
+    assert metrics['leader']['settling_time_s'] < 4.0
+    pids = pids_of(out)
+    assert {'leader_base', 'follower_1_base', 'follower_2_base', 'leader'} <= set(pids)
+    assert len(pids) == 11 and not [node for node, pid in pids.items() if alive(pid)]
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+    frames = set()
+    with open(os.path.join(out, 'bag', 'bag_0.mcap'), 'rb') as stream:
+        reader = make_reader(stream, decoder_factories=[DecoderFactory()])
+        for _, _, _, msg in reader.iter_decoded_messages(topics=['/follower_1/cmd_vel']):
+            frames.add(msg.header.frame_id)
+    assert frames == {'follower_1/base_link'}
+
+
 def check_with_rosbags(bag, counts):
     """A second independent reader (rosbags) opens the bag directory and decodes everything."""
     from pathlib import Path
@@ -84,6 +106,9 @@ def check_bag_and_report(out, metrics):
         inside = sum(start <= t <= end for t in times[topic])
         expected = (end - start) * 1e-9 * 50.0 * (3 if topic == '/formation/odom' else 1)
         assert abs(inside - expected) <= 0.02 * expected, topic
+    # The monitor's markers for Foxglove: 10 Hz, decoded above by mcap-ros2-support.
+    markers = sum(start <= t <= end for t in times['/formation/markers'])
+    assert abs(markers - (end - start) * 1e-9 * 10.0) <= 0.1 * (end - start) * 1e-9 * 10.0
     check_with_rosbags(os.path.join(out, 'bag'), counts)
     with open(os.path.join(out, 'report', 'metrics.json'), encoding='utf-8') as stream:
         report = json.load(stream)

@@ -23,6 +23,7 @@ setup(
     entry_points={
         'console_scripts': [
             'robot = omni_robot.robot_node:main',
+            'base_sim = omni_robot.base_sim_node:main',
         ],
     },
 )

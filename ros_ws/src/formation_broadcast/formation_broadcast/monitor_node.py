@@ -3,7 +3,10 @@
 ``ros2 run formation_broadcast formation_monitor --ros-args -p output:=DIR/metrics.json``
 
 Subscribes ``/<robot>/ground_truth`` of every robot and ``/leader/reference``;
-never used for control.
+never used for control. Publishes ``/formation/markers`` (``visualization_msgs/MarkerArray``
+in ``world``, ``markers_rate_hz``): each robot's footprint, heading and name, the formation
+polygon, the leader's reference and a bounded trail per robot, for Foxglove's 3D panel
+(docs/foxglove/formation.json).
 """
 
 from collections import Counter
@@ -11,17 +14,21 @@ import json
 import os
 import sys
 
+from geometry_msgs.msg import Point
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
-from std_msgs.msg import String
+from std_msgs.msg import ColorRGBA, String
+from visualization_msgs.msg import Marker, MarkerArray
 import yaml
 
 from formation_broadcast.formation import Offset
+from formation_broadcast.markers import Trail, footprint, formation_polygon, heading_arrow
 from formation_broadcast.run_metrics import RunMetrics
 from formation_broadcast.scenario import LEADER, RUN_INFO_TOPIC
 from omni_robot.diagnostics import OK, DiagnosticsReporter, Health, rejected_values
-from omni_robot.messages import (MessageRejected, pose_velocity_from_odometry,
+from omni_robot.kinematics import OmniGeometry
+from omni_robot.messages import (WORLD_FRAME, MessageRejected, pose_velocity_from_odometry,
                                  stamp_to_seconds)
 from omni_robot.node_runner import run_node
 from omni_robot.plausibility import GATE_PARAMETERS, PlausibilityGate, \
@@ -29,6 +36,10 @@ from omni_robot.plausibility import GATE_PARAMETERS, PlausibilityGate, \
 from omni_robot.ros_params import ParamSpec, declare_all
 from omni_robot.sim_time import ClockJumpDetector
 
+MARKERS_TOPIC = '/formation/markers'
+#: Marker colours (r, g, b): the leader, the followers, the leader's reference, the polygon.
+LEADER_COLOUR, FOLLOWER_COLOUR = (0.85, 0.2, 0.15), (0.15, 0.45, 0.85)
+REFERENCE_COLOUR, POLYGON_COLOUR = (0.1, 0.7, 0.2), (0.6, 0.6, 0.6)
 LATCHED_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
@@ -45,6 +56,10 @@ PARAMETERS = [
     ParamSpec('steady_from_s', 10.0, 'RMS/max window start (s)', (0.0, 1e6), read_only=True),
     ParamSpec('noise', False, 'Whether the run has noise (for the record)', read_only=True),
     ParamSpec('output', 'metrics.json', 'Where to write the metrics at shutdown', read_only=True),
+    ParamSpec('markers_rate_hz', 10.0, 'Rate of /formation/markers (0 = not published)',
+              (0.0, 100.0), read_only=True),
+    ParamSpec('trail_length', 300, 'Points kept in each robot\'s trail marker', (2, 100000),
+              read_only=True),
     ParamSpec('timeseries_output', '', 'Where to write the ground-truth series (.npz); '
               "'' = not written", read_only=True),
     *GATE_PARAMETERS,
@@ -87,6 +102,13 @@ class MonitorNode(Node):
         self.run_info_pub = self.create_publisher(String, RUN_INFO_TOPIC, LATCHED_QOS)
         self.run_info_pub.publish(String(data=yaml.safe_dump(self.run_info(), sort_keys=False)))
         self.diagnostics = DiagnosticsReporter(self, 'monitor', 'formation', self.health)
+        self.latest = {}
+        self.latest_reference = None
+        self.trails = {robot: Trail(self.params['trail_length']) for robot in self.truth_topics}
+        self.markers_pub = None
+        if self.params['markers_rate_hz'] > 0.0:
+            self.markers_pub = self.create_publisher(MarkerArray, MARKERS_TOPIC, 10)
+            self.create_timer(1.0 / self.params['markers_rate_hz'], self.publish_markers)
         self.get_logger().info(f'monitoring {[LEADER] + list(offsets)}; metrics go to '
                                f'{self.params["output"]}; ready')
 
@@ -141,13 +163,25 @@ class MonitorNode(Node):
             if not self.metrics.truth[robot].stamps:
                 self.get_logger().info(f'first message on {self.truth_topics[robot]}')
             self.metrics.add_ground_truth(robot, *sample)
+            self.latest[robot] = sample[1]
 
     def _on_reference(self, msg):
         for sample in self._samples(msg, f'{LEADER}/reference'):
             if self.start_s is None:
                 self.start_s = sample[0]
             self.metrics.add_reference(*sample)
+            self.latest_reference = sample[1]
             self.last_reference_s = sample[0]
+
+    def publish_markers(self):
+        """One MarkerArray of the robots' latest ground truth (nothing before the first)."""
+        if not self.latest:
+            return
+        for robot, pose in self.latest.items():
+            self.trails[robot].add(pose)
+        self.markers_pub.publish(markers_message(
+            self.get_clock().now().to_msg(), self.latest, self.latest_reference, self.trails,
+            [LEADER] + list(self.offsets)))
 
     def compute(self):
         """The metrics dictionary of what was received so far."""
@@ -168,6 +202,49 @@ class MonitorNode(Node):
         if self.params['timeseries_output']:
             self.metrics.save_timeseries(self.params['timeseries_output'])
             self.get_logger().info(f'wrote {self.params["timeseries_output"]}')
+
+
+def _marker(stamp, namespace, index, kind, colour, scale, points=()):
+    marker = Marker(ns=namespace, id=index, type=kind, action=Marker.ADD)
+    marker.header.stamp, marker.header.frame_id = stamp, WORLD_FRAME
+    marker.pose.orientation.w = 1.0
+    marker.scale.x, marker.scale.y, marker.scale.z = scale
+    marker.color = ColorRGBA(r=colour[0], g=colour[1], b=colour[2], a=1.0)
+    marker.points = [Point(x=float(x), y=float(y), z=0.0) for x, y in points]
+    return marker
+
+
+def markers_message(stamp, poses, reference, trails, order, radius=None):
+    """``MarkerArray`` of the robots' ``poses`` (``{name: pose}``), the leader's ``reference``
+    pose (or None), their ``trails`` (``{name: Trail}``); ``order`` is the leader then the
+    followers (the polygon's order, and each robot's marker id)."""
+    radius = OmniGeometry().half_length if radius is None else radius
+    markers = []
+    for index, robot in enumerate(order):
+        if robot not in poses:
+            continue
+        pose = poses[robot]
+        colour = LEADER_COLOUR if index == 0 else FOLLOWER_COLOUR
+        markers.append(_marker(stamp, 'footprint', index, Marker.LINE_STRIP, colour,
+                               (0.02, 0.0, 0.0), footprint(pose, radius)))
+        markers.append(_marker(stamp, 'heading', index, Marker.ARROW, colour, (0.03, 0.06, 0.08),
+                               heading_arrow(pose, radius)))
+        name = _marker(stamp, 'name', index, Marker.TEXT_VIEW_FACING, colour, (0.0, 0.0, 0.15))
+        name.pose.position.x, name.pose.position.y = float(pose[0]), float(pose[1])
+        name.pose.position.z = 0.35
+        name.text = robot
+        markers.append(name)
+        markers.append(_marker(stamp, 'trail', index, Marker.LINE_STRIP, colour,
+                               (0.01, 0.0, 0.0), trails[robot].points()))
+    present = [poses[robot] for robot in order if robot in poses]
+    if len(present) >= 2:
+        markers.append(_marker(stamp, 'formation', 0, Marker.LINE_STRIP, POLYGON_COLOUR,
+                               (0.015, 0.0, 0.0), formation_polygon(present)))
+    if reference is not None:
+        target = _marker(stamp, 'reference', 0, Marker.SPHERE, REFERENCE_COLOUR, (0.1,) * 3)
+        target.pose.position.x, target.pose.position.y = float(reference[0]), float(reference[1])
+        markers.append(target)
+    return MarkerArray(markers=markers)
 
 
 def main(args=None):

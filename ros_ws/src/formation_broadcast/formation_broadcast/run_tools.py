@@ -37,7 +37,7 @@ def plan(args):
     faults = LinkFaults(args.loss, args.delay, args.jitter, args.reorder == 'on')
     for spec in node_plan(scenario, args.out, seed=args.seed, tuner=args.tuner,
                           artifact=args.artifact, record=args.record == 'on', faults=faults,
-                          handover=args.handover == 'on'):
+                          handover=args.handover == 'on', base=args.base):
         path = os.path.join(params_dir, f'{spec.node_name}.yaml')
         write_parameter_file(spec, path)
         rows.append('\t'.join([spec.node_name, spec.package, spec.executable, path]))
@@ -104,6 +104,8 @@ def main(argv=None):
     p.add_argument('--jitter', type=seconds, default=0.0, help='extra broadcast delay U(0, J) (s)')
     p.add_argument('--reorder', choices=['on', 'off'], default='off',
                    help='let the jitter reorder broadcasts')
+    p.add_argument('--base', choices=['sim', 'external'], default='sim',
+                   help='external: each robot drives a base_sim node by cmd_vel/odom')
     p.add_argument('--handover', choices=['on', 'off'], default='on',
                    help="use the scenario's leader handover section")
     p.set_defaults(handler=plan)

@@ -258,20 +258,34 @@ class NodeSpec:
 
 
 TUNER_MODES = ('on', 'fixed', 'off')
+BASES = ('sim', 'external')
+#: Robot parameters that, with an external base, belong to the base_sim node (robot name ->
+#: base name); the robot node keeps its geometry and wheel limit too (its controller's).
+BASE_SIM_PARAMETERS = {
+    'initial_pose': 'initial_pose', 'rate_hz': 'rate_hz', 'seed': 'seed',
+    'wheel_radius': 'wheel_radius', 'half_length': 'robot_radius',
+    'max_wheel_speed': 'max_wheel_speed', 'plant_wheel_radius_scale': 'plant_wheel_radius_scale',
+    'motor_time_constant': 'motor_time_constant', 'slip': 'slip',
+    'wheel_speed_noise_std': 'wheel_speed_noise_std', 'sensor_sigma_xy': 'sensor_sigma_xy',
+    'sensor_sigma_theta': 'sensor_sigma_theta'}
+#: What only the base simulates: the robot node with an external base does not take these.
+PLANT_ONLY = ('plant_wheel_radius_scale', 'motor_time_constant', 'slip', 'wheel_speed_noise_std',
+              'sensor_sigma_xy', 'sensor_sigma_theta', 'seed')
 
 
 #: Where robots broadcast when a fault relay sits between them and ``/formation/odom``.
 SENT_TOPIC = 'formation/odom_sent'
 
 
-def formation_topics(robots, tuned, relayed=False):
+def formation_topics(robots, tuned, relayed=False, external=False):
     """``'topic type'`` of every topic a formation run publishes (for the recorder; names
     relative to the formation's namespace, but ``/diagnostics``)."""
     topics = ['formation/odom nav_msgs/msg/Odometry',
               f'{RUN_INFO_TOPIC} std_msgs/msg/String latched',
               f'{TRAJECTORY_CLOCK_TOPIC} std_msgs/msg/Header latched',
               f'{HANDOVER_TOPIC} std_msgs/msg/String latched',
-              '/diagnostics diagnostic_msgs/msg/DiagnosticArray']
+              '/diagnostics diagnostic_msgs/msg/DiagnosticArray',
+              'formation/markers visualization_msgs/msg/MarkerArray']
     if relayed:
         topics.append(f'{SENT_TOPIC} nav_msgs/msg/Odometry')
     for robot in robots:
@@ -279,6 +293,9 @@ def formation_topics(robots, tuned, relayed=False):
                    f'{robot}/ground_truth nav_msgs/msg/Odometry',
                    f'{robot}/cmd geometry_msgs/msg/TwistStamped',
                    f'{robot}/wheel_speeds sensor_msgs/msg/JointState']
+        if external:
+            topics += [f'{robot}/cmd_vel geometry_msgs/msg/TwistStamped',
+                       f'{robot}/odom nav_msgs/msg/Odometry']
         if robot != LEADER:
             topics.append(f'{robot}/formation_error std_msgs/msg/Float64MultiArray')
         if tuned:
@@ -286,8 +303,19 @@ def formation_topics(robots, tuned, relayed=False):
     return topics
 
 
+def robot_specs(name, params, base):
+    """The robot's process (``base`` 'sim'), or its base_sim and robot node ('external')."""
+    if base == 'sim':
+        return [NodeSpec(name, 'omni_robot', 'robot', params)]
+    base_params = {'name': name, **{BASE_SIM_PARAMETERS[k]: v for k, v in params.items()
+                                    if k in BASE_SIM_PARAMETERS}}
+    robot_params = {k: v for k, v in params.items() if k not in PLANT_ONLY}
+    return [NodeSpec(f'{name}_base', 'omni_robot', 'base_sim', base_params),
+            NodeSpec(name, 'omni_robot', 'robot', dict(robot_params, base='external'))]
+
+
 def node_plan(scenario, output_dir, seed=0, tuner='on', artifact='', record=True,
-              faults=LinkFaults(), handover=True):
+              faults=LinkFaults(), handover=True, base='sim'):
     """Processes of a formation run, in start order: recorder and monitor first (the run
     script waits until each says it is ready), then robots, trajectory, followers, tuner.
 
@@ -311,6 +339,9 @@ def node_plan(scenario, output_dir, seed=0, tuner='on', artifact='', record=True
         and a fault relay (seeded with ``seed``) forwards to ``/formation/odom``.
     handover : bool
         Give the followers the scenario's ``handover`` section (if it has one).
+    base : str
+        ``'sim'`` (each robot node simulates its plant) or ``'external'`` (each robot is a
+        ``base_sim`` node behind cmd_vel/odom plus a robot node with ``base: external``).
 
     Returns
     -------
@@ -318,13 +349,18 @@ def node_plan(scenario, output_dir, seed=0, tuner='on', artifact='', record=True
     """
     if tuner not in TUNER_MODES:
         raise ScenarioError(f'tuner must be one of {TUNER_MODES}, got {tuner!r}')
+    if base not in BASES:
+        raise ScenarioError(f'base must be one of {BASES}, got {base!r}')
+    if base == 'external' and scenario.plant_changes:
+        raise ScenarioError('plant_changes need the simulated plant of the robot node '
+                            '(base sim)')
     robots = scenario.robots
     specs = []
     if record:
         specs.append(NodeSpec('recorder', 'formation_broadcast', 'recorder', {
             'output': os.path.join(output_dir, 'bag'),
             'expected_topics': formation_topics(scenario.robots, tuner != 'off',
-                                                faults.active)}))
+                                                faults.active, base == 'external')}))
     specs.append(NodeSpec('formation_monitor', 'formation_broadcast', 'formation_monitor', {
         'scenario_file': scenario.source, 'scenario_name': scenario.name,
         'followers': list(scenario.offsets),
@@ -350,7 +386,7 @@ def node_plan(scenario, output_dir, seed=0, tuner='on', artifact='', record=True
             params.update({'plant_change_times': [c['time_s'] for c in changes],
                            'plant_change_fields': [c['field'] for c in changes],
                            'plant_change_values': [c['value'] for c in changes]})
-        specs.append(NodeSpec(name, 'omni_robot', 'robot', params))
+        specs += robot_specs(name, params, base)
     # /leader/reference subscribers: the leader robot, the monitor, recorder and tuner.
     listeners = 2 + int(record) + int(tuner != 'off')
     specs.append(NodeSpec('leader_trajectory', 'formation_broadcast', 'leader_trajectory', {

@@ -125,3 +125,25 @@ def test_circle_wear_schedules_the_radius_drop_on_every_robot(tmp_path):
 def test_missing_file_is_a_clear_error():
     with pytest.raises(ScenarioError, match='cannot read scenario /nonexistent.yaml'):
         load_scenario('/nonexistent.yaml')
+
+
+def test_external_bases_split_each_robot_into_base_sim_and_robot(tmp_path):
+    scenario = load_scenario(os.path.join(CONFIG, 'circle_mismatch.yaml'), noise=True)
+    plan = {s.node_name: s for s in node_plan(scenario, str(tmp_path), seed=3, base='external')}
+    base, robot = plan['follower_1_base'], plan['follower_1']
+    assert (base.package, base.executable) == ('omni_robot', 'base_sim')
+    assert robot.parameters['base'] == 'external'
+    # The plant and the sensor live in the base, with the robot's seed; the robot keeps its
+    # controller's geometry and limits.
+    assert base.parameters['seed'] == 4 and 'seed' not in robot.parameters
+    assert base.parameters['sensor_sigma_xy'] == 0.01 and 'sensor_sigma_xy' not in robot.parameters
+    assert base.parameters['initial_pose'] == robot.parameters['initial_pose']
+    for name, value in scenario.robot_parameters.items():
+        if name in ('plant_wheel_radius_scale', 'motor_time_constant', 'slip'):
+            assert base.parameters[name] == value and name not in robot.parameters
+    topics = plan['recorder'].parameters['expected_topics']
+    assert 'follower_1/cmd_vel geometry_msgs/msg/TwistStamped' in topics
+    assert 'formation/markers visualization_msgs/msg/MarkerArray' in topics
+    wear = load_scenario(os.path.join(CONFIG, 'circle_wear.yaml'))
+    with pytest.raises(ScenarioError, match='plant_changes need the simulated plant'):
+        node_plan(wear, str(tmp_path), base='external')

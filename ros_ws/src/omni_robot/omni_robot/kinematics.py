@@ -188,3 +188,19 @@ def world_to_body(theta, velocity):
 def body_to_world(theta, velocity):
     """Body-frame ``(v_x, v_y, omega)`` at heading ``theta`` in the world frame (``R(theta)``)."""
     return world_to_body(-np.asarray(theta, dtype=float), velocity)
+
+
+def compose_pose(origin, pose):
+    """``origin (+) pose``: a pose given in the frame whose world pose is ``origin``, in the
+    world (a base's ``odom`` pose, its frame starting at the robot's start pose)."""
+    origin, pose = np.asarray(origin, dtype=float), np.asarray(pose, dtype=float)
+    position = origin[:2] + body_to_world(origin[2], np.append(pose[:2], 0.0))[:2]
+    return np.array([position[0], position[1], wrap_angle(origin[2] + pose[2])])
+
+
+def relative_pose(origin, pose):
+    """``origin^-1 (+) pose``: the world ``pose`` in the frame whose world pose is ``origin``
+    (the inverse of :func:`compose_pose`)."""
+    origin, pose = np.asarray(origin, dtype=float), np.asarray(pose, dtype=float)
+    offset = world_to_body(origin[2], np.append(pose[:2] - origin[:2], 0.0))
+    return np.array([offset[0], offset[1], wrap_angle(pose[2] - origin[2])])

@@ -47,7 +47,8 @@ def stamp_to_seconds(stamp):
     return stamp.sec + 1e-9 * stamp.nanosec
 
 
-def fill_odometry(msg, stamp, child_frame_id, pose, velocity, covariance=None):
+def fill_odometry(msg, stamp, child_frame_id, pose, velocity, covariance=None,
+                  frame_id=WORLD_FRAME):
     """Fill an Odometry message with a planar pose and a velocity given in the world frame,
     written as nav_msgs defines it: the twist in the body frame (``child_frame_id``).
 
@@ -63,6 +64,8 @@ def fill_odometry(msg, stamp, child_frame_id, pose, velocity, covariance=None):
     covariance : array_like, shape (3, 3), optional
         Pose covariance of ``(x, y, theta)``, written to the (x, y, yaw) entries
         of the 6x6 row-major covariance.
+    frame_id : str
+        ``header.frame_id``, the frame of the pose (and of the world-frame velocity).
 
     Returns
     -------
@@ -70,7 +73,7 @@ def fill_odometry(msg, stamp, child_frame_id, pose, velocity, covariance=None):
         ``msg`` itself.
     """
     msg.header.stamp = stamp
-    msg.header.frame_id = WORLD_FRAME
+    msg.header.frame_id = frame_id
     msg.child_frame_id = child_frame_id
     msg.pose.pose.position.x = float(pose[0])
     msg.pose.pose.position.y = float(pose[1])
@@ -91,13 +94,15 @@ def fill_odometry(msg, stamp, child_frame_id, pose, velocity, covariance=None):
     return msg
 
 
-def make_odometry(stamp, child_frame_id, pose, velocity, covariance=None):
+def make_odometry(stamp, child_frame_id, pose, velocity, covariance=None,
+                  frame_id=WORLD_FRAME):
     """New Odometry message, see :func:`fill_odometry`."""
-    return fill_odometry(Odometry(), stamp, child_frame_id, pose, velocity, covariance)
+    return fill_odometry(Odometry(), stamp, child_frame_id, pose, velocity, covariance,
+                         frame_id)
 
 
 def pose_velocity_from_odometry(msg, position_limit=1e3, speed_limit=1e2, rate_limit=1e2,
-                                twist_frame='body'):
+                                twist_frame='body', frame_id=WORLD_FRAME):
     """Validated planar pose and world-frame velocity from an Odometry message.
 
     Parameters
@@ -112,6 +117,8 @@ def pose_velocity_from_odometry(msg, position_limit=1e3, speed_limit=1e2, rate_l
     twist_frame : str
         Frame of the message's twist, one of :data:`TWIST_FRAMES` (``'body'``: rotated to
         the world frame by the message's heading).
+    frame_id : str
+        The ``header.frame_id`` accepted.
 
     Returns
     -------
@@ -123,9 +130,9 @@ def pose_velocity_from_odometry(msg, position_limit=1e3, speed_limit=1e2, rate_l
     MessageRejected
         ``wrong_frame``, ``non_finite``, ``bad_quaternion`` or ``out_of_range``.
     """
-    if msg.header.frame_id != WORLD_FRAME:
+    if msg.header.frame_id != frame_id:
         raise MessageRejected('wrong_frame',
-                              f'frame_id {msg.header.frame_id!r} is not {WORLD_FRAME!r}')
+                              f'frame_id {msg.header.frame_id!r} is not {frame_id!r}')
     p = msg.pose.pose.position
     q = msg.pose.pose.orientation
     t = msg.twist.twist
@@ -265,3 +272,30 @@ def make_twist_stamped(stamp, velocity):
     msg.twist.linear.y = float(velocity[1])
     msg.twist.angular.z = float(velocity[2])
     return msg
+
+
+def make_body_twist_stamped(stamp, frame_id, body_velocity):
+    """TwistStamped in a robot's body frame (``frame_id``, e.g. ``leader/base_link``) from
+    ``(v_x, v_y, omega)``: what an omni base's ``cmd_vel`` takes."""
+    msg = make_twist_stamped(stamp, body_velocity)
+    msg.header.frame_id = frame_id
+    return msg
+
+
+def body_twist_from_message(msg, frame_id):
+    """Validated body-frame ``(v_x, v_y, omega)`` of a ``cmd_vel`` TwistStamped (the other
+    three components are ignored, as omni_wheel_drive_controller does).
+
+    Raises
+    ------
+    MessageRejected
+        ``wrong_frame`` (``header.frame_id`` is not ``frame_id``) or ``non_finite``.
+    """
+    if msg.header.frame_id != frame_id:
+        raise MessageRejected('wrong_frame',
+                              f'frame_id {msg.header.frame_id!r} is not {frame_id!r}')
+    t = msg.twist
+    values = (t.linear.x, t.linear.y, t.angular.z)
+    if not all(math.isfinite(v) for v in values):
+        raise MessageRejected('non_finite', 'twist has a NaN or infinity')
+    return np.array(values, dtype=float)

@@ -9,6 +9,10 @@ defined once:
 3. the sensor measures the new true pose, ``z(k+1)``;
 4. the filter predicts with ``g_hat u(k)`` (the command times the identified plant gain,
    1 unless a tuner identified one) and corrects with ``z(k+1)``.
+
+:class:`ExternalBaseCore` is the same robot without plant and sensor (a base behind
+``cmd_vel``/``odom``): each measurement the base reports runs step 4 then step 1, so fed the
+measurements a :class:`RobotCore` made it gives that core's commands (``test_robot_core``).
 """
 
 from dataclasses import dataclass, field
@@ -93,6 +97,46 @@ class StepResult:
     holding: bool
 
 
+@dataclass(frozen=True)
+class ControlResult:
+    """Step 1's outputs: the commands and what the controller saw."""
+
+    velocity: np.ndarray
+    expected: np.ndarray
+    wheels: np.ndarray
+    error: np.ndarray
+    saturated: np.ndarray
+    holding: bool
+
+
+def control(controller, feedback_pose, reference_pose, reference_velocity, dt,
+            reference_acceleration=None):
+    """Step 1 (eq. 17): the command from the feedback pose, or *hold* (zero wheel speeds and a
+    reset controller) when ``reference_pose`` is None or the controller finds it invalid."""
+    batch = np.shape(feedback_pose)[:-1]
+    if reference_pose is None:
+        controller.reset()
+        zeros = np.zeros(batch + (3,))
+        return ControlResult(zeros, zeros, np.zeros(batch + (4,)), zeros.copy(),
+                             np.zeros(batch, dtype=bool), True)
+    output = controller.step(feedback_pose, reference_pose, reference_velocity, dt,
+                             reference_acceleration)
+    return ControlResult(output.velocity, output.expected_velocity, output.wheel_speeds,
+                         output.error, output.saturated, not output.valid)
+
+
+def make_controller(config, batch_shape):
+    """The eq. 17 controller of ``config`` for a batch."""
+    return PidTrackingController(config.kp, config.ki, config.kd, config.nominal_geometry,
+                                 config.plant.max_wheel_speed, batch_shape=batch_shape)
+
+
+def make_filter(config, first_measurement):
+    """The pose KF of ``config``, started at ``first_measurement``."""
+    return PoseKalmanFilter(first_measurement, config.kf_process_noise_density,
+                            config.kf_measurement_variance, config.kf_initial_variance)
+
+
 class RobotCore:
     """Plant + sensor + pose KF + controller of one robot (or a batch).
 
@@ -110,12 +154,8 @@ class RobotCore:
         self.rng = rng
         self.plant = OmniPlant(config.plant, initial_pose, rng)
         self.measurement = config.sensor.measure(self.plant.pose, rng)
-        self.filter = PoseKalmanFilter(
-            self.measurement, config.kf_process_noise_density,
-            config.kf_measurement_variance, config.kf_initial_variance)
-        self.controller = PidTrackingController(
-            config.kp, config.ki, config.kd, config.nominal_geometry,
-            config.plant.max_wheel_speed, batch_shape=self.plant.pose.shape[:-1])
+        self.filter = make_filter(config, self.measurement)
+        self.controller = make_controller(config, self.plant.pose.shape[:-1])
 
     @property
     def feedback_pose(self):
@@ -141,26 +181,49 @@ class RobotCore:
         -------
         StepResult
         """
-        holding = reference_pose is None
-        batch = self.plant.pose.shape[:-1]
-        if holding:
-            self.controller.reset()
-            velocity = expected = np.zeros(batch + (3,))
-            wheels = np.zeros(batch + (4,))
-            error = np.zeros(batch + (3,))
-            saturated = np.zeros(batch, dtype=bool)
-        else:
-            output = self.controller.step(self.feedback_pose, reference_pose,
-                                          reference_velocity, dt, reference_acceleration)
-            holding = not output.valid
-            velocity, wheels = output.velocity, output.wheel_speeds
-            expected = output.expected_velocity
-            error, saturated = output.error, output.saturated
-        applied = self.plant.step(wheels, dt)
+        command = control(self.controller, self.feedback_pose, reference_pose,
+                          reference_velocity, dt, reference_acceleration)
+        applied = self.plant.step(command.wheels, dt)
         self.measurement = self.config.sensor.measure(self.plant.pose, self.rng)
-        self.filter.predict(expected, dt)
+        self.filter.predict(command.expected, dt)
         self.filter.update(self.measurement)
-        return StepResult(velocity, expected, wheels, applied, self.plant.pose.copy(),
-                          self.plant.velocity.copy(), self.measurement.copy(),
-                          self.filter.state.copy(), self.filter.covariance.copy(),
-                          error, saturated, holding)
+        return StepResult(command.velocity, command.expected, command.wheels, applied,
+                          self.plant.pose.copy(), self.plant.velocity.copy(),
+                          self.measurement.copy(), self.filter.state.copy(),
+                          self.filter.covariance.copy(), command.error, command.saturated,
+                          command.holding)
+
+
+class ExternalBaseCore:
+    """Pose KF + controller of a robot whose plant and sensor are elsewhere.
+
+    Parameters
+    ----------
+    config : RobotConfig
+        Its nominal geometry, filter, gains and ``control_on`` are used (the plant's wheel
+        limit too: the command is scaled to it as for a simulated robot); plant and sensor
+        are not.
+    first_measurement : array_like, shape (3,)
+        The first pose the base reported (the filter starts there).
+    """
+
+    def __init__(self, config, first_measurement):
+        self.config = config
+        self.measurement = np.array(first_measurement, dtype=float)
+        self.filter = make_filter(config, self.measurement)
+        self.controller = make_controller(config, ())
+        self.expected = np.zeros(3)
+
+    def step(self, measurement, reference_pose, reference_velocity, dt, first=False):
+        """Fuse ``measurement`` (step 4: predict over ``dt`` with the last expected velocity,
+        correct; skipped for the ``first`` one, which started the filter), then the command
+        (step 1). Returns a :class:`ControlResult`."""
+        self.measurement = np.array(measurement, dtype=float)
+        if not first:
+            self.filter.predict(self.expected, dt)
+            self.filter.update(self.measurement)
+        feedback = self.measurement if self.config.control_on == 'measurement' \
+            else self.filter.state
+        command = control(self.controller, feedback, reference_pose, reference_velocity, dt)
+        self.expected = command.expected
+        return command

@@ -8,6 +8,13 @@ the tuner's identified plant gain).
 Publishes ``/formation/odom`` (its Kalman estimate and covariance; the
 ``broadcast_topic`` parameter moves it for a fault relay),
 ``/<name>/cmd``, ``/<name>/wheel_speeds`` and ``/<name>/ground_truth``.
+
+With ``base:=external`` it simulates nothing: each ``/<name>/odom`` message (a base's
+odometry or localisation, ``nav_msgs/Odometry`` in ``odom_frame``, whose origin is
+``initial_pose``) is fused in the pose filter and answered at once with the eq. 17 command as
+a body-frame ``geometry_msgs/TwistStamped`` on ``/<name>/cmd_vel`` (``base_frame``, rotated by
+the estimated heading), besides the broadcast and ``/<name>/cmd``; the base
+(``base_sim`` or a real one) publishes the ground truth and wheel speeds.
 """
 
 from collections import Counter
@@ -27,17 +34,17 @@ from std_msgs.msg import Float64MultiArray, Header
 from omni_robot.controller import validate_gains
 from omni_robot.diagnostics import OK, WARN, DiagnosticsReporter, Health, rejected_values
 from omni_robot.kinematics import OmniGeometry
-from omni_robot.kinematics import predict_pose
-from omni_robot.messages import (MessageRejected, gains_from_message, make_odometry,
-                                 make_twist_stamped, pose_velocity_from_odometry,
+from omni_robot.kinematics import compose_pose, predict_pose, world_to_body
+from omni_robot.messages import (MessageRejected, gains_from_message, make_body_twist_stamped,
+                                 make_odometry, make_twist_stamped, pose_velocity_from_odometry,
                                  stamp_to_seconds)
 from omni_robot.naming import robot_names
 from omni_robot.node_runner import run_node
 from omni_robot.plant import PLANT_CHANGE_FIELDS, PlantConfig, changed_plant
 from omni_robot.plausibility import GATE_PARAMETERS, PlausibilityGate, \
     gate_settings_from_parameters
-from omni_robot.robot_core import (DEFAULT_KD, DEFAULT_KI, DEFAULT_KP, RobotConfig,
-                                   RobotCore)
+from omni_robot.robot_core import (DEFAULT_KD, DEFAULT_KI, DEFAULT_KP, ExternalBaseCore,
+                                   RobotConfig, RobotCore)
 from omni_robot.ros_params import ParamSpec, declare_all
 from omni_robot.sensor import PoseSensor
 
@@ -61,6 +68,8 @@ LATCHED_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
 WHEEL_NAMES = ['wheel_1', 'wheel_2', 'wheel_3', 'wheel_4']
 RELIABLE_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+#: Where the plant is: simulated in this node, or a base behind cmd_vel/odom.
+BASES = ('sim', 'external')
 #: Longest step the simulation integrates at once (s); a longer gap is counted and clipped.
 MAX_STEP_S = 0.25
 
@@ -68,8 +77,14 @@ PARAMETERS = [
     ParamSpec('name', '', "Robot name: child_frame_id and its topics' prefix ('': the last "
               'segment of the namespace, if any, else the node name; see omni_robot.naming)',
               read_only=True),
-    ParamSpec('initial_pose', [0.0, 0.0, 0.0], 'True start pose [x m, y m, theta rad]',
+    ParamSpec('initial_pose', [0.0, 0.0, 0.0], 'True start pose [x m, y m, theta rad] (with '
+              'base external: the world pose of the odom frame)', read_only=True),
+    ParamSpec('base', 'sim', "'sim': this node simulates the plant and sensor; 'external': "
+              'it drives a base by /<name>/cmd_vel and fuses /<name>/odom', read_only=True),
+    ParamSpec('odom_frame', '', "frame_id of the base's odom ('': <name>/odom)",
               read_only=True),
+    ParamSpec('base_frame', '', "The base's body frame: odom's child_frame_id and cmd_vel's "
+              "frame_id ('': <name>/base_link)", read_only=True),
     ParamSpec('rate_hz', 50.0, 'Control and publish rate', (1.0, 1000.0), read_only=True),
     ParamSpec('wheel_radius', 0.0508, 'Nominal wheel radius r (m)', (1e-3, 1.0), read_only=True),
     ParamSpec('half_length', 0.25, 'Wheel-to-centre distance L (m)', (1e-3, 10.0),
@@ -183,9 +198,19 @@ class RobotNode(Node):
         self.params = declare_all(self, PARAMETERS)
         self.names = robot_names(self.params['name'], self.get_namespace(), self.get_name())
         self.robot_name = self.names.robot
-        config = robot_config_from_parameters(self.params)
-        initial_pose = np.asarray(self.params['initial_pose'], dtype=float)
-        self.core = RobotCore(config, initial_pose, np.random.default_rng(self.params['seed']))
+        if self.params['base'] not in BASES:
+            raise ValueError(f"parameter 'base' must be one of {', '.join(BASES)}, got "
+                             f"{self.params['base']!r}")
+        self.external = self.params['base'] == 'external'
+        self.odom_frame = self.params['odom_frame'] or f'{self.robot_name}/odom'
+        self.base_frame = self.params['base_frame'] or f'{self.robot_name}/base_link'
+        self.config = config = robot_config_from_parameters(self.params)
+        self.initial_pose = initial_pose = np.asarray(self.params['initial_pose'], dtype=float)
+        # With an external base the filter starts at the base's first odom message.
+        self.core = None if self.external else RobotCore(
+            config, initial_pose, np.random.default_rng(self.params['seed']))
+        self.last_odom_s = None
+        self.controller_gains = None
         self.period = 1.0 / self.params['rate_hz']
         self.reference = None
         self.gate = PlausibilityGate(gate_settings_from_parameters(
@@ -204,25 +229,38 @@ class RobotNode(Node):
         self.odom_pub = self.create_publisher(Odometry, shared(self.params['broadcast_topic']),
                                               qos_profile_sensor_data)
         self.cmd_pub = self.create_publisher(TwistStamped, own('cmd'), qos_profile_sensor_data)
-        self.wheel_pub = self.create_publisher(JointState, own('wheel_speeds'),
-                                               qos_profile_sensor_data)
-        self.truth_pub = self.create_publisher(Odometry, own('ground_truth'),
-                                               qos_profile_sensor_data)
+        if self.external:
+            # Reliable: matches a ros2_control base's reliable subscription and a best-effort one.
+            self.cmd_vel_pub = self.create_publisher(
+                TwistStamped, own('cmd_vel'),
+                QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE))
+            self.create_subscription(Odometry, own('odom'), self._on_odom,
+                                     qos_profile_sensor_data)
+        else:
+            self.wheel_pub = self.create_publisher(JointState, own('wheel_speeds'),
+                                                   qos_profile_sensor_data)
+            self.truth_pub = self.create_publisher(Odometry, own('ground_truth'),
+                                                   qos_profile_sensor_data)
         reference = self.create_subscription(Odometry, own('reference'), self._on_reference,
                                              qos_profile_sensor_data)
         self.create_subscription(Float64MultiArray, own('gains'), self._on_gains,
                                  RELIABLE_QOS)
         self.plant_changes = plant_changes_from_parameters(self.params)
+        if self.plant_changes and self.external:
+            raise ValueError('plant_change_times: an external base has no simulated plant to '
+                             'change')
         self.trajectory_origin_ns = None
         if self.plant_changes:
             self.create_subscription(Header, shared(self.params['trajectory_clock_topic']),
                                      self._on_trajectory_clock, LATCHED_QOS)
-        self.timer = self.create_timer(self.period, self._on_tick)
+        if not self.external:
+            self.timer = self.create_timer(self.period, self._on_tick)
         self.diagnostics = DiagnosticsReporter(self, 'robot', self.robot_name, self.health)
+        driver = (f'driving the base on {self.cmd_vel_pub.topic_name} at each odom message'
+                  if self.external else f'running at {self.params["rate_hz"]:g} Hz')
         self.get_logger().info(
-            f'robot {self.robot_name!r} at {initial_pose.tolist()} running at '
-            f'{self.params["rate_hz"]:g} Hz; holding until a reference arrives on '
-            f'{reference.topic_name}')
+            f'robot {self.robot_name!r} at {initial_pose.tolist()} {driver}; holding until a '
+            f'reference arrives on {reference.topic_name}')
 
     def _reject(self, topic, error):
         self.rejected[error.reason] += 1
@@ -282,10 +320,17 @@ class RobotNode(Node):
         except MessageRejected as error:
             self._reject('gains', error)
             return
-        kp, ki, kd, plant_gain = gains
-        self.core.controller.set_gains(kp, ki, kd)
-        self.core.controller.set_plant_gain(plant_gain)
+        self.controller_gains = gains
+        self._apply_gains()
         self.gain_updates += 1
+
+    def _apply_gains(self):
+        """Give the controller the last accepted gains (kept until an external base's filter
+        starts)."""
+        if self.core is not None and self.controller_gains is not None:
+            kp, ki, kd, plant_gain = self.controller_gains
+            self.core.controller.set_gains(kp, ki, kd)
+            self.core.controller.set_plant_gain(plant_gain)
 
     def _on_set_parameters(self, parameters):
         updates = {p.name: p.value for p in parameters}
@@ -327,6 +372,15 @@ class RobotNode(Node):
             self.missed_ticks += int(round(elapsed / self.period)) - 1
         return min(max(elapsed, 0.0), MAX_STEP_S)
 
+    def _reference_for(self, now, state_time):
+        """The reference at ``state_time`` if the accepted one is fresh at ``now``, else
+        ``(None, None)`` (hold); logs when that changes."""
+        fresh = self.reference_is_fresh(now)
+        if fresh != (not self.was_holding):
+            self.get_logger().info('reference received: tracking' if fresh else
+                                   'no fresh reference: holding still')
+        return self.current_reference(state_time) if fresh else (None, None)
+
     def _on_tick(self):
         now = self.get_clock().now()
         # The simulated state still stands for the previous tick; the step below moves it
@@ -338,20 +392,54 @@ class RobotNode(Node):
         self._apply_due_plant_changes(now)
         if dt <= 0.0:
             return
-        fresh = self.reference_is_fresh(now)
-        if fresh != (not self.was_holding):
-            self.get_logger().info('reference received: tracking' if fresh else
-                                   'no fresh reference: holding still')
-        reference_pose, reference_velocity = (self.current_reference(state_time) if fresh
-                                              else (None, None))
-        result = self.core.step(reference_pose, reference_velocity, dt)
+        result = self.core.step(*self._reference_for(now, state_time), dt)
         self.was_holding = result.holding
         self._publish(now.to_msg(), result, dt)
+
+    def _on_odom(self, msg):
+        """External base: fuse its pose, answer with the command (see the module docstring)."""
+        try:
+            if msg.child_frame_id != self.base_frame:
+                raise MessageRejected('wrong_frame', f'child_frame_id {msg.child_frame_id!r} '
+                                      f'is not {self.base_frame!r}')
+            odom_pose, _ = pose_velocity_from_odometry(msg, frame_id=self.odom_frame)
+            stamp_s = stamp_to_seconds(msg.header.stamp)
+            if self.last_odom_s is not None and stamp_s <= self.last_odom_s:
+                raise MessageRejected('out_of_order', f'stamp {stamp_s:.6f} s is not after the '
+                                      f'last odom ({self.last_odom_s:.6f} s)')
+        except MessageRejected as error:
+            self._reject('odom', error)
+            return
+        measurement = compose_pose(self.initial_pose, odom_pose)
+        first = self.core is None
+        if first:
+            self.core = ExternalBaseCore(self.config, measurement)
+            self._apply_gains()
+        dt = self.period if first else stamp_s - self.last_odom_s
+        if dt > 1.5 * self.period:
+            self.missed_ticks += int(round(dt / self.period)) - 1
+        self.last_odom_s = stamp_s
+        self.ticks += 1
+        state_time = rclpy_time_from_seconds(stamp_s, self.get_clock().clock_type)
+        command = self.core.step(measurement, *self._reference_for(self.get_clock().now(),
+                                                                   state_time),
+                                 min(dt, MAX_STEP_S), first)
+        self.was_holding = command.holding
+        estimate = self.core.filter.state
+        self.odom_pub.publish(make_odometry(msg.header.stamp, self.robot_name, estimate,
+                                            command.expected, self.core.filter.covariance))
+        self.cmd_pub.publish(make_twist_stamped(msg.header.stamp, command.velocity))
+        self.cmd_vel_pub.publish(make_body_twist_stamped(
+            msg.header.stamp, self.base_frame, world_to_body(estimate[2], command.velocity)))
+        self.published += 1
 
     def health(self):
         """Tracking or holding, reference age, ticks, rejected inputs, current gains."""
         now = self.get_clock().now()
         age = self.reference_age(now)
+        if self.core is None:
+            return Health(WARN, "waiting for the base's first odom message", {
+                'ticks': 0, **rejected_values(self.rejected)})
         controller = self.core.controller
         values = {'state': 'holding' if self.was_holding else 'tracking',
                   'reference_age_s': age, 'ticks': self.ticks, 'published': self.published,
@@ -386,6 +474,12 @@ class RobotNode(Node):
         wheels.velocity = result.applied_wheel_speeds.tolist()
         self.wheel_pub.publish(wheels)
         self.published += 1
+
+
+def rclpy_time_from_seconds(seconds, clock_type):
+    """An ``rclpy.time.Time`` of ``seconds`` on ``clock_type``."""
+    from rclpy.time import Time
+    return Time(nanoseconds=int(round(seconds * 1e9)), clock_type=clock_type)
 
 
 def main(args=None):

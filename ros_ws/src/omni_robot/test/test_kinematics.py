@@ -65,3 +65,14 @@ def test_geometry_rejects_nonphysical_values():
         OmniGeometry(wheel_radius=-1.0)
     with pytest.raises(GeometryError, match='half_length'):
         OmniGeometry(half_length=float('nan'))
+
+
+def test_compose_and_relative_pose_are_inverses():
+    from omni_robot.kinematics import compose_pose, relative_pose
+    origin = np.array([1.0, 2.0, np.pi / 2])
+    np.testing.assert_allclose(compose_pose(origin, [1.0, 0.0, 0.1]), [1.0, 3.0, np.pi / 2 + 0.1],
+                               atol=1e-12)
+    pose = np.array([-0.4, 0.7, 3.0])
+    np.testing.assert_allclose(compose_pose(origin, relative_pose(origin, pose)), pose,
+                               atol=1e-12)
+    np.testing.assert_allclose(relative_pose(origin, origin), 0.0, atol=1e-12)

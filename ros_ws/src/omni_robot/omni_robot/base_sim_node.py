@@ -1,0 +1,202 @@
+"""ROS 2 node simulating an omni base behind the standard interface: body-frame ``cmd_vel`` in,
+``odom`` out (what ros2_controllers' ``omni_wheel_drive_controller`` and gz-sim's mecanum
+plugin expose).
+
+``ros2 run omni_robot base_sim --ros-args -p name:=leader -p initial_pose:="[1.25, -0.5, 0.0]"``
+
+Subscribes ``/<name>/cmd_vel`` (``geometry_msgs/TwistStamped`` in ``<name>/base_link``: linear
+x, y and angular z used; a command older than ``cmd_vel_timeout`` brakes the base: zero wheel
+speeds). Publishes at ``rate_hz``: ``/<name>/odom`` (``nav_msgs/Odometry``, the measured pose
+in ``<name>/odom`` — the frame the base started in — and the body-frame twist of its wheel
+encoders through the nominal kinematics), ``/<name>/ground_truth`` (world frame) and
+``/<name>/wheel_speeds``. The plant and sensor are the project's (eq. 12-14, lag, slip,
+noise); the parameter names of the geometry follow omni_wheel_drive_controller.
+"""
+
+from collections import Counter
+import math
+import sys
+
+import numpy as np
+from geometry_msgs.msg import TwistStamped
+from nav_msgs.msg import Odometry
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from sensor_msgs.msg import JointState
+
+from omni_robot.diagnostics import OK, WARN, DiagnosticsReporter, Health, rejected_values
+from omni_robot.kinematics import (OmniGeometry, relative_pose, velocity_from_wheel_speeds,
+                                   wheel_speeds_from_velocity, body_to_world)
+from omni_robot.messages import (MessageRejected, body_twist_from_message, make_odometry,
+                                 stamp_to_seconds)
+from omni_robot.naming import robot_names
+from omni_robot.node_runner import run_node
+from omni_robot.plant import OmniPlant, PlantConfig
+from omni_robot.ros_params import ParamSpec, declare_all
+from omni_robot.sensor import PoseSensor
+
+#: The robot node's wheel names.
+WHEEL_NAMES = ['wheel_1', 'wheel_2', 'wheel_3', 'wheel_4']
+ODOM_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+#: Longest step integrated at once (s), as for the robot node.
+MAX_STEP_S = 0.25
+
+PARAMETERS = [
+    ParamSpec('name', '', "Robot name: its topics' prefix and frames ('': from the namespace "
+              'or node name, see omni_robot.naming)', read_only=True),
+    ParamSpec('initial_pose', [0.0, 0.0, 0.0], 'True start pose in the world [x m, y m, '
+              'theta rad]; the odom frame starts here', read_only=True),
+    ParamSpec('rate_hz', 50.0, 'Simulation and odom rate', (1.0, 1000.0), read_only=True),
+    ParamSpec('wheel_radius', 0.0508, 'Nominal wheel radius (m)', (1e-3, 1.0), read_only=True),
+    ParamSpec('robot_radius', 0.25, 'Centre-to-wheel distance (m), the paper\'s L',
+              (1e-3, 10.0), read_only=True),
+    ParamSpec('wheel_offset', math.pi / 4, 'Angle of the first wheel (rad), the paper\'s '
+              'delta', (-math.pi, math.pi), read_only=True),
+    ParamSpec('cmd_vel_timeout', 0.5, 'A command older than this brakes the base (s)',
+              (0.001, 60.0), read_only=True),
+    ParamSpec('max_wheel_speed', 30.0, 'Wheel angular speed limit (rad/s)', (0.1, 1000.0),
+              read_only=True),
+    ParamSpec('plant_wheel_radius_scale', 1.0, 'True wheel radius / nominal (plant mismatch)',
+              (0.1, 10.0), read_only=True),
+    ParamSpec('motor_time_constant', 0.0, 'First-order motor lag (s), 0 = none', (0.0, 10.0),
+              read_only=True),
+    ParamSpec('slip', 0.0, 'Fraction of rim speed lost to slip', (0.0, 0.99), read_only=True),
+    ParamSpec('wheel_speed_noise_std', 0.0, 'Process noise on applied wheel speeds (rad/s)',
+              (0.0, 100.0), read_only=True),
+    ParamSpec('sensor_sigma_xy', 0.0, 'Pose measurement noise std, position (m)', (0.0, 10.0),
+              read_only=True),
+    ParamSpec('sensor_sigma_theta', 0.0, 'Pose measurement noise std, heading (rad)',
+              (0.0, 10.0), read_only=True),
+    ParamSpec('seed', 0, 'Seed of the noise generator', (0, 2**31 - 1), read_only=True),
+]
+#: The parameters of the plant and sensor (a run gives them to the base, not the robot node).
+BASE_PARAMETERS = tuple(spec.name for spec in PARAMETERS if spec.name not in ('name',))
+
+
+def base_geometry(values):
+    """The base's nominal OmniGeometry from its parameters."""
+    return OmniGeometry(wheel_radius=values['wheel_radius'], half_length=values['robot_radius'],
+                        delta=values['wheel_offset'])
+
+
+class BaseSimNode(Node):
+    """A simulated omni base; see the module docstring for its topics."""
+
+    def __init__(self, node_name='base_sim', **kwargs):
+        super().__init__(node_name, **kwargs)
+        self.params = declare_all(self, PARAMETERS)
+        self.names = robot_names(self.params['name'], self.get_namespace(), self.get_name())
+        name = self.robot_name = self.names.robot
+        self.base_frame, self.odom_frame = f'{name}/base_link', f'{name}/odom'
+        self.geometry = base_geometry(self.params)
+        true_geometry = OmniGeometry(
+            wheel_radius=self.geometry.wheel_radius * self.params['plant_wheel_radius_scale'],
+            half_length=self.geometry.half_length, delta=self.geometry.delta)
+        self.rng = np.random.default_rng(self.params['seed'])
+        self.initial_pose = np.asarray(self.params['initial_pose'], dtype=float)
+        self.plant = OmniPlant(PlantConfig(
+            geometry=true_geometry, max_wheel_speed=self.params['max_wheel_speed'],
+            motor_time_constant=self.params['motor_time_constant'], slip=self.params['slip'],
+            wheel_speed_noise_std=self.params['wheel_speed_noise_std']),
+            self.initial_pose, self.rng)
+        self.sensor = PoseSensor(self.params['sensor_sigma_xy'], self.params['sensor_sigma_theta'])
+        self.period = 1.0 / self.params['rate_hz']
+        self.command = None            # (body velocity, stamp_s)
+        self.rejected = Counter()
+        self.ticks = self.missed_ticks = self.braking_ticks = 0
+        self.last_tick = None
+        self.wheel_angles = np.zeros(4)
+        own = self.names.own
+        self.odom_pub = self.create_publisher(Odometry, own('odom'), ODOM_QOS)
+        self.truth_pub = self.create_publisher(Odometry, own('ground_truth'),
+                                               qos_profile_sensor_data)
+        self.wheel_pub = self.create_publisher(JointState, own('wheel_speeds'),
+                                               qos_profile_sensor_data)
+        topic = self.create_subscription(TwistStamped, own('cmd_vel'), self._on_cmd_vel,
+                                         qos_profile_sensor_data).topic_name
+        self.create_timer(self.period, self._on_tick)
+        self.diagnostics = DiagnosticsReporter(self, 'base_sim', name, self.health)
+        self.get_logger().info(f'base {name!r} at {self.initial_pose.tolist()}, '
+                               f'{self.params["rate_hz"]:g} Hz; braking until a command '
+                               f'arrives on {topic}')
+
+    def _now_s(self):
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    def _on_cmd_vel(self, msg):
+        try:
+            velocity = body_twist_from_message(msg, self.base_frame)
+            stamp_s = stamp_to_seconds(msg.header.stamp)
+            if self._now_s() - stamp_s > self.params['cmd_vel_timeout']:
+                raise MessageRejected('stale', f'stamped {self._now_s() - stamp_s:.3f} s ago')
+        except MessageRejected as error:
+            self.rejected[error.reason] += 1
+            self.get_logger().warning(f'rejected cmd_vel ({error}); '
+                                      f'{sum(self.rejected.values())} so far',
+                                      throttle_duration_sec=2.0)
+            return
+        self.command = (velocity, stamp_s)
+
+    def command_is_fresh(self, now_s):
+        """Whether the latest command is at most ``cmd_vel_timeout`` old by its stamp."""
+        return self.command is not None and \
+            now_s - self.command[1] <= self.params['cmd_vel_timeout']
+
+    def wheel_command(self, now_s):
+        """Wheel speeds of the base's inverse kinematics for the command, or zero (brake)."""
+        if not self.command_is_fresh(now_s):
+            self.braking_ticks += 1
+            return np.zeros(4)
+        return wheel_speeds_from_velocity(0.0, self.command[0], self.geometry)
+
+    def _on_tick(self):
+        now = self.get_clock().now()
+        elapsed = self.period if self.last_tick is None else \
+            (now - self.last_tick).nanoseconds * 1e-9
+        self.last_tick = now
+        if elapsed > 1.5 * self.period:
+            self.missed_ticks += int(round(elapsed / self.period)) - 1
+        dt = min(elapsed, MAX_STEP_S)
+        if dt <= 0.0:
+            return
+        self.ticks += 1
+        applied = self.plant.step(self.wheel_command(now.nanoseconds * 1e-9), dt)
+        self._publish(now.to_msg(), applied, dt)
+
+    def _publish(self, stamp, applied, dt):
+        measured = self.sensor.measure(self.plant.pose, self.rng)
+        odom_pose = relative_pose(self.initial_pose, measured)
+        encoders = velocity_from_wheel_speeds(0.0, applied, self.geometry)
+        self.odom_pub.publish(make_odometry(stamp, self.base_frame, odom_pose,
+                                            body_to_world(odom_pose[2], encoders),
+                                            frame_id=self.odom_frame))
+        self.truth_pub.publish(make_odometry(stamp, self.robot_name, self.plant.pose,
+                                             self.plant.velocity))
+        self.wheel_angles += dt * applied
+        wheels = JointState(name=WHEEL_NAMES, position=self.wheel_angles.tolist(),
+                            velocity=np.asarray(applied, dtype=float).tolist())
+        wheels.header.stamp = stamp
+        self.wheel_pub.publish(wheels)
+
+    def health(self):
+        """Driving or braking, ticks, rejected commands."""
+        values = {'ticks': self.ticks, 'missed_ticks': self.missed_ticks,
+                  'braking_ticks': self.braking_ticks, **rejected_values(self.rejected)}
+        if not self.command_is_fresh(self._now_s()):
+            return Health(WARN, 'braking: no fresh cmd_vel', values)
+        return Health(OK, 'driving', values)
+
+    def on_shutdown(self):
+        """Say what the base did (the runner calls this at exit)."""
+        self.get_logger().info(f'{self.ticks} ticks, {self.braking_ticks} braking, missed '
+                               f'{self.missed_ticks}; rejected {dict(self.rejected)}')
+
+
+def main(args=None):
+    """Entry point of ``ros2 run omni_robot base_sim``."""
+    return run_node(BaseSimNode, 'base_sim', args, parameters=PARAMETERS,
+                    summary=__doc__.split('\n')[0])
+
+
+if __name__ == '__main__':
+    sys.exit(main())
