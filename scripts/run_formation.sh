@@ -7,6 +7,7 @@
 #                            [--loss P] [--delay S] [--jitter S] [--reorder on|off]
 #                            [--handover on|off] [--network on|off] [--respawn on|off]
 #                            [--transport udp|shm] [--namespace NAME] [--base sim|external]
+#                            [--containers K]
 #
 # --loss/--delay/--jitter/--reorder put a seeded fault relay on the broadcast. DDS stays on
 # this host (UDP whitelisted to 127.0.0.1; with shm, ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST)
@@ -20,6 +21,9 @@
 # each other.
 # --base external runs each robot as a base_sim node (plant and sensor behind body-frame
 # cmd_vel and odom, as a ros2_control omni base) plus its robot node with base:=external.
+# --containers K packs every node but the recorder into K container processes (round robin in
+# start order; each node keeps its name, parameters and topics; DIR/logs/<node>.log links to
+# its container's log). Without it every node is its own process.
 # Writes DIR/logs/<node>.log, DIR/params/, DIR/pids.tsv, DIR/metrics.json,
 # DIR/ground_truth.npz, the bag DIR/bag/ and its report DIR/report/, and prints a summary.
 # Stops every child with SIGINT at the end, on Ctrl-C or on SIGTERM and waits for it; exits
@@ -29,10 +33,10 @@
 set -euo pipefail
 
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
-usage() { sed -n '2,28p' "$0" | sed 's/^# \{0,1\}//'; }
+usage() { sed -n '2,32p' "$0" | sed 's/^# \{0,1\}//'; }
 
 scenario="circle"; duration=""; noise=""; out=""; seed=0; tuner="on"; artifact=""; record="on"
-fault_args=(); handover="on"; network="off"; respawn="off"; transport="udp"; namespace=""; base="sim"
+fault_args=(); handover="on"; network="off"; respawn="off"; transport="udp"; namespace=""; base="sim"; containers=""
 
 while [[ $# -gt 0 ]]; do
     case "$1" in
@@ -51,6 +55,7 @@ while [[ $# -gt 0 ]]; do
         --transport) transport="${2:?--transport needs udp or shm}"; shift 2 ;;
         --namespace) namespace="${2:?--namespace needs a name}"; shift 2 ;;
         --base) base="${2:?--base needs sim or external}"; shift 2 ;;
+        --containers) containers="${2:?--containers needs a number}"; shift 2 ;;
         -h|--help) usage; exit 0 ;;
         *) echo "run_formation: unknown argument '$1'" >&2; usage >&2; exit 2 ;;
     esac
@@ -59,6 +64,7 @@ done
 [[ "$record" == on || "$record" == off ]] || { echo "run_formation: --record must be on or off" >&2; exit 2; }
 [[ "$network" == on || "$network" == off ]] || { echo "run_formation: --network must be on or off" >&2; exit 2; }
 [[ "$respawn" == on || "$respawn" == off ]] || { echo "run_formation: --respawn must be on or off" >&2; exit 2; }
+[[ -z "$containers" || "$containers" =~ ^[1-9][0-9]*$ ]] || { echo "run_formation: --containers must be a whole number >= 1, got '$containers'" >&2; exit 2; }
 [[ "$base" == sim || "$base" == external ]] || { echo "run_formation: --base must be sim or external" >&2; exit 2; }
 [[ "$transport" == shm || "$transport" == udp ]] || { echo "run_formation: --transport must be udp or shm" >&2; exit 2; }
 [[ -z "$namespace" || "$namespace" =~ ^[A-Za-z][A-Za-z0-9_]*$ ]] || { echo "run_formation: --namespace must be a ROS name (a letter, then letters, digits or _), got '$namespace'" >&2; exit 2; }
@@ -87,6 +93,7 @@ plan_args=(plan --scenario "$scenario" --out "$out" --seed "$seed" --tuner "$tun
 [[ -n "$duration" ]] && plan_args+=(--duration "$duration")
 [[ -n "$noise" ]] && plan_args+=(--noise "$noise")
 run_seconds="$(python -m formation_broadcast.run_tools "${plan_args[@]}")"
+python -m formation_broadcast.run_tools pack --out "$out" --containers "${containers:-0}"
 
 # `ros2 run PKG EXE` where ros2 exists; otherwise the same installed executable it would run.
 # Nodes named in OMNI_NETNS_NODES run in network namespace OMNI_NETNS (scripts/netns_formation.sh).
@@ -139,10 +146,20 @@ launch() {
     if [[ -n "${OMNI_NETNS:-}" && " ${OMNI_NETNS_NODES:-} " == *" $node "* ]]; then
         netns_prefix=(ip netns exec "$OMNI_NETNS")
     fi
-    start_node "$pkg" "$exe" --ros-args -r "__node:=$node" ${ns_args[@]+"${ns_args[@]}"} \
-        --params-file "$params" "$@" \
-        >> "$out/logs/$node.log" 2>&1 &
-    printf '%s\t%s\n' "$node" "$!" >> "$out/pids.tsv"
+    if [[ "$exe" == container ]]; then
+        start_node "$pkg" "$exe" --table "$params" --ros-args ${ns_args[@]+"${ns_args[@]}"} "$@" \
+            >> "$out/logs/$node.log" 2>&1 &
+    else
+        start_node "$pkg" "$exe" --ros-args -r "__node:=$node" ${ns_args[@]+"${ns_args[@]}"} \
+            --params-file "$params" "$@" \
+            >> "$out/logs/$node.log" 2>&1 &
+    fi
+    local pid=$! member
+    # pids.tsv names every node with the process that runs it (a container runs several).
+    for member in $(awk -F'\t' -v p="$node" '$2 == p {print $1}' "$out/members.tsv"); do
+        printf '%s\t%s\n' "$member" "$pid" >> "$out/pids.tsv"
+        [[ "$member" == "$node" ]] || ln -sf "$node.log" "$out/logs/$member.log"
+    done
 }
 
 # Reap process $1 of node $2 into $reaped_status and append it to DIR/exits.tsv (not in a
@@ -168,7 +185,8 @@ while IFS=$'\t' read -r node pkg exe params; do
     launch "$node" "$pkg" "$exe" "$params"
     pids+=($!); names+=("$node"); packages+=("$pkg"); executables+=("$exe")
     param_files+=("$params")
-    if [[ "$node" == recorder || "$node" == formation_monitor ]]; then
+    if [[ "$node" == recorder || "$node" == formation_monitor ]] ||
+       grep -q "^formation_monitor"$'\t'"$node\$" "$out/members.tsv"; then
         # Start the others once the observers have subscribed (bounded wait on the log).
         for _ in $(seq 100); do
             grep -q '; ready' "$out/logs/$node.log" 2>/dev/null && break
@@ -176,7 +194,7 @@ while IFS=$'\t' read -r node pkg exe params; do
             sleep 0.1
         done
     fi
-done < "$out/nodes.tsv"
+done < "$out/processes.tsv"
 
 # The run time counts from the trajectory's t = 0 (it waits for its subscribers): wait for
 # that line in its log, bounded, then for the run time or a signal. A node that dies early is
@@ -188,7 +206,7 @@ for _ in $(seq 300); do
 done
 deadline=$(( $(date +%s%N) + ${run_seconds%.*} * 1000000000 + 500000000 ))
 declare -A reported=()
-respawnable=" formation_follower tuner leader_trajectory fault_relay "
+respawnable=" formation_follower tuner leader_trajectory fault_relay container "
 while [[ $interrupted -eq 0 && $(date +%s%N) -lt $deadline ]]; do
     for i in "${!pids[@]}"; do
         if [[ -z "${reported[$i]:-}" ]] && ! kill -0 "${pids[$i]}" 2>/dev/null; then

@@ -69,6 +69,25 @@ def test_external_bases_run_behind_cmd_vel_and_odom(tmp_path):
     assert frames == {'follower_1/base_link'}
 
 
+def test_containers_run_every_node_and_keep_the_bag_complete(tmp_path):
+    out = str(tmp_path / 'run')
+    done = subprocess.run([SCRIPT, '--scenario', 'circle', '--duration', '12', '--containers',
+                           '2', '--out', out], capture_output=True, text=True, timeout=180)
+    assert done.returncode == 0, done.stderr
+    with open(os.path.join(out, 'metrics.json'), encoding='utf-8') as stream:
+        metrics = json.load(stream)
+    pids = pids_of(out)
+    assert len(pids) == 9 and len(set(pids.values())) == 3   # recorder + 2 containers
+    assert not [node for node, pid in pids.items() if alive(pid)]
+    assert metrics['leader']['settling_time_s'] < 4.0
+    check_bag_and_report(out, metrics)
+    for bad in ('0', '-1', '1.5'):
+        refused = subprocess.run([SCRIPT, '--containers', bad, '--out', str(tmp_path / bad)],
+                                 capture_output=True, text=True, timeout=30)
+        assert refused.returncode == 2
+        assert f"--containers must be a whole number >= 1, got '{bad}'" in refused.stderr
+
+
 def check_with_rosbags(bag, counts):
     """A second independent reader (rosbags) opens the bag directory and decodes everything."""
     from pathlib import Path

@@ -1,13 +1,14 @@
 #!/usr/bin/env python3
-"""Scale benchmark: N robots (followers in single file) plus tuner, per executor.
+"""Scale benchmark: N robots (followers in single file) plus tuner, per executor and layout.
 
-    scripts/bench/scale.py --json FILE [--robots 3 10 25] [--executors single events]
-                           [--seconds 20]
+    scripts/bench/scale.py --json FILE [--robots 3 10 25 50] [--executors single events]
+                           [--layouts processes containers] [--containers 2] [--seconds 20]
 
-Runs ``scripts/run_formation.sh`` (recorder off) for each N and each executor
-(``OMNI_EXECUTOR``), samples every node's CPU time from /proc near the end, and reports
-the missed-tick percentage (from metrics.json), the CPU per node kind and the mean follower
-RMS formation error.
+Runs ``scripts/run_formation.sh`` (recorder off) for each N, executor (``OMNI_EXECUTOR``) and
+layout (``processes``: one process per node; ``containers``: ``--containers K``), samples every
+process's CPU time from /proc near the end, and reports the missed-tick percentage (from
+metrics.json), the CPU per node kind (one process per node) or per container, the CPU per
+robot (all processes' CPU / N) and the mean follower RMS formation error.
 """
 
 import argparse
@@ -50,14 +51,15 @@ def cpu_seconds(pid):
     return (int(fields[11]) + int(fields[12])) / TICKS_PER_S
 
 
-def run(robots, executor, seconds, folder):
+def run(robots, executor, layout, containers, seconds, folder):
     """One run; returns its row."""
-    out = os.path.join(folder, f'run_{robots}_{executor}')
+    out = os.path.join(folder, f'run_{robots}_{executor}_{layout}')
     shutil.rmtree(out, ignore_errors=True)
     env = dict(os.environ, OMNI_EXECUTOR=executor)
+    packing = ['--containers', str(containers)] if layout == 'containers' else []
     process = subprocess.Popen([os.path.join(ROOT, 'scripts', 'run_formation.sh'), '--scenario',
                                 scenario_file(robots, folder), '--duration', str(seconds),
-                                '--record', 'off', '--out', out], env=env,
+                                '--record', 'off', '--out', out, *packing], env=env,
                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     trajectory_log = os.path.join(out, 'logs', 'leader_trajectory.log')
     deadline = time.monotonic() + 180.0
@@ -71,14 +73,19 @@ def run(robots, executor, seconds, folder):
         for line in stream:
             node, pid = line.split()
             pids[node] = int(pid)
-    before = {n: cpu_seconds(p) for n, p in pids.items()}
+    processes = {}
+    with open(os.path.join(out, 'members.tsv'), encoding='utf-8') as stream:
+        for line in stream:
+            node, runner = line.split()
+            processes[runner] = pids[node]
+    before = {n: cpu_seconds(p) for n, p in processes.items()}
     time.sleep(max(seconds - 2.0, 1.0))
-    after = {n: cpu_seconds(p) for n, p in pids.items()}
+    after = {n: cpu_seconds(p) for n, p in processes.items()}
     window = time.monotonic() - started
     process.wait(timeout=seconds + 120.0)
     with open(os.path.join(out, 'metrics.json'), encoding='utf-8') as stream:
         metrics = json.load(stream)
-    cpu = {n: (after[n] - before[n]) / window for n in pids
+    cpu = {n: (after[n] - before[n]) / window for n in processes
            if before[n] is not None and after[n] is not None}
 
     def mean_cpu(kind):
@@ -89,7 +96,8 @@ def run(robots, executor, seconds, folder):
     missed = sum(t['missed'] for t in metrics['ticks'].values())
     follower_rms = [f['rms_formation_error_m'] for f in metrics['followers'].values()
                     if f['rms_formation_error_m'] is not None]
-    return {'robots': robots, 'executor': executor, 'processes': len(pids),
+    return {'robots': robots, 'executor': executor, 'layout': layout,
+            'processes': len(processes),
             'missed_tick_percent': 100.0 * missed / max(expected, 1),
             'worst_robot_missed_percent': max(100.0 * t['missed'] / max(t['expected'], 1)
                                               for t in metrics['ticks'].values()),
@@ -97,6 +105,8 @@ def run(robots, executor, seconds, folder):
                                                                  and 'formation' not in n)),
             'cpu_per_follower_logic': mean_cpu(lambda n: n.endswith('_formation')),
             'cpu_tuner': cpu.get('tuner'), 'cpu_total': sum(cpu.values()),
+            'cpu_per_robot_total': sum(cpu.values()) / robots,
+            'cpu_per_container': {n: v for n, v in cpu.items() if n.startswith('container_')},
             'leader_rms_m': metrics['leader']['rms_error_m'],
             'mean_follower_rms_m': (sum(follower_rms) / len(follower_rms)
                                     if follower_rms else None),
@@ -108,16 +118,23 @@ def main():
     parser.add_argument('--json', required=True)
     parser.add_argument('--robots', type=int, nargs='+', default=[3, 10, 25])
     parser.add_argument('--executors', nargs='+', default=['single', 'events'])
+    parser.add_argument('--layouts', nargs='+', default=['processes', 'containers'],
+                        choices=['processes', 'containers'])
+    parser.add_argument('--containers', type=int, default=2, help='K of --containers')
     parser.add_argument('--seconds', type=float, default=20.0)
     args = parser.parse_args()
     folder = tempfile.mkdtemp(prefix='scale_')
     rows = []
     for robots in args.robots:
         for executor in args.executors:
-            rows.append(run(robots, executor, args.seconds, folder))
-            print(json.dumps(rows[-1]), flush=True)
+            for layout in args.layouts:
+                rows.append(run(robots, executor, layout, args.containers, args.seconds,
+                                folder))
+                print(json.dumps(rows[-1]), flush=True)
     report = {'rows': rows, 'seconds': args.seconds, 'cpus': os.cpu_count(),
-              'target': '25 robots at 50 Hz with <= 5 % missed ticks on 2 cores'}
+              'containers': args.containers,
+              'target': '25 robots at 50 Hz with <= 5 % missed ticks on 2 cores '
+                        '(--containers 2)'}
     with open(args.json, 'w', encoding='utf-8') as stream:
         json.dump(report, stream, indent=2)
     return 0

@@ -24,6 +24,7 @@ setup(
         'console_scripts': [
             'robot = omni_robot.robot_node:main',
             'base_sim = omni_robot.base_sim_node:main',
+            'container = omni_robot.container:main',
         ],
     },
 )

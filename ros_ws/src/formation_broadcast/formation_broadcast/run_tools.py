@@ -46,6 +46,53 @@ def plan(args):
     print(f'{scenario.duration_s:g}')
 
 
+def pack(args):
+    """Write ``DIR/processes.tsv``, the processes the run script starts: the node table as is,
+    or (``--containers K``) the recorder alone and the other nodes spread over K containers
+    (``DIR/containers/container_<i>.tsv``, round robin in start order), plus
+    ``DIR/members.tsv`` (node, the process that runs it)."""
+    with open(os.path.join(args.out, 'nodes.tsv'), encoding='utf-8') as stream:
+        rows = [line.rstrip('\n').split('\t') for line in stream if line.strip()]
+    processes, members = pack_rows(rows, args.containers, os.path.join(args.out, 'containers'))
+    for name, lines in (('processes.tsv', processes), ('members.tsv', members)):
+        with open(os.path.join(args.out, name), 'w', encoding='utf-8') as stream:
+            stream.write(''.join('\t'.join(line) + '\n' for line in lines))
+
+
+def pack_rows(rows, containers, folder):
+    """``(processes, members)`` rows of :func:`pack`; writes the container tables."""
+    if containers == 0:
+        return rows, [(row[0], row[0]) for row in rows]
+    alone = [row for row in rows if row[2] == 'recorder']
+    packed = [row for row in rows if row[2] != 'recorder']
+    if containers > len(packed):
+        raise ValueError(f'--containers {containers} is more than the {len(packed)} nodes to '
+                         'pack')
+    os.makedirs(folder, exist_ok=True)
+    processes, members = list(alone), [(row[0], row[0]) for row in alone]
+    for index in range(containers):
+        name = f'container_{index}'
+        table = os.path.join(folder, f'{name}.tsv')
+        inside = packed[index::containers]
+        with open(table, 'w', encoding='utf-8') as stream:
+            stream.write(''.join('\t'.join(row) + '\n' for row in inside))
+        processes.append([name, 'omni_robot', 'container', table])
+        members += [(row[0], name) for row in inside]
+    return processes, members
+
+
+def container_count(text):
+    """``--containers``: a whole number >= 0 (0: one process per node)."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f'--containers must be a whole number >= 1, got '
+                                         f'{text!r}') from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f'--containers must be >= 1, got {value}')
+    return value
+
+
 def probability(text):
     """argparse type: a number in [0, 1]."""
     value = float(text)
@@ -109,13 +156,18 @@ def main(argv=None):
     p.add_argument('--handover', choices=['on', 'off'], default='on',
                    help="use the scenario's leader handover section")
     p.set_defaults(handler=plan)
+    k = sub.add_parser('pack', help='the processes of a planned run (containers or not)')
+    k.add_argument('--out', required=True, help='run folder (with nodes.tsv)')
+    k.add_argument('--containers', type=container_count, default=0,
+                   help='K containers for every node but the recorder (0: a process each)')
+    k.set_defaults(handler=pack)
     s = sub.add_parser('summary', help='print a metrics.json as a table')
     s.add_argument('metrics')
     s.set_defaults(handler=summary)
     args = parser.parse_args(argv)
     try:
         args.handler(args)
-    except (ScenarioError, LinkFaultError, OSError) as error:
+    except (ScenarioError, LinkFaultError, OSError, ValueError) as error:
         print(f'run_tools: {error}', file=sys.stderr)
         return 2
     return 0

@@ -147,3 +147,22 @@ def test_external_bases_split_each_robot_into_base_sim_and_robot(tmp_path):
     wear = load_scenario(os.path.join(CONFIG, 'circle_wear.yaml'))
     with pytest.raises(ScenarioError, match='plant_changes need the simulated plant'):
         node_plan(wear, str(tmp_path), base='external')
+
+
+def test_packing_spreads_the_nodes_over_containers_and_keeps_the_recorder_alone(tmp_path):
+    from formation_broadcast.run_tools import pack_rows
+    rows = [[name, 'pkg', exe, f'{name}.yaml'] for name, exe in (
+        ('recorder', 'recorder'), ('formation_monitor', 'formation_monitor'),
+        ('leader', 'robot'), ('follower_1', 'robot'), ('leader_trajectory', 'leader_trajectory'),
+        ('tuner', 'tuner'))]
+    processes, members = pack_rows(rows, 2, str(tmp_path))
+    assert [p[0] for p in processes] == ['recorder', 'container_0', 'container_1']
+    assert processes[1][2] == 'container'
+    assert dict(members) == {'recorder': 'recorder', 'formation_monitor': 'container_0',
+                             'leader': 'container_1', 'follower_1': 'container_0',
+                             'leader_trajectory': 'container_1', 'tuner': 'container_0'}
+    table = (tmp_path / 'container_1.tsv').read_text().splitlines()
+    assert [line.split('\t')[0] for line in table] == ['leader', 'leader_trajectory']
+    assert pack_rows(rows, 0, str(tmp_path)) == (rows, [(r[0], r[0]) for r in rows])
+    with pytest.raises(ValueError, match='--containers 6 is more than the 5 nodes to pack'):
+        pack_rows(rows, 6, str(tmp_path))

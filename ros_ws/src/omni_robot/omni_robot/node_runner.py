@@ -127,21 +127,57 @@ def run_node(node_factory, program, args=None, executor_kind=None, parameters=No
     if wants_help(sys.argv if args is None else args):
         print_help(program, summary, parameters)
         return 0
+    return run_nodes([node_factory], program, args, executor_kind)
+
+
+def run_nodes(node_factories, program, args=None, executor_kind=None, keep_going=False):
+    """Create every node, spin them on one executor until Ctrl-C/SIGTERM, shut them down.
+
+    Parameters
+    ----------
+    node_factories : list of callable
+        Each returns one node; the first that raises stops the build (exit 2, the nodes built
+        so far are torn down).
+    program, args, executor_kind
+        As for :func:`run_node`.
+    keep_going : bool
+        A callback that raises is printed with its traceback and counted, and the nodes go
+        on (a container of independent nodes); otherwise it stops them all with exit 1.
+
+    Returns
+    -------
+    int
+        As for :func:`run_node`.
+    """
     stop = StopFlag()
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     signal.signal(signal.SIGINT, stop)
     signal.signal(signal.SIGTERM, stop)
-    node = None
-    executor = None
-    code = 0
+    nodes, executor, code, failures = [], None, 0, 0
     try:
-        node, code = _build(node_factory, program)
-        if node is not None:
+        for factory in node_factories:
+            node, code = _build(factory, program)
+            if node is None:
+                break
+            nodes.append(node)
+        if code == 0 and nodes:
             executor = make_executor(executor_kind)
-            executor.add_node(node)
+            for node in nodes:
+                executor.add_node(node)
             # A node that is done (the replayer at the end of its bag) sets ``finished``.
-            while not stop.requested and rclpy.ok() and not getattr(node, 'finished', False):
-                executor.spin_once(timeout_sec=0.1)
+            while not stop.requested and rclpy.ok() and \
+                    not any(getattr(node, 'finished', False) for node in nodes):
+                try:
+                    executor.spin_once(timeout_sec=0.1)
+                except (KeyboardInterrupt, ExternalShutdownException):
+                    raise
+                except Exception:  # noqa: BLE001 - one node's bug must not stop the others
+                    if not keep_going:
+                        raise
+                    failures += 1
+                    traceback.print_exc()
+                    print(f'{program}: a callback raised ({failures} so far, traceback above); '
+                          'the other nodes go on', file=sys.stderr)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except Exception:  # noqa: BLE001 - a runtime failure: say where, exit 1
@@ -149,7 +185,7 @@ def run_node(node_factory, program, args=None, executor_kind=None, parameters=No
         print(f'{program}: failed while running (traceback above)', file=sys.stderr)
         code = 1
     finally:
-        code = _teardown(program, node, executor, code)
+        code = _teardown(program, nodes, executor, code)
     return code
 
 
@@ -171,26 +207,27 @@ def _build(node_factory, program):
         return None, 2
 
 
-def _teardown(program, node, executor, code):
-    """Save the node's outputs and destroy it, whatever happens; returns the exit code."""
-    if node is not None and hasattr(node, 'on_shutdown'):
-        try:
-            node.on_shutdown()
-        except Exception:  # noqa: BLE001 - teardown must go on
-            traceback.print_exc()
-            print(f'{program}: on_shutdown failed (traceback above)', file=sys.stderr)
-            code = code or 1
+def _teardown(program, nodes, executor, code):
+    """Save the nodes' outputs and destroy them, whatever happens; returns the exit code."""
+    for node in nodes:
+        if hasattr(node, 'on_shutdown'):
+            try:
+                node.on_shutdown()
+            except Exception:  # noqa: BLE001 - teardown must go on
+                traceback.print_exc()
+                print(f'{program}: on_shutdown failed (traceback above)', file=sys.stderr)
+                code = code or 1
     watchdog = _teardown_watchdog(program, code)
     watchdog.start()
-    if node is not None:
-        # The executor must let go of the node first: destroy_node() waits until its
-        # handle is no longer in use, and an executor that still holds it hangs it for good
-        # (seen twice in about forty 9-process runs on two cores).
-        if executor is not None:
-            executor.shutdown()
-            # The executor's wait generator holds the node's handles until it is
-            # finalised; a reference cycle would keep it alive until the next collection.
-            gc.collect()
+    # The executor must let go of the nodes first: destroy_node() waits until its handle is
+    # no longer in use, and an executor that still holds it hangs it for good (seen twice in
+    # about forty 9-process runs on two cores).
+    if executor is not None:
+        executor.shutdown()
+        # The executor's wait generator holds the nodes' handles until it is finalised; a
+        # reference cycle would keep it alive until the next collection.
+        gc.collect()
+    for node in nodes:
         node.destroy_node()
     rclpy.try_shutdown()
     watchdog.cancel()
