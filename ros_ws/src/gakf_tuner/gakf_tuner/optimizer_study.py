@@ -118,7 +118,8 @@ def run(quick, out_dir, fitness_name='paper', seeds=None, variants=tuple(VARIANT
     started = time.perf_counter()
     runs = {variant: [run_variant(problem, variant, seed, generations, population)
                       for seed in seeds] for variant in variants}
-    summary = {'quick': quick, 'fitness': fitness_name, 'horizon_s': problem.duration,
+    summary = {'quick': quick, 'fitness': fitness_name, 'out': out_dir,
+               'horizon_s': problem.duration,
                'seeds': seeds, 'generations': generations, 'population': population,
                'wall_s': time.perf_counter() - started, 'runs': runs, 'variants': {}}
     for variant, records in runs.items():
@@ -172,7 +173,7 @@ def table(summary):
     command = ('scripts/experiments.sh' + (' --quick' if s['quick'] else '')
                if s['fitness'] == 'paper' else
                f"python -m gakf_tuner.optimizer_study --fitness {s['fitness']}"
-               + (' --quick' if s['quick'] else ''))
+               + (' --quick' if s['quick'] else '') + f" --out {s['out']}")
     lines = [f"# Optimiser study ({s['fitness']} fitness)", '',
              f"Command: `{command}` — {len(s['seeds'])} seeds, "
              f"{s['generations'] + 1} batches of {s['population']} evaluations per run, "

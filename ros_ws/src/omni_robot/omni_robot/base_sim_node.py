@@ -1,6 +1,7 @@
-"""ROS 2 node simulating an omni base behind the standard interface: body-frame ``cmd_vel`` in,
-``odom`` out (what ros2_controllers' ``omni_wheel_drive_controller`` and gz-sim's mecanum
-plugin expose).
+"""ROS 2 node simulating an omni base behind body-frame cmd_vel and odom.
+
+The interface is the one ros2_controllers' ``omni_wheel_drive_controller`` and gz-sim's
+mecanum plugin expose: body-frame ``cmd_vel`` in, ``odom`` out.
 
 ``ros2 run omni_robot base_sim --ros-args -p name:=leader -p initial_pose:="[1.25, -0.5, 0.0]"``
 
@@ -103,8 +104,9 @@ class BaseSimNode(Node):
         self.period = 1.0 / self.params['rate_hz']
         self.command = None            # (body velocity, stamp_s)
         self.rejected = Counter()
-        self.ticks = self.missed_ticks = self.braking_ticks = 0
+        self.ticks = self.missed_ticks = self.braking_ticks = self.late_ticks = 0
         self.last_tick = None
+        self.last_odom_s = None
         self.wheel_angles = np.zeros(4)
         own = self.names.own
         self.odom_pub = self.create_publisher(Odometry, own('odom'), ODOM_QOS)
@@ -143,10 +145,16 @@ class BaseSimNode(Node):
             now_s - self.command[1] <= self.params['cmd_vel_timeout']
 
     def wheel_command(self, now_s):
-        """Wheel speeds of the base's inverse kinematics for the command, or zero (brake)."""
+        """Wheel speeds of the base's inverse kinematics for the command, or zero (brake).
+
+        A tick whose command is older than the last odom message is counted as late: the
+        answer to that odom did not arrive within one period (the command is a period stale).
+        """
         if not self.command_is_fresh(now_s):
             self.braking_ticks += 1
             return np.zeros(4)
+        if self.last_odom_s is not None and self.command[1] < self.last_odom_s - 1e-6:
+            self.late_ticks += 1
         return wheel_speeds_from_velocity(0.0, self.command[0], self.geometry)
 
     def _on_tick(self):
@@ -162,6 +170,7 @@ class BaseSimNode(Node):
         self.ticks += 1
         applied = self.plant.step(self.wheel_command(now.nanoseconds * 1e-9), dt)
         self._publish(now.to_msg(), applied, dt)
+        self.last_odom_s = now.nanoseconds * 1e-9
 
     def _publish(self, stamp, applied, dt):
         measured = self.sensor.measure(self.plant.pose, self.rng)
@@ -181,14 +190,16 @@ class BaseSimNode(Node):
     def health(self):
         """Driving or braking, ticks, rejected commands."""
         values = {'ticks': self.ticks, 'missed_ticks': self.missed_ticks,
-                  'braking_ticks': self.braking_ticks, **rejected_values(self.rejected)}
+                  'braking_ticks': self.braking_ticks, 'late_command_ticks': self.late_ticks,
+                  **rejected_values(self.rejected)}
         if not self.command_is_fresh(self._now_s()):
             return Health(WARN, 'braking: no fresh cmd_vel', values)
         return Health(OK, 'driving', values)
 
     def on_shutdown(self):
         """Say what the base did (the runner calls this at exit)."""
-        self.get_logger().info(f'{self.ticks} ticks, {self.braking_ticks} braking, missed '
+        self.get_logger().info(f'{self.ticks} ticks, {self.braking_ticks} braking, '
+                               f'{self.late_ticks} with a late command, missed '
                                f'{self.missed_ticks}; rejected {dict(self.rejected)}')
 
 

@@ -1,4 +1,4 @@
-"""``ros2 run omni_robot container``: several of the project's nodes in one process (issue 15).
+"""Several of the project's nodes in one process, on one executor.
 
     ros2 run omni_robot container --table FILE [--ros-args -r __ns:=/NAME ...]
 

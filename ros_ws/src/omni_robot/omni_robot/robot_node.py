@@ -13,8 +13,9 @@ With ``base:=external`` it simulates nothing: each ``/<name>/odom`` message (a b
 odometry or localisation, ``nav_msgs/Odometry`` in ``odom_frame``, whose origin is
 ``initial_pose``) is fused in the pose filter and answered at once with the eq. 17 command as
 a body-frame ``geometry_msgs/TwistStamped`` on ``/<name>/cmd_vel`` (``base_frame``, rotated by
-the estimated heading), besides the broadcast and ``/<name>/cmd``; the base
-(``base_sim`` or a real one) publishes the ground truth and wheel speeds.
+the estimated heading). The broadcast and ``/<name>/cmd`` keep their meaning: the estimate at
+the odom's stamp with the command that brought the robot there. The base (``base_sim`` or a
+real one) publishes the ground truth and wheel speeds.
 """
 
 from collections import Counter
@@ -211,6 +212,7 @@ class RobotNode(Node):
             config, initial_pose, np.random.default_rng(self.params['seed']))
         self.last_odom_s = None
         self.controller_gains = None
+        self.previous_command = (np.zeros(3), np.zeros(3))
         self.period = 1.0 / self.params['rate_hz']
         self.reference = None
         self.gate = PlausibilityGate(gate_settings_from_parameters(
@@ -426,11 +428,16 @@ class RobotNode(Node):
                                  min(dt, MAX_STEP_S), first)
         self.was_holding = command.holding
         estimate = self.core.filter.state
+        # The broadcast and /cmd keep the simulated robot's contract: the estimate at this
+        # stamp with the command that moved the robot there (u(k-1)) and its expected velocity,
+        # the pairs the tuner identifies the plant from; the base gets the new command u(k).
+        applied, expected = self.previous_command
         self.odom_pub.publish(make_odometry(msg.header.stamp, self.robot_name, estimate,
-                                            command.expected, self.core.filter.covariance))
-        self.cmd_pub.publish(make_twist_stamped(msg.header.stamp, command.velocity))
+                                            expected, self.core.filter.covariance))
+        self.cmd_pub.publish(make_twist_stamped(msg.header.stamp, applied))
         self.cmd_vel_pub.publish(make_body_twist_stamped(
             msg.header.stamp, self.base_frame, world_to_body(estimate[2], command.velocity)))
+        self.previous_command = (command.velocity, command.expected)
         self.published += 1
 
     def health(self):

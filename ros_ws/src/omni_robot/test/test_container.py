@@ -80,7 +80,7 @@ def test_sigterm_stops_every_node_of_a_container(tmp_path):
             process.kill()
     assert process.returncode == 0, err
     # Both nodes saved their outputs (their shutdown lines) before the process ended.
-    assert 'published' in err and 'braking, missed' in err
+    assert '[r1]: published' in err and '[r1_base]: ' in err and 'with a late command' in err
 
 
 def test_a_bad_table_is_refused_naming_the_line(tmp_path):
