@@ -112,9 +112,7 @@ def run(quick, out_dir, fitness_name='paper', seeds=None, variants=tuple(VARIANT
     generations, population, duration = (3, 6, 5.0) if quick else (150, 40, None)
     seeds = list(range(2 if quick else 10)) if seeds is None else list(seeds)
     problem = Problem(fitness_name, duration)
-    problem.fitness(problem.encoding.random(np.random.default_rng(0), 2), 0) \
-        if problem.noisy else problem.fitness(problem.encoding.random(
-            np.random.default_rng(0), 2))   # compile outside the timings
+    problem.training_score(problem.low + 0.5 * (problem.high - problem.low))  # compile first
     started = time.perf_counter()
     runs = {variant: [run_variant(problem, variant, seed, generations, population)
                       for seed in seeds] for variant in variants}

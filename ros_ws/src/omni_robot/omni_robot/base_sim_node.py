@@ -70,8 +70,6 @@ PARAMETERS = [
               (0.0, 10.0), read_only=True),
     ParamSpec('seed', 0, 'Seed of the noise generator', (0, 2**31 - 1), read_only=True),
 ]
-#: The parameters of the plant and sensor (a run gives them to the base, not the robot node).
-BASE_PARAMETERS = tuple(spec.name for spec in PARAMETERS if spec.name not in ('name',))
 
 
 def base_geometry(values):
