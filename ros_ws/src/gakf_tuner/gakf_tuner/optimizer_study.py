@@ -155,7 +155,10 @@ def plot(summary, path):
         line, = axes.plot(evaluations, mean, label=variant)
         axes.fill_between(evaluations, mean - half, mean + half, color=line.get_color(),
                           alpha=0.2)
-    axes.set(xlabel='fitness evaluations', ylabel='best fitness (pose RMSE, m)', yscale='log',
+    noisy = FITNESSES[summary['fitness']][1] == 'noisy'
+    ylabel = ('best of each batch on its own noise draw (pose RMSE, m)' if noisy
+              else 'best fitness so far (pose RMSE, m)')
+    axes.set(xlabel='fitness evaluations', ylabel=ylabel, yscale='log',
              title=f"Optimisers on the {summary['fitness']} fitness "
                    f"({len(summary['seeds'])} seeds, 95 % CI)")
     axes.legend()
