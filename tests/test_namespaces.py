@@ -26,6 +26,7 @@ def test_two_formations_side_by_side(tmp_path):
         assert process.returncode == 0, log
         topics = read_channels(os.path.join(out, 'bag'))
         assert f'/{name}/formation/odom' in topics and f'/{name}/diagnostics' in topics
+        assert f'/{name}/formation/markers' in topics
         assert all(t.startswith(f'/{name}/') for t in topics), sorted(topics)
         with open(os.path.join(out, 'metrics.json'), encoding='utf-8') as stream:
             metrics = json.load(stream)

@@ -36,7 +36,8 @@ from omni_robot.plausibility import GATE_PARAMETERS, PlausibilityGate, \
 from omni_robot.ros_params import ParamSpec, declare_all
 from omni_robot.sim_time import ClockJumpDetector
 
-MARKERS_TOPIC = '/formation/markers'
+#: Relative, like every topic of a formation (it moves with --namespace).
+MARKERS_TOPIC = 'formation/markers'
 #: Marker colours (r, g, b): the leader, the followers, the leader's reference, the polygon.
 LEADER_COLOUR, FOLLOWER_COLOUR = (0.85, 0.2, 0.15), (0.15, 0.45, 0.85)
 REFERENCE_COLOUR, POLYGON_COLOUR = (0.1, 0.7, 0.2), (0.6, 0.6, 0.6)

@@ -86,10 +86,10 @@ def container_count(text):
     try:
         value = int(text)
     except ValueError:
-        raise argparse.ArgumentTypeError(f'--containers must be a whole number >= 1, got '
+        raise argparse.ArgumentTypeError(f'--containers must be a whole number >= 0, got '
                                          f'{text!r}') from None
     if value < 0:
-        raise argparse.ArgumentTypeError(f'--containers must be >= 1, got {value}')
+        raise argparse.ArgumentTypeError(f'--containers must be >= 0, got {value}')
     return value
 
 
