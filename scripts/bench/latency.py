@@ -2,6 +2,7 @@
 """ROS latency benchmark: broadcast hop latency vs the rclpy floor, and 50 Hz loop jitter.
 
     scripts/bench/latency.py --json FILE [--seconds 20] [--transport udp|shm]
+                             [--layouts processes container]
 
 All in one run, each peer its own process, on this host over the run script's Fast DDS
 transport (default UDP on the loopback; ``shm``: shared memory):
@@ -18,6 +19,10 @@ them like for like, so it measures what the follower's work adds to a raw relay.
 follower for a transport the hop does not contain: 2.6x p50 then, for the same samples.)
 * jitter: deviation of a real ``robot`` process's tick period (its ground-truth stamps) from
   20 ms.
+
+Layouts (issue 15), one after the other in one run: ``processes`` (the follower and the robot
+each their own process) and ``container`` (both in one ``omni_robot container`` process);
+``container_vs_processes_hop_p50`` / ``_p99`` compare their broadcast hops.
 """
 
 import argparse
@@ -25,9 +30,11 @@ import os
 import platform
 import subprocess
 import sys
+import tempfile
 import time
 
 import numpy as np
+import yaml
 import rclpy
 from nav_msgs.msg import Odometry
 from rclpy.executors import SingleThreadedExecutor
@@ -109,24 +116,40 @@ class Bench(Node):
             self.robot_stamps.append(msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec)
 
 
-def main():
-    parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
-    parser.add_argument('--json', required=True)
-    parser.add_argument('--seconds', type=float, default=20.0)
-    parser.add_argument('--transport', choices=transport.TRANSPORTS, default='udp')
-    args = parser.parse_args()
-    # Before rclpy.init: this process and its peers read the same settings.
-    os.environ.update(transport.for_this_process(args.transport))
+FOLLOWER_PARAMETERS = {'name': 'f1', 'robots': ['leader', 'f1'], 'offset': [-1.0, 0.0, 0.0],
+                       'predict_leader': False}
+
+
+def start_peers(layout, folder):
+    """The echo process, and the follower and robot as two processes or one container."""
+    echo = subprocess.Popen([sys.executable, '-c', ECHO])
+    quiet = {'stdout': subprocess.DEVNULL, 'stderr': subprocess.DEVNULL}
+    if layout == 'container':
+        rows = []
+        for node, package, executable, parameters in (
+                ('f1_formation', 'formation_broadcast', 'formation_follower', FOLLOWER_PARAMETERS),
+                ('r1', 'omni_robot', 'robot', {'name': 'r1'})):
+            path = os.path.join(folder, f'{node}.yaml')
+            with open(path, 'w', encoding='utf-8') as stream:
+                yaml.safe_dump({'/**': {'ros__parameters': parameters}}, stream)
+            rows.append('\t'.join([node, package, executable, path]))
+        table = os.path.join(folder, 'table.tsv')
+        with open(table, 'w', encoding='utf-8') as stream:
+            stream.write('\n'.join(rows) + '\n')
+        container = os.path.join(PREFIX, 'omni_robot', 'lib', 'omni_robot', 'container')
+        return [echo, subprocess.Popen([container, '--table', table], **quiet)]
     follower = os.path.join(PREFIX, 'formation_broadcast', 'lib', 'formation_broadcast',
                             'formation_follower')
     robot = os.path.join(PREFIX, 'omni_robot', 'lib', 'omni_robot', 'robot')
-    peers = [subprocess.Popen([sys.executable, '-c', ECHO]),
-             subprocess.Popen([follower, '--ros-args', '-p', 'name:=f1',
-                               '-p', 'robots:=[leader, f1]', '-p', 'offset:=[-1.0, 0.0, 0.0]',
-                               '-p', 'predict_leader:=false'],
-                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL),
-             subprocess.Popen([robot, '--ros-args', '-p', 'name:=r1'],
-                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)]
+    follower_args = ['-p', 'name:=f1', '-p', 'robots:=[leader, f1]',
+                     '-p', 'offset:=[-1.0, 0.0, 0.0]', '-p', 'predict_leader:=false']
+    return [echo, subprocess.Popen([follower, '--ros-args', *follower_args], **quiet),
+            subprocess.Popen([robot, '--ros-args', '-p', 'name:=r1'], **quiet)]
+
+
+def measure(layout, seconds, folder):
+    """One layout's floor, hop and jitter."""
+    peers = start_peers(layout, folder)
     rclpy.init()
     bench = Bench()
     executor = SingleThreadedExecutor()
@@ -139,7 +162,7 @@ def main():
             executor.spin_once(timeout_sec=0.01)
         for samples in (bench.round_trips, bench.hops, bench.robot_stamps):
             samples.clear()
-        end = time.monotonic() + args.seconds
+        end = time.monotonic() + seconds
         while time.monotonic() < end:
             executor.spin_once(timeout_sec=0.005)
     finally:
@@ -156,15 +179,35 @@ def main():
     floor = percentiles(bench.round_trips)
     hop = percentiles(bench.hops)
     periods = np.diff(np.asarray(bench.robot_stamps))
-    jitter = percentiles(np.abs(periods - 0.02))
-    report = {'floor_round_trip': floor,
-              'floor_one_hop': percentiles(np.asarray(bench.round_trips) / 2.0),
-              'broadcast_hop_round_trip': hop,
-              'hop_vs_floor_p50': hop['p50_ms'] / floor['p50_ms'],
-              'hop_vs_floor_p99': hop['p99_ms'] / floor['p99_ms'],
-              'robot_period_jitter': jitter, 'target_hop_vs_floor': 1.5,
-              'seconds': args.seconds, 'transport': args.transport,
-              'machine': {'cpus': os.cpu_count(), 'python': platform.python_version()}}
+    return {'floor_round_trip': floor,
+            'floor_one_hop': percentiles(np.asarray(bench.round_trips) / 2.0),
+            'broadcast_hop_round_trip': hop,
+            'hop_vs_floor_p50': hop['p50_ms'] / floor['p50_ms'],
+            'hop_vs_floor_p99': hop['p99_ms'] / floor['p99_ms'],
+            'robot_period_jitter': percentiles(np.abs(periods - 0.02))}
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
+    parser.add_argument('--json', required=True)
+    parser.add_argument('--seconds', type=float, default=20.0)
+    parser.add_argument('--transport', choices=transport.TRANSPORTS, default='udp')
+    parser.add_argument('--layouts', nargs='+', choices=['processes', 'container'],
+                        default=['processes', 'container'])
+    args = parser.parse_args()
+    # Before rclpy.init: this process and its peers read the same settings.
+    os.environ.update(transport.for_this_process(args.transport))
+    folder = tempfile.mkdtemp(prefix='latency_')
+    layouts = {layout: measure(layout, args.seconds, folder) for layout in args.layouts}
+    # The first layout's figures stay at the top level (the report's earlier shape).
+    report = dict(layouts[args.layouts[0]], layouts=layouts, target_hop_vs_floor=1.5,
+                  seconds=args.seconds, transport=args.transport,
+                  machine={'cpus': os.cpu_count(), 'python': platform.python_version()})
+    if {'processes', 'container'} <= set(layouts):
+        for quantile in ('p50', 'p99'):
+            report[f'container_vs_processes_hop_{quantile}'] = (
+                layouts['container']['broadcast_hop_round_trip'][f'{quantile}_ms']
+                / layouts['processes']['broadcast_hop_round_trip'][f'{quantile}_ms'])
     emit_json(report, args.json)
     return 0
 
