@@ -35,6 +35,8 @@ from rclpy.signals import SignalHandlerOptions
 from omni_robot.ros_params import parameter_help
 
 
+#: Callback failures of a container printed with their traceback (then counted per hundred).
+FULL_FAILURE_REPORTS = 5
 #: Seconds the teardown (executor and node destruction) may take before the watchdog exits.
 TEARDOWN_LIMIT_S = 5.0
 
@@ -175,9 +177,15 @@ def run_nodes(node_factories, program, args=None, executor_kind=None, keep_going
                     if not keep_going:
                         raise
                     failures += 1
-                    traceback.print_exc()
-                    print(f'{program}: a callback raised ({failures} so far, traceback above); '
-                          'the other nodes go on', file=sys.stderr)
+                    # A node failing every tick must not flood the log: the first few in
+                    # full, then a count every hundred.
+                    if failures <= FULL_FAILURE_REPORTS:
+                        traceback.print_exc()
+                        print(f'{program}: a callback raised ({failures} so far, traceback '
+                              'above); the other nodes go on', file=sys.stderr)
+                    elif failures % 100 == 0:
+                        print(f'{program}: {failures} callbacks raised so far; the other '
+                              'nodes go on', file=sys.stderr)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except Exception:  # noqa: BLE001 - a runtime failure: say where, exit 1

@@ -46,6 +46,9 @@ def test_a_raising_node_is_counted_and_the_others_go_on():
     assert 'RuntimeError: a bug in one node' in done.stderr
     assert 'demo: a callback raised (1 so far, traceback above); the other nodes go on' \
         in done.stderr
+    # 25 failures: five in full, none of the per-hundred lines yet.
+    assert done.stderr.count('RuntimeError: a bug in one node') == 5
+    assert 'callbacks raised so far' not in done.stderr
 
 
 def write_table(tmp_path, rows):
