@@ -29,15 +29,14 @@ from omni_robot.diagnostics import OK, WARN, DiagnosticsReporter, Health, reject
 from omni_robot.kinematics import (OmniGeometry, relative_pose, velocity_from_wheel_speeds,
                                    wheel_speeds_from_velocity, body_to_world)
 from omni_robot.messages import (MessageRejected, body_twist_from_message, make_odometry,
-                                 stamp_to_seconds)
+                                 make_wheel_state, stamp_to_seconds)
 from omni_robot.naming import robot_names
 from omni_robot.node_runner import run_node
 from omni_robot.plant import OmniPlant, PlantConfig
+from omni_robot.robot_node import PLANT_PARAMETERS
 from omni_robot.ros_params import ParamSpec, declare_all
 from omni_robot.sensor import PoseSensor
 
-#: The robot node's wheel names.
-WHEEL_NAMES = ['wheel_1', 'wheel_2', 'wheel_3', 'wheel_4']
 ODOM_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 #: Longest step integrated at once (s), as for the robot node.
 MAX_STEP_S = 0.25
@@ -55,20 +54,7 @@ PARAMETERS = [
               'delta', (-math.pi, math.pi), read_only=True),
     ParamSpec('cmd_vel_timeout', 0.5, 'A command older than this brakes the base (s)',
               (0.001, 60.0), read_only=True),
-    ParamSpec('max_wheel_speed', 30.0, 'Wheel angular speed limit (rad/s)', (0.1, 1000.0),
-              read_only=True),
-    ParamSpec('plant_wheel_radius_scale', 1.0, 'True wheel radius / nominal (plant mismatch)',
-              (0.1, 10.0), read_only=True),
-    ParamSpec('motor_time_constant', 0.0, 'First-order motor lag (s), 0 = none', (0.0, 10.0),
-              read_only=True),
-    ParamSpec('slip', 0.0, 'Fraction of rim speed lost to slip', (0.0, 0.99), read_only=True),
-    ParamSpec('wheel_speed_noise_std', 0.0, 'Process noise on applied wheel speeds (rad/s)',
-              (0.0, 100.0), read_only=True),
-    ParamSpec('sensor_sigma_xy', 0.0, 'Pose measurement noise std, position (m)', (0.0, 10.0),
-              read_only=True),
-    ParamSpec('sensor_sigma_theta', 0.0, 'Pose measurement noise std, heading (rad)',
-              (0.0, 10.0), read_only=True),
-    ParamSpec('seed', 0, 'Seed of the noise generator', (0, 2**31 - 1), read_only=True),
+    *PLANT_PARAMETERS,
 ]
 
 
@@ -127,8 +113,9 @@ class BaseSimNode(Node):
         try:
             velocity = body_twist_from_message(msg, self.base_frame)
             stamp_s = stamp_to_seconds(msg.header.stamp)
-            if self._now_s() - stamp_s > self.params['cmd_vel_timeout']:
-                raise MessageRejected('stale', f'stamped {self._now_s() - stamp_s:.3f} s ago')
+            age = self._now_s() - stamp_s
+            if age > self.params['cmd_vel_timeout']:
+                raise MessageRejected('stale', f'stamped {age:.3f} s ago')
         except MessageRejected as error:
             self.rejected[error.reason] += 1
             self.get_logger().warning(f'rejected cmd_vel ({error}); '
@@ -180,10 +167,7 @@ class BaseSimNode(Node):
         self.truth_pub.publish(make_odometry(stamp, self.robot_name, self.plant.pose,
                                              self.plant.velocity))
         self.wheel_angles += dt * applied
-        wheels = JointState(name=WHEEL_NAMES, position=self.wheel_angles.tolist(),
-                            velocity=np.asarray(applied, dtype=float).tolist())
-        wheels.header.stamp = stamp
-        self.wheel_pub.publish(wheels)
+        self.wheel_pub.publish(make_wheel_state(stamp, self.wheel_angles, applied))
 
     def health(self):
         """Driving or braking, ticks, rejected commands."""

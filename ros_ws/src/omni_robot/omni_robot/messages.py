@@ -11,6 +11,7 @@ import math
 import numpy as np
 from geometry_msgs.msg import TwistStamped
 from nav_msgs.msg import Odometry
+from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
 from omni_robot.controller import GainError, validate_gains
@@ -299,3 +300,16 @@ def body_twist_from_message(msg, frame_id):
     if not all(math.isfinite(v) for v in values):
         raise MessageRejected('non_finite', 'twist has a NaN or infinity')
     return np.array(values, dtype=float)
+
+
+#: Joint names of the four wheels in ``/<robot>/wheel_speeds``.
+WHEEL_NAMES = ['wheel_1', 'wheel_2', 'wheel_3', 'wheel_4']
+
+
+def make_wheel_state(stamp, angles, speeds):
+    """``sensor_msgs/JointState`` of the four wheels: integrated angles (rad) and speeds
+    (rad/s)."""
+    msg = JointState(name=WHEEL_NAMES, position=np.asarray(angles, dtype=float).tolist(),
+                     velocity=np.asarray(speeds, dtype=float).tolist())
+    msg.header.stamp = stamp
+    return msg

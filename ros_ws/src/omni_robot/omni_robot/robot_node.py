@@ -26,6 +26,7 @@ import numpy as np
 from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from rclpy.time import Time
 from rcl_interfaces.msg import SetParametersResult
 from geometry_msgs.msg import TwistStamped
 from nav_msgs.msg import Odometry
@@ -37,8 +38,8 @@ from omni_robot.diagnostics import OK, WARN, DiagnosticsReporter, Health, reject
 from omni_robot.kinematics import OmniGeometry
 from omni_robot.kinematics import compose_pose, predict_pose, world_to_body
 from omni_robot.messages import (MessageRejected, gains_from_message, make_body_twist_stamped,
-                                 make_odometry, make_twist_stamped, pose_velocity_from_odometry,
-                                 stamp_to_seconds)
+                                 make_odometry, make_twist_stamped, make_wheel_state,
+                                 pose_velocity_from_odometry, stamp_to_seconds)
 from omni_robot.naming import robot_names
 from omni_robot.node_runner import run_node
 from omni_robot.plant import PLANT_CHANGE_FIELDS, PlantConfig, changed_plant
@@ -67,12 +68,29 @@ def broadcast_qos(robot_count):
 TRAJECTORY_CLOCK_TOPIC = 'formation/trajectory_clock'
 LATCHED_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
-WHEEL_NAMES = ['wheel_1', 'wheel_2', 'wheel_3', 'wheel_4']
 RELIABLE_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 #: Where the plant is: simulated in this node, or a base behind cmd_vel/odom.
 BASES = ('sim', 'external')
 #: Longest step the simulation integrates at once (s); a longer gap is counted and clipped.
 MAX_STEP_S = 0.25
+
+#: The simulated plant and sensor (the robot node's with ``base: sim``, and ``base_sim``'s).
+PLANT_PARAMETERS = [
+    ParamSpec('plant_wheel_radius_scale', 1.0, 'True wheel radius / nominal (plant mismatch)',
+              (0.1, 10.0), read_only=True),
+    ParamSpec('max_wheel_speed', 30.0, 'Wheel angular speed limit (rad/s)', (0.1, 1000.0),
+              read_only=True),
+    ParamSpec('motor_time_constant', 0.0, 'First-order motor lag (s), 0 = none', (0.0, 10.0),
+              read_only=True),
+    ParamSpec('slip', 0.0, 'Fraction of rim speed lost to slip', (0.0, 0.99), read_only=True),
+    ParamSpec('wheel_speed_noise_std', 0.0, 'Process noise on applied wheel speeds (rad/s)',
+              (0.0, 100.0), read_only=True),
+    ParamSpec('sensor_sigma_xy', 0.0, 'Pose measurement noise std, position (m)', (0.0, 10.0),
+              read_only=True),
+    ParamSpec('sensor_sigma_theta', 0.0, 'Pose measurement noise std, heading (rad)',
+              (0.0, 10.0), read_only=True),
+    ParamSpec('seed', 0, 'Seed of the noise generator', (0, 2**31 - 1), read_only=True),
+]
 
 PARAMETERS = [
     ParamSpec('name', '', "Robot name: child_frame_id and its topics' prefix ('': the last "
@@ -90,19 +108,7 @@ PARAMETERS = [
     ParamSpec('wheel_radius', 0.0508, 'Nominal wheel radius r (m)', (1e-3, 1.0), read_only=True),
     ParamSpec('half_length', 0.25, 'Wheel-to-centre distance L (m)', (1e-3, 10.0),
               read_only=True),
-    ParamSpec('plant_wheel_radius_scale', 1.0, 'True wheel radius / nominal (plant mismatch)',
-              (0.1, 10.0), read_only=True),
-    ParamSpec('max_wheel_speed', 30.0, 'Wheel angular speed limit (rad/s)', (0.1, 1000.0),
-              read_only=True),
-    ParamSpec('motor_time_constant', 0.0, 'First-order motor lag (s), 0 = none', (0.0, 10.0),
-              read_only=True),
-    ParamSpec('slip', 0.0, 'Fraction of rim speed lost to slip', (0.0, 0.99), read_only=True),
-    ParamSpec('wheel_speed_noise_std', 0.0, 'Process noise on applied wheel speeds (rad/s)',
-              (0.0, 100.0), read_only=True),
-    ParamSpec('sensor_sigma_xy', 0.0, 'Pose measurement noise std, position (m)', (0.0, 10.0),
-              read_only=True),
-    ParamSpec('sensor_sigma_theta', 0.0, 'Pose measurement noise std, heading (rad)',
-              (0.0, 10.0), read_only=True),
+    *PLANT_PARAMETERS,
     ParamSpec('kf_process_noise', [1e-3, 1e-3, 1e-3], 'KF Q diagonal (m^2/s, m^2/s, rad^2/s)',
               read_only=True),
     ParamSpec('kf_measurement_variance', [1e-4, 1e-4, 1e-4], 'KF R diagonal (m^2, m^2, rad^2)',
@@ -128,7 +134,6 @@ PARAMETERS = [
               "plausibility gate lets a reference move (m/s)", (1e-3, 1e3), read_only=True),
     ParamSpec('rate_limit', 10.0, 'Largest reference turn rate accepted, and how fast the '
               'plausibility gate lets a reference turn (rad/s)', (1e-3, 1e3), read_only=True),
-    ParamSpec('seed', 0, 'Seed of the noise generator', (0, 2**31 - 1), read_only=True),
     ParamSpec('broadcast_topic', BROADCAST_TOPIC, 'Where the estimate is broadcast (a fault '
               'relay in between publishes it on /formation/odom)', read_only=True),
     ParamSpec('plant_change_times', [0.0], 'Trajectory times (s) of scheduled plant changes '
@@ -474,18 +479,13 @@ class RobotNode(Node):
         self.truth_pub.publish(make_odometry(stamp, self.robot_name, result.true_pose,
                                              result.true_velocity))
         self.wheel_angles += dt * result.applied_wheel_speeds
-        wheels = JointState()
-        wheels.header.stamp = stamp
-        wheels.name = WHEEL_NAMES
-        wheels.position = self.wheel_angles.tolist()
-        wheels.velocity = result.applied_wheel_speeds.tolist()
-        self.wheel_pub.publish(wheels)
+        self.wheel_pub.publish(make_wheel_state(stamp, self.wheel_angles,
+                                                result.applied_wheel_speeds))
         self.published += 1
 
 
 def rclpy_time_from_seconds(seconds, clock_type):
     """An ``rclpy.time.Time`` of ``seconds`` on ``clock_type``."""
-    from rclpy.time import Time
     return Time(nanoseconds=int(round(seconds * 1e9)), clock_type=clock_type)
 
 
