@@ -41,7 +41,15 @@ That is the paper's law (:class:`AdaptationSettings` at its defaults). The robus
   s_r_ddot`` (a velocity error ``d`` in eq. 17's loop moves the error by that filter; the raw
   ``s_r_ddot`` would be up to 90 degrees off on a circle and drive the lead the wrong way).
   The regressor comes from the reference, not from a measured signal, so noise in the
-  estimate enters the step linearly and averages out.
+  estimate enters the step linearly and averages out;
+* ``noise_scale`` ``sigma_n`` and ``noise_time_constant`` ``T_n``: the loop's bandwidth follows
+  the noise the pose filter sees. The filter's correction ``c(k) = y(k) - y(k-1) - dt g u(k)``
+  (what the measurement moved the estimate by) is white when it comes from noise and slow when
+  it comes from a model error, so ``n = EMA_{T_n}(|c(k) - c(k-1)|^2 / 2)`` over x and y
+  estimates the noise's share of it. The controller gets ``(rho k_P, rho^2 k_I, k_D)`` with
+  ``rho = 1 / (1 + n / sigma_n^2)``: the loop's natural frequency scales by ``rho`` (its
+  damping stays), high gains without noise, a slower loop that averages the estimate's noise
+  with it. ``sigma_n = 0`` switches the schedule off.
 """
 
 from dataclasses import dataclass, field
@@ -62,7 +70,11 @@ GAIN_NAMES = ('kp', 'ki', 'kd')
 DEFAULT_BOUNDS = {'kp': (0.5, 20.0), 'ki': (0.0, 5.0), 'kd': (0.0, 0.5)}
 IDENTIFICATION = ('velocity', 'gain')
 #: The adaptation coefficients that may differ per element of a batch (GA genes); all >= 0.
-COEFFICIENTS = ('dead_zone', 'leakage', 'increment_penalty', 'lead_rate', 'initial_lead')
+#: Relative difference of two step lengths up to which the noise schedule treats them as
+#: consecutive ticks of one period.
+REGULAR_STEP = 0.25
+COEFFICIENTS = ('dead_zone', 'leakage', 'increment_penalty', 'lead_rate', 'initial_lead',
+                'noise_scale')
 
 
 class AdapterError(ValueError):
@@ -93,9 +105,14 @@ class AdaptationSettings:
         ``gamma`` in 1/(m^2) of the feedforward lead's gradient step; >= 0 (0: fixed lead).
     initial_lead : float or numpy.ndarray
         ``tau_0`` in s, the lead before any adaptation.
-        These five may hold one value per element of a batch (the GA's genes).
+    noise_scale : float or numpy.ndarray
+        ``sigma_n`` in m: the filter-correction noise at which the bandwidth schedule halves
+        ``k_P``; >= 0 (0: no schedule).
+        These six may hold one value per element of a batch (the GA's genes).
     lead_bounds : tuple
         ``(lo, hi)`` in s the lead is clipped to.
+    noise_time_constant : float
+        ``T_n`` in s of the noise estimate's moving average; > 0.
     """
 
     identification: str = 'velocity'
@@ -107,6 +124,8 @@ class AdaptationSettings:
     lead_rate: float = 0.0
     initial_lead: float = 0.0
     lead_bounds: tuple = (0.0, 0.3)
+    noise_scale: float = 0.0
+    noise_time_constant: float = 1.0
 
     def __post_init__(self):
         if self.identification not in IDENTIFICATION:
@@ -130,6 +149,9 @@ class AdaptationSettings:
         if not (np.isfinite(lo) and np.isfinite(hi) and 0.0 <= lo <= hi <= MAX_LEAD):
             raise AdapterError(f'adaptation.lead_bounds must satisfy 0 <= lo <= hi <= '
                                f'{MAX_LEAD:g}, got {[lo, hi]}')
+        if not (np.isfinite(self.noise_time_constant) and self.noise_time_constant > 0.0):
+            raise AdapterError('adaptation.noise_time_constant must be finite and > 0, got '
+                               f'{self.noise_time_constant!r}')
         initial = np.asarray(self.initial_lead, dtype=float)
         if np.any(initial < lo) or np.any(initial > hi):
             raise AdapterError(f'adaptation.initial_lead {initial.tolist()!r} outside '
@@ -139,6 +161,11 @@ class AdaptationSettings:
     def adapts_lead(self):
         """Whether the lead adapts (a non-zero rate somewhere in the batch)."""
         return bool(np.any(np.asarray(self.lead_rate) > 0.0))
+
+    @property
+    def schedules_gains(self):
+        """Whether the bandwidth follows the noise (a non-zero ``noise_scale`` somewhere)."""
+        return bool(np.any(np.asarray(self.noise_scale) > 0.0))
 
     @property
     def uses_lead(self):
@@ -153,7 +180,9 @@ class AdaptationSettings:
                 'dead_zone': float(self.dead_zone), 'leakage': float(self.leakage),
                 'increment_penalty': float(self.increment_penalty),
                 'lead_rate': float(self.lead_rate), 'initial_lead': float(self.initial_lead),
-                'lead_bounds': [float(v) for v in self.lead_bounds]}
+                'lead_bounds': [float(v) for v in self.lead_bounds],
+                'noise_scale': float(self.noise_scale),
+                'noise_time_constant': float(self.noise_time_constant)}
 
 
 def dead_zone(error, width):
@@ -282,6 +311,9 @@ class GainAdapter:
             self.previous_error = np.zeros(shape)
             self.previous_integral = np.zeros(shape)
             self.previous_derivative = np.zeros(shape)
+            self.noise_variance = np.zeros(self.batch_shape)
+            self.previous_correction = None
+            self.previous_dt = None
             return
         fresh = RBFNetwork(p.centres, p.widths, p.weights, p.training)
         net = self.network
@@ -308,19 +340,37 @@ class GainAdapter:
         return np.broadcast_to(initial, self.batch_shape + (3,)).astype(float)
 
     @property
+    def bandwidth_factor(self):
+        """``rho = 1 / (1 + n / sigma_n^2)`` of the noise schedule, shape (...); 1 without it."""
+        scale = np.asarray(self.parameters.adaptation.noise_scale, dtype=float)
+        safe = np.where(scale > 0.0, scale, 1.0)
+        return np.where(scale > 0.0, 1.0 / (1.0 + self.noise_variance / safe ** 2), 1.0)
+
+    def _schedule(self):
+        """Per gain kind the factor ``(rho, rho^2, 1)`` the controller's gains carry,
+        shape (..., 3, 1)."""
+        rho = self.bandwidth_factor[..., None, None]
+        return np.concatenate([rho, rho ** 2, np.ones_like(rho)], axis=-2)
+
+    @property
+    def applied_gains(self):
+        """The gains the controller uses, ``[[rho k_P], [rho^2 k_I], [k_D]]`` per axis."""
+        return self.gains * self._schedule()
+
+    @property
     def kp(self):
-        """Current K_P diagonal, shape (..., 3)."""
-        return self.gains[..., 0, :]
+        """K_P diagonal the controller uses, shape (..., 3)."""
+        return self.applied_gains[..., 0, :]
 
     @property
     def ki(self):
-        """Current K_I diagonal, shape (..., 3)."""
-        return self.gains[..., 1, :]
+        """K_I diagonal the controller uses, shape (..., 3)."""
+        return self.applied_gains[..., 1, :]
 
     @property
     def kd(self):
-        """Current K_D diagonal, shape (..., 3)."""
-        return self.gains[..., 2, :]
+        """K_D diagonal the controller uses, shape (..., 3)."""
+        return self.applied_gains[..., 2, :]
 
     def step(self, pose, command, reference_pose, dt, saturated=False,
              reference_acceleration=None):
@@ -346,8 +396,9 @@ class GainAdapter:
         Returns
         -------
         numpy.ndarray, shape (..., 3, 3)
-            Gains ``[[kp], [ki], [kd]]`` per axis, to use from now on (the plant gain
-            for the controller is :attr:`plant_gain`).
+            Gains ``[[kp], [ki], [kd]]`` per axis for the controller from now on (the noise
+            schedule applied, :attr:`applied_gains`; the plant gain for the controller is
+            :attr:`plant_gain`).
         """
         check_time_step(dt)
         pose = np.asarray(pose, dtype=float)
@@ -358,7 +409,7 @@ class GainAdapter:
             self.previous_pose = pose
             self.previous_command = command
             self.previous_error = error
-            return self.gains
+            return self.applied_gains
         # The integral u(k) used: eq. 17's, held where the command saturated.
         held = np.asarray(saturated, dtype=bool)[..., None]
         self.previous_integral = np.where(held, self.previous_integral,
@@ -369,6 +420,7 @@ class GainAdapter:
         settings = self.parameters.adaptation
         scale = self.parameters.input_scale
         x = np.stack([command, self.previous_velocity, self.previous_command], axis=-1) / scale
+        predicted_gain = self.plant_gain  # what u(k) was divided by and the filter predicted with
         if settings.identification == 'gain':
             self.network.train(x, velocity / scale, regressor=command / scale)
             sensitivity = np.maximum(self.network.gain(x), 0.0) / self.plant_gain
@@ -384,15 +436,39 @@ class GainAdapter:
                 # a held command delivers, free of the one-step (lag) dynamics it also fits.
                 identified = self.network.gain(np.stack([command] * 3, axis=-1) / scale)
                 self.plant_gain = np.clip(identified, *settings.plant_gain_bounds)
+            if settings.schedules_gains:
+                self._noise_step(velocity, command, predicted_gain, dt)
         self._guard()
         self.previous_derivative = (error - self.previous_error) / dt
         self.previous_derivative[..., 2] = wrap_angle(error[..., 2] - self.previous_error[..., 2]) / dt
         self.previous_pose, self.previous_command = pose, command
         self.previous_velocity, self.previous_error = velocity, error
-        return self.gains
+        return self.applied_gains
+
+    def _noise_step(self, velocity, command, predicted_gain, dt):
+        """Advance ``n``: the moving average of ``|c(k) - c(k-1)|^2 / 2`` over x and y, with
+        ``c(k) = dt (v(k) - g u(k))`` the filter's correction (``g`` the plant gain the filter
+        predicted with).
+
+        Only two consecutive steps of the same period (within :data:`REGULAR_STEP`) make a
+        sample: across a gap (lost messages, a hold the tuner skipped) ``c`` spans several
+        ticks and one command, and its jump is not noise.
+        """
+        correction = dt * (velocity[..., :2] - predicted_gain[..., :2] * command[..., :2])
+        regular = self.previous_dt is not None \
+            and abs(dt - self.previous_dt) <= REGULAR_STEP * self.previous_dt
+        self.previous_dt = dt
+        if regular and self.previous_correction is not None:
+            sample = 0.25 * np.sum((correction - self.previous_correction) ** 2, axis=-1)
+            blend = dt / self.parameters.adaptation.noise_time_constant
+            self.noise_variance = self.noise_variance + min(blend, 1.0) * (
+                sample - self.noise_variance)
+        self.previous_correction = correction
 
     def _gain_step(self, error, sensitivity, increment, dt):
-        """``dk = eta (dz(eps) J - lambda du) x(k-1) - sigma dt (k - k_0)``, clipped."""
+        """``dk = eta (dz(eps) J - lambda du) x(k-1) - sigma dt (k - k_0)``, clipped; with the
+        noise schedule the step on ``k_P`` and ``k_I`` carries ``rho`` and ``rho^2`` (the
+        chain rule through the gains the controller used)."""
         settings = self.parameters.adaptation
         # Each coefficient is a scalar or one value per element of the batch (GA genes).
         zone, penalty, leakage = (np.asarray(getattr(settings, name), dtype=float)[..., None]
@@ -401,6 +477,8 @@ class GainAdapter:
         step = drive[..., None, :] * np.stack(
             [self.previous_error, self.previous_integral, self.previous_derivative], axis=-2)
         eta = np.asarray(self.parameters.eta_gains, dtype=float)[..., :, None]
+        if settings.schedules_gains:
+            step = step * self._schedule()
         leak = leakage[..., None] * dt * (self.gains - self.initial_gains)
         self.gains = np.clip(self.gains + eta * step - leak, self.gain_low, self.gain_high)
 

@@ -110,8 +110,10 @@ class _Reader:
         return array
 
 
-#: Options added after format 2 shipped; absent, they take their defaults (no lead).
-LEAD_OPTIONS = ('lead_rate', 'initial_lead', 'lead_bounds')
+#: Options added after format 2 shipped; absent, they take their defaults (no lead, no
+#: noise schedule).
+LATER_OPTIONS = ('lead_rate', 'initial_lead', 'lead_bounds', 'noise_scale',
+                 'noise_time_constant')
 
 
 def _adaptation(reader):
@@ -125,8 +127,8 @@ def _adaptation(reader):
             reader.fail(f'adaptation.{name}', f'unknown option (known: {", ".join(known)})')
     values = {}
     for name, default in known.items():
-        if name not in block and name in LEAD_OPTIONS:
-            continue  # an artifact from before the feedforward lead: no lead
+        if name not in block and name in LATER_OPTIONS:
+            continue  # an artifact from before the option: its default
         if name not in block:
             reader.fail(f'adaptation.{name}', 'missing')
         if isinstance(default, bool):

@@ -208,7 +208,7 @@ def _closed_loop(reference_pose, reference_velocity, dt, start, centres, widths,
     (steps + 1, 3) and ``wheel_noise`` (steps, 4) are the standard normals they scale;
     ``error_weights`` (steps,) weighs each step's squared error; ``adaptation`` is
     (feedforward correction, plant gain lo, hi, dead zone, leakage, increment penalty,
-    lead rate, initial lead, lead lo, lead hi).
+    lead rate, initial lead, lead lo, lead hi, noise scale, noise time constant).
     """
     nominal_radius, true_radius, lever, delta, max_wheel, lag, slip = robot
     sigma_xy, sigma_theta, sigma_wheel = noise_levels[0], noise_levels[1], noise_levels[2]
@@ -219,6 +219,7 @@ def _closed_loop(reference_pose, reference_velocity, dt, start, centres, widths,
     plant_lo, plant_hi, zone, leakage, penalty = (adaptation[1], adaptation[2], adaptation[3],
                                                   adaptation[4], adaptation[5])
     lead_rate, lead0, lead_lo, lead_hi = adaptation[6], adaptation[7], adaptation[8], adaptation[9]
+    noise_scale, noise_blend = adaptation[10], min(dt / adaptation[11], 1.0)
     steps, m = reference_pose.shape[0] - 1, widths.shape[1]
     blend = 1.0 - math.exp(-dt / lag) if lag > 0.0 else 0.0
     pose = start.copy()
@@ -234,7 +235,11 @@ def _closed_loop(reference_pose, reference_velocity, dt, start, centres, widths,
     integral, last_error, has_last = np.zeros(3), np.zeros(3), False
     error, derivative, candidate, command = np.zeros(3), np.zeros(3), np.zeros(3), np.zeros(3)
     gains = gains0.copy()
-    plant_gain = np.ones(3)
+    # The noise schedule: n, the previous filter correction (x, y), and (rho, rho^2, 1).
+    noise_variance, has_correction = 0.0, False
+    correction, previous_correction = np.zeros(2), np.zeros(2)
+    schedule = np.ones(3)
+    plant_gain, predicted_gain = np.ones(3), np.ones(3)
     lead, acceleration = np.full(3, lead0), np.zeros(3)
     lead_z, lead_w = np.zeros(3), np.zeros(3)
     c, b, w = centres.copy(), widths.copy(), weights.copy()
@@ -271,7 +276,8 @@ def _closed_loop(reference_pose, reference_velocity, dt, start, centres, widths,
         saturated = False
         for attempt in range(2):
             for i in range(3):
-                command[i] = (-gains[0, i] * error[i] - gains[1, i] * candidate[i]
+                command[i] = (-schedule[0] * gains[0, i] * error[i]
+                              - schedule[1] * gains[1, i] * candidate[i]
                               - gains[2, i] * derivative[i]
                               + (reference_velocity[k, i] + lead[i] * acceleration[i])) \
                     / plant_gain[i]
@@ -364,24 +370,38 @@ def _closed_loop(reference_pose, reference_velocity, dt, start, centres, widths,
                 else:
                     sensitivity[a] = max(_command_sensitivity(a, x, c, b, w), 0.0)
             if adapt:
+                predicted_gain[:] = plant_gain  # what u(k) was divided by, the filter used
                 for a in range(3):
                     magnitude = max(abs(tracking[a]) - zone, 0.0)
                     zoned = magnitude if tracking[a] > 0.0 else -magnitude
                     if lead_rate > 0.0:
                         # The lead's sensitivity filter with the gains u(k) used, then its step.
-                        lead_z[a] = lead_z[a] + dt * (acceleration[a] - gains[0, a] * lead_z[a]
-                                                      - gains[1, a] * lead_w[a])
+                        lead_z[a] = lead_z[a] + dt * (
+                            acceleration[a] - schedule[0] * gains[0, a] * lead_z[a]
+                            - schedule[1] * gains[1, a] * lead_w[a])
                         lead_w[a] = lead_w[a] + dt * lead_z[a]
                         lead[a] = _clip(lead[a] + lead_rate * dt * zoned * lead_z[a],
                                         lead_lo, lead_hi)
                     drive = zoned * sensitivity[a] - penalty * (command[a] - prev_command[a])
                     regressors = (prev_error[a], prev_integral[a], prev_derivative[a])
                     for g in range(3):
-                        value = (gains[g, a] + eta_gains[g] * (drive * regressors[g])
+                        value = (gains[g, a] + eta_gains[g] * (drive * regressors[g]) * schedule[g]
                                  - leakage * dt * (gains[g, a] - gains0[g, a]))
                         gains[g, a] = _clip(value, gain_low[g], gain_high[g])
                     if correct:
                         plant_gain[a] = _clip(identified[a], plant_lo, plant_hi)
+                if noise_scale > 0.0:
+                    # n: moving average of |c(k) - c(k-1)|^2 / 2 over x and y, c the correction.
+                    for i in range(2):
+                        correction[i] = dt * (measured[i] - predicted_gain[i] * command[i])
+                    if has_correction:
+                        sample = 0.25 * ((correction[0] - previous_correction[0]) ** 2
+                                         + (correction[1] - previous_correction[1]) ** 2)
+                        noise_variance += noise_blend * (sample - noise_variance)
+                    previous_correction[:] = correction
+                    has_correction = True
+                    rho = 1.0 / (1.0 + noise_variance / noise_scale ** 2)
+                    schedule[0], schedule[1] = rho, rho * rho
             if _diverged(c, b, w, gains, max_abs_weight):
                 resets += 1
                 c[:], b[:], w[:] = centres, widths, weights
@@ -479,7 +499,8 @@ def fitness(parameters, members, configs, reference_pose, reference_velocity, no
                                   for value in (float(a.feedforward_correction),
                                                 *a.plant_gain_bounds, a.dead_zone, a.leakage,
                                                 a.increment_penalty, a.lead_rate,
-                                                a.initial_lead, *a.lead_bounds)])
+                                                a.initial_lead, *a.lead_bounds, a.noise_scale,
+                                                a.noise_time_constant)])
     bounds = np.array([p.bounds[g] for g in ('kp', 'ki', 'kd')], dtype=float)
 
     def batch(array):

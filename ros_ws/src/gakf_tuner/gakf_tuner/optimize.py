@@ -44,9 +44,10 @@ ROBUST = AdaptationSettings(identification='gain', feedforward_correction=True)
 ROBUST_TRAINING = TrainingSettings(kf_process_noise=1e-7, kf_measurement_noise=0.1)
 
 
-def training_scenarios(name_or_path, duration, which, seed):
-    """The ScenarioSet (``which`` 'noisy') or single TrainingScenario ('single') whose
-    trajectory and start pose come from a formation scenario file."""
+def training_scenarios(name_or_path, duration, which, seed, aggregate='geometric'):
+    """The ScenarioSet (``which`` 'noisy', its members combined by ``aggregate``) or single
+    TrainingScenario ('single') whose trajectory and start pose come from a formation scenario
+    file."""
     from formation_broadcast.run_tools import scenario_path
     with open(scenario_path(name_or_path), encoding='utf-8') as stream:
         data = yaml.safe_load(stream)
@@ -54,17 +55,21 @@ def training_scenarios(name_or_path, duration, which, seed):
               'start_pose': tuple(data['initial_poses']['leader'])}
     if which == 'single':
         return replace(TrainingScenario(), **shared)
-    base = noisy_set(duration, seed)
+    base = noisy_set(duration, seed, aggregate=aggregate)
     return replace(base, members=tuple(replace(m, **shared) for m in base.members),
                    validation=tuple(replace(m, **shared) for m in base.validation))
 
 
+#: The gain laws ``--law`` offers (docs/ALGORITHMS.md, "Robust adaptation").
+LAWS = ('scheduled', 'robust', 'robust-lead', 'paper')
+
+
 def encoding_for(law, hidden):
-    """The chromosome layout of the ``law`` ('robust', 'robust-lead' or 'paper')."""
+    """The chromosome layout of the ``law`` (one of :data:`LAWS`)."""
     if law == 'paper':
         return Encoding(hidden=hidden)
     return Encoding(hidden=hidden, training=ROBUST_TRAINING, adaptation=ROBUST, robust_genes=True,
-                    lead_genes=law == 'robust-lead')
+                    lead_genes=law == 'robust-lead', noise_genes=law == 'scheduled')
 
 
 def fitness_for(encoding, scenarios):
@@ -103,11 +108,13 @@ def parse_arguments(argv):
                         help='noisy: the scenario set (4 noisy plants and a noise-free one, '
                              'fresh draws every generation); single: one noise-free '
                              'mismatched run')
-    parser.add_argument('--law', choices=('robust', 'robust-lead', 'paper'), default='robust',
-                        help="robust: gain identification, feedforward correction, dead zone, "
-                             "leakage, increment penalty; robust-lead: also an adaptive "
-                             "feedforward lead (offline studies only: the tuner node refuses "
-                             "it); paper: the paper's gradient law")
+    parser.add_argument('--law', choices=LAWS, default='scheduled',
+                        help="scheduled: the robust law with the loop's bandwidth following "
+                             "the noise the pose filter sees; robust: gain identification, "
+                             "feedforward correction, dead zone, leakage, increment penalty; "
+                             "robust-lead: robust with an adaptive feedforward lead (offline "
+                             "studies only: the tuner node refuses it); paper: the paper's "
+                             "gradient law")
     parser.add_argument('--hidden', type=int, default=5, help='hidden units per axis network')
     parser.add_argument('--fixed-probabilities', action='store_true',
                         help='keep p_c and p_m fixed (the baseline) instead of Lévy flights')

@@ -65,14 +65,16 @@ class Problem:
         self.name, self.duration = fitness_name, duration or horizon
         self.encoding = encoding_for(law, 5)
         self.low, self.high = self.encoding.gene_bounds()
-        self.scenarios = training_scenarios('circle', self.duration, which, seed=1)
+        # The study was run with the arithmetic mean over the set's members (before 2026-12-16).
+        self.scenarios = training_scenarios('circle', self.duration, which, seed=1,
+                                            aggregate='mean')
         self.fitness, self.noisy = fitness_for(self.encoding, self.scenarios)
         self.daisy = training_scenarios('daisy', self.duration, 'single', seed=1)
         self.validation = self._validation_set()
 
     def _validation_set(self):
         """The noisy set's validation members on the circle, as a set of their own."""
-        base = training_scenarios('circle', self.duration, 'noisy', seed=1)
+        base = training_scenarios('circle', self.duration, 'noisy', seed=1, aggregate='mean')
         return replace(base, members=base.validation, validation=())
 
     def training_score(self, genes):

@@ -53,6 +53,8 @@ LOG_PENALTY_RANGE = (-4.0, 0.0)
 #: log10 of the feedforward lead's rate (1/m^2) and the initial lead (s).
 LOG_LEAD_RATE_RANGE = (0.0, 3.0)
 INITIAL_LEAD_RANGE = (0.0, 0.1)
+#: log10 of the noise schedule's scale sigma_n (m): 0.3 mm to 3 cm.
+LOG_NOISE_SCALE_RANGE = (-3.5, -1.5)
 
 
 @dataclass(frozen=True)
@@ -168,12 +170,18 @@ class ScenarioSet:
     transient_weight : float
         Weight of the steps before ``steady_from_s`` (settling still counts, but does not
         drown the steady tracking).
+    aggregate : str
+        How the members' RMSEs make one fitness: ``'mean'`` (arithmetic) or ``'geometric'``
+        (the mean of their logarithms, exponentiated): a member scores by its ratio, so a
+        noise-free run (errors of 0.1 mm) weighs as much as a noisy one (3 mm) instead of
+        vanishing in the sum.
     """
 
     members: tuple
     validation: tuple = ()
     steady_from_s: float = 2.0
     transient_weight: float = 0.0
+    aggregate: str = 'mean'
 
     def __post_init__(self):
         if not self.members:
@@ -187,6 +195,15 @@ class ScenarioSet:
             raise ValueError(f'steady_from_s must be in [0, duration), got {self.steady_from_s}')
         if not (math.isfinite(self.transient_weight) and self.transient_weight >= 0.0):
             raise ValueError(f'transient_weight must be >= 0, got {self.transient_weight}')
+        if self.aggregate not in AGGREGATES:
+            raise ValueError(f'aggregate must be one of {AGGREGATES}, got {self.aggregate!r}')
+
+    def combine(self, member_rmse):
+        """One fitness per chromosome from the RMSE of each member (last axis)."""
+        member_rmse = np.asarray(member_rmse, dtype=float)
+        if self.aggregate == 'geometric':
+            return np.exp(np.mean(np.log(member_rmse), axis=-1))
+        return np.mean(member_rmse, axis=-1)
 
     def error_weights(self):
         """Weight of each step's squared error, shape (steps,) (step k scores time (k+1) dt)."""
@@ -204,16 +221,19 @@ class ScenarioSet:
         """Plain-data form for the artifact's provenance."""
         return {'members': [m.as_dict() for m in self.members],
                 'validation': [m.as_dict() for m in self.validation],
-                'steady_from_s': self.steady_from_s, 'transient_weight': self.transient_weight}
+                'steady_from_s': self.steady_from_s, 'transient_weight': self.transient_weight,
+                'aggregate': self.aggregate}
 
 
-def noisy_set(duration_s=30.0, seed=0, steady_from_s=2.0):
+def noisy_set(duration_s=30.0, seed=0, steady_from_s=2.0, aggregate='geometric'):
     """The default training set: the paper's noise (sensor 1 cm / 0.01 rad, wheels 0.2 rad/s)
     on the nominal robot and three mismatched ones (radius -15 %, lag 0.05 s, slip 10 %),
     one noise-free run (radius -10 % with lag 0.05 s: without noise the best gains are
     higher, and one law has to serve both), and a held-out validation set of other
     mismatches (radius -25 %, lag 0.08 s + radius -10 %, noise off on radius -20 %). The
-    controller study's plants (radius -20 %, lag 0.1 s, slip 15 %) are in neither."""
+    controller study's plants (radius -20 %, lag 0.1 s, slip 15 %) are in neither. The
+    members combine by their geometric mean (since 2026-12-16; ``aggregate='mean'`` is the
+    arithmetic mean the optimiser study was run with)."""
     noise = dict(DEFAULT_NOISE)
     base = replace(TrainingScenario(), duration_s=duration_s, wheel_radius_scale=1.0,
                    motor_time_constant=0.0)
@@ -226,7 +246,11 @@ def noisy_set(duration_s=30.0, seed=0, steady_from_s=2.0):
                   replace(base, **noise, wheel_radius_scale=0.9, motor_time_constant=0.08,
                           seed=seed + 101),
                   replace(base, wheel_radius_scale=0.8, seed=seed + 102))
-    return ScenarioSet(members, validation, steady_from_s=steady_from_s)
+    return ScenarioSet(members, validation, steady_from_s=steady_from_s, aggregate=aggregate)
+
+
+#: How a scenario set combines its members' RMSEs (:meth:`ScenarioSet.combine`).
+AGGREGATES = ('mean', 'geometric')
 
 
 def as_set(scenario):
@@ -258,6 +282,9 @@ class Encoding:
     lead_genes : bool
         Also evolve the log10 lead rate and the initial feedforward lead (2 genes; needs
         ``robust_genes``; an offline study option, docs/ALGORITHMS.md "Feedforward lead").
+    noise_genes : bool
+        Also evolve log10 of the noise schedule's ``sigma_n`` (1 gene; needs ``robust_genes``;
+        docs/ALGORITHMS.md "Noise schedule").
     """
 
     hidden: int = 5
@@ -266,10 +293,12 @@ class Encoding:
     adaptation: AdaptationSettings = field(default_factory=AdaptationSettings)
     robust_genes: bool = False
     lead_genes: bool = False
+    noise_genes: bool = False
 
     def __post_init__(self):
-        if self.lead_genes and not self.robust_genes:
-            raise ValueError('lead_genes needs robust_genes')
+        for name in ('lead_genes', 'noise_genes'):
+            if getattr(self, name) and not self.robust_genes:
+                raise ValueError(f'{name} needs robust_genes')
 
     def _blocks(self):
         m = self.hidden
@@ -286,6 +315,8 @@ class Encoding:
         if self.lead_genes:
             blocks += [('log10_lead_rate', (), LOG_LEAD_RATE_RANGE),
                        ('initial_lead', (), INITIAL_LEAD_RANGE)]
+        if self.noise_genes:
+            blocks += [('log10_noise_scale', (), LOG_NOISE_SCALE_RANGE)]
         return blocks
 
     @property
@@ -323,6 +354,8 @@ class Encoding:
         if self.lead_genes:
             adaptation = replace(adaptation, lead_rate=10.0 ** values['log10_lead_rate'],
                                  initial_lead=values['initial_lead'])
+        if self.noise_genes:
+            adaptation = replace(adaptation, noise_scale=10.0 ** values['log10_noise_scale'])
         return AdapterParameters(
             centres=values['centres'], widths=values['widths'], weights=values['weights'],
             kp=values['kp'], ki=values['ki'], kd=values['kd'],
@@ -426,8 +459,8 @@ def reference(scenario):
 
 
 def evaluate_population(genes, encoding, scenarios, noise=None, compiled=True, adapt=True):
-    """Fitness of every chromosome at once: the mean over the set's members of the weighted
-    RMSE (eq. 11); shape (P,).
+    """Fitness of every chromosome at once: the weighted RMSE (eq. 11) of each of the set's
+    members, combined by :meth:`ScenarioSet.combine`; shape (P,).
 
     Parameters
     ----------
@@ -443,7 +476,8 @@ def evaluate_population(genes, encoding, scenarios, noise=None, compiled=True, a
     adapt : bool
         False keeps the initial gains (the fixed-gain baseline's fitness).
     """
-    return member_fitness(genes, encoding, scenarios, noise, compiled, adapt).mean(axis=1)
+    return as_set(scenarios).combine(member_fitness(genes, encoding, scenarios, noise,
+                                                    compiled, adapt))
 
 
 def member_fitness(genes, encoding, scenarios, noise=None, compiled=True, adapt=True):
@@ -470,7 +504,7 @@ def evaluate_individually(genes, encoding, scenarios, noise=None, adapt=True):
     noise = scenarios.draw(0) if noise is None else noise
     parameters = encoding.decode(genes)
     weights = scenarios.error_weights()
-    return np.array([np.mean([simulate(take(parameters, i), member, adapt=adapt,
-                                       noise=tape, error_weights=weights)
-                              for member, tape in zip(scenarios.members, noise)])
+    return np.array([scenarios.combine([simulate(take(parameters, i), member, adapt=adapt,
+                                                 noise=tape, error_weights=weights)
+                                        for member, tape in zip(scenarios.members, noise)])
                      for i in range(len(genes))])

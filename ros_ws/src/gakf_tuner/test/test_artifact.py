@@ -47,6 +47,10 @@ def mutate(path, change):
     (lambda d: d['adaptation'].update(lead_rate=-2.0), 'adaptation.lead_rate: must be >= 0'),
     (lambda d: d['adaptation'].update(lead_bounds=[0.0, 2.0]),
      'adaptation.lead_bounds must satisfy 0 <= lo <= hi <= 1'),
+    (lambda d: d['adaptation'].update(noise_scale=-0.004),
+     'adaptation.noise_scale: must be >= 0, got -0.004'),
+    (lambda d: d['adaptation'].update(noise_time_constant=0.0),
+     'adaptation.noise_time_constant must be finite and > 0, got 0.0'),
     (lambda d: d['adaptation'].update(identification='jacobian'),
      'adaptation.identification must be one of'),
     (lambda d: d['adaptation'].update(feedforward_correction='yes'),
@@ -80,12 +84,14 @@ def test_a_version_1_artifact_loads_as_the_papers_law(artifact):
     assert loaded.adaptation == AdaptationSettings()
 
 
-def test_an_artifact_from_before_the_lead_loads_without_one(artifact):
+def test_an_artifact_from_before_the_lead_and_the_schedule_loads_without_them(artifact):
     path, _ = artifact
-    mutate(path, lambda d: [d['adaptation'].pop(k) for k in ('lead_rate', 'initial_lead',
-                                                             'lead_bounds')])
+    mutate(path, lambda d: [d['adaptation'].pop(k) for k in (
+        'lead_rate', 'initial_lead', 'lead_bounds', 'noise_scale', 'noise_time_constant')])
     loaded, _ = load_artifact(str(path))
     assert not loaded.adaptation.uses_lead and loaded.adaptation.lead_bounds == (0.0, 0.3)
+    assert not loaded.adaptation.schedules_gains
+    assert loaded.adaptation.noise_time_constant == 1.0
 
 
 def test_robust_settings_round_trip(tmp_path):
@@ -125,7 +131,8 @@ def test_shipped_artifact_loads_with_its_provenance():
     # Scored on fresh noise every generation: the held-out set is scored once at the end.
     assert len(provenance['training']['members']) == 5
     assert 0.0 < provenance['validation_fitness_rmse_m'] < 0.01
-    assert provenance['law'] == 'robust' and params.adaptation.feedforward_correction
+    assert provenance['law'] == 'scheduled' and params.adaptation.feedforward_correction
+    assert params.adaptation.schedules_gains and provenance['training']['aggregate'] == 'geometric'
 
 
 def test_versions_agree():

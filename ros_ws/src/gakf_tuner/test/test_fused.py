@@ -35,8 +35,22 @@ def test_the_robust_law_on_the_noisy_set_scores_as_on_the_node_cores():
     assert compiled.shape == (4, len(NOISY_SET.members))
     np.testing.assert_allclose(compiled, member_fitness(genes, ROBUST, NOISY_SET, noise,
                                                         compiled=False), rtol=1e-12)
-    np.testing.assert_allclose(compiled.mean(axis=1),
+    np.testing.assert_allclose(NOISY_SET.combine(compiled),
                                evaluate_individually(genes, ROBUST, NOISY_SET, noise), rtol=1e-12)
+
+
+def test_the_noise_schedule_scores_as_on_the_node_cores():
+    scheduled = replace(ROBUST, noise_genes=True)
+    genes = scheduled.random(np.random.default_rng(8), 4)
+    noise = NOISY_SET.draw(2)
+    compiled = member_fitness(genes, scheduled, NOISY_SET, noise)
+    np.testing.assert_allclose(compiled, member_fitness(genes, scheduled, NOISY_SET, noise,
+                                                        compiled=False), rtol=1e-12)
+    np.testing.assert_allclose(NOISY_SET.combine(compiled),
+                               evaluate_individually(genes, scheduled, NOISY_SET, noise),
+                               rtol=1e-12)
+    unscheduled = member_fitness(genes[:, :-1], ROBUST, NOISY_SET, noise)
+    assert np.all(np.abs(compiled - unscheduled) > 1e-9)  # the schedule acts in the kernel
 
 
 def test_common_random_numbers_and_fresh_draws():

@@ -88,6 +88,8 @@ def test_the_controller_divides_its_command_by_the_plant_gain():
     ({'lead_rate': -1.0}, 'adaptation.lead_rate must be finite and >= 0'),
     ({'lead_bounds': (0.2, 0.1)}, r'adaptation.lead_bounds must satisfy 0 <= lo <= hi <= 1'),
     ({'initial_lead': 0.5}, r'adaptation.initial_lead 0.5 outside adaptation.lead_bounds'),
+    ({'noise_scale': -0.004}, 'adaptation.noise_scale must be finite and >= 0'),
+    ({'noise_time_constant': 0.0}, 'adaptation.noise_time_constant must be finite and > 0'),
 ])
 def test_bad_settings_name_the_field(settings, message):
     with pytest.raises(AdapterError, match=message):
@@ -161,3 +163,94 @@ def test_lead_genes_are_an_opt_in_of_the_robust_layout():
     assert not plain.decode(plain.gene_bounds()[0]).adaptation.uses_lead
     with pytest.raises(ValueError, match='lead_genes needs robust_genes'):
         Encoding(lead_genes=True)
+
+
+def schedule_adapter(adapt=True, **adaptation):
+    encoding = Encoding(adaptation=AdaptationSettings(identification='gain', **adaptation))
+    params = encoding.decode(encoding.random(np.random.default_rng(0), 1)[0])
+    return GainAdapter(replace(params, kp=np.full(3, 8.0), ki=np.full(3, 4.0),
+                               kd=np.full(3, 0.1), eta_gains=np.zeros(3)), adapt=adapt)
+
+
+def test_the_noise_schedule_on_hand_computed_corrections():
+    """Three steps at dt 0.1 with the command (1, 0, 0) and plant gain 1: the corrections
+    c = y(k) - y(k-1) - dt u are (0, 0), then (0.002, -0.004); n = 0.5 * (0.002^2 + 0.004^2) / 2
+    = 5e-6 after one blend of dt / T_n = 0.1 / 0.5 = 0.2: n = 1e-6; rho = 1 / (1 + 1e-6 /
+    0.001^2) = 0.5, so K_P 8 -> 4, K_I 4 -> 1, K_D unchanged."""
+    a = schedule_adapter(noise_scale=0.001, noise_time_constant=0.5)
+    command, reference = np.array([1.0, 0.0, 0.0]), np.zeros(3)
+    a.step(np.zeros(3), command, reference, 0.1)
+    a.step(np.array([0.1, 0.0, 0.0]), command, reference, 0.1)
+    assert a.noise_variance == 0.0 and a.bandwidth_factor == 1.0
+    gains = a.step(np.array([0.202, -0.004, 0.0]), command, reference, 0.1)
+    np.testing.assert_allclose(a.noise_variance, 1e-6, rtol=1e-9)
+    np.testing.assert_allclose(a.bandwidth_factor, 0.5, rtol=1e-9)
+    np.testing.assert_allclose(gains, [[4.0] * 3, [1.0] * 3, [0.1] * 3], rtol=1e-9)
+    np.testing.assert_allclose(a.kp, 4.0, rtol=1e-9)
+    np.testing.assert_allclose(a.gains[0], 8.0)  # the adapted gains themselves are unscaled
+
+
+def test_a_steady_model_error_is_not_noise():
+    """A plant 20 % slower than its model: a constant correction every step, no noise."""
+    a = schedule_adapter(noise_scale=0.001)
+    command = np.array([0.5, -0.3, 0.0])
+    for k in range(50):
+        a.step(0.8 * k * 0.02 * command, command, np.zeros(3), 0.02)
+    assert a.noise_variance < 1e-20 and a.kp == pytest.approx(8.0)
+
+
+def test_white_measurement_noise_lowers_the_bandwidth():
+    """White pose noise of sigma 4 mm: c(k) = w(k) - w(k-1), its difference has variance
+    6 sigma^2 per axis, so n -> 3 sigma^2 = 4.8e-5 m^2 and at sigma_n = sqrt(3) 4 mm rho -> 1/2."""
+    noise = np.random.default_rng(5).normal(0.0, 0.004, (1500, 3))
+    a = schedule_adapter(noise_scale=np.sqrt(3.0) * 0.004)
+    command = np.array([0.5, 0.0, 0.0])
+    for k in range(len(noise)):
+        a.step(k * 0.02 * command + noise[k], command, np.zeros(3), 0.02)
+    assert 0.8 * 4.8e-5 < float(a.noise_variance) < 1.2 * 4.8e-5
+    assert 0.45 < float(a.bandwidth_factor) < 0.55
+
+
+def test_the_schedule_leaves_fixed_gains_alone_and_is_off_at_zero():
+    noise = np.random.default_rng(6).normal(0.0, 0.004, (100, 3))
+    for a in (schedule_adapter(adapt=False, noise_scale=0.004), schedule_adapter()):
+        for k in range(len(noise)):
+            a.step(noise[k], np.zeros(3), np.zeros(3), 0.02)
+        assert a.bandwidth_factor == 1.0
+        np.testing.assert_allclose(a.applied_gains, a.gains)
+
+
+def test_the_gain_step_carries_the_schedule_by_the_chain_rule():
+    a = adapter()
+    a.noise_variance = np.array(1e-6)
+    a.parameters = replace(a.parameters, adaptation=replace(a.parameters.adaptation,
+                                                            noise_scale=0.001))
+    a._gain_step(np.full(3, 0.01), np.full(3, 0.8), np.full(3, 0.02), dt=0.02)
+    # The paper's term 10 * 0.01 * 0.8 * 0.02 = 0.0016 on K_P, times rho = 0.5.
+    np.testing.assert_allclose(a.gains[0], 3.0008, rtol=1e-12)
+    np.testing.assert_allclose(a.kp, 1.5004, rtol=1e-12)
+
+
+def test_noise_genes_are_an_opt_in_of_the_robust_layout():
+    plain = Encoding(robust_genes=True)
+    scheduled = Encoding(robust_genes=True, noise_genes=True)
+    assert scheduled.size == plain.size + 1
+    params = scheduled.decode(np.concatenate([scheduled.gene_bounds()[1][:-1], [-2.5]]))
+    assert params.adaptation.noise_scale == pytest.approx(10 ** -2.5)
+    assert not plain.decode(plain.gene_bounds()[0]).adaptation.schedules_gains
+    with pytest.raises(ValueError, match='noise_genes needs robust_genes'):
+        Encoding(noise_genes=True)
+
+
+def test_a_gap_between_samples_is_not_noise():
+    """A tuner that skipped two seconds (a hold): the step across the gap and the next one
+    make no sample, so a jump of 5 cm leaves n where it was."""
+    a = schedule_adapter(noise_scale=0.001)
+    command = np.array([0.5, 0.0, 0.0])
+    for k in range(10):
+        a.step(k * 0.02 * command, command, np.zeros(3), 0.02)
+    a.step(np.array([0.14, 0.05, 0.0]), command, np.zeros(3), 0.25)  # dt clipped by the node
+    a.step(np.array([0.15, 0.05, 0.0]), command, np.zeros(3), 0.02)
+    assert a.noise_variance < 1e-20
+    a.step(np.array([0.16, 0.05, 0.0]), command, np.zeros(3), 0.02)
+    assert a.noise_variance < 1e-20 and a.bandwidth_factor == pytest.approx(1.0)
