@@ -5,8 +5,13 @@
 Runs the controller study's offline formation (:mod:`gakf_tuner.formation_sim`) with the
 shipped artifact and with one change at a time to its ``adaptation`` block:
 
-* ``shipped`` — as trained (feedforward correction, leakage, increment penalty, dead zone);
+* ``shipped`` — as trained (feedforward correction, leakage, increment penalty, dead zone,
+  and with the scheduled law the noise schedule and the instrumental plant gain);
 * ``no_feedforward_correction`` — the identified plant gain is not handed to the controller;
+* ``network_plant_gain`` — the network's per-axis gain instead of the instrumental one (if the
+  artifact uses the instrument);
+* ``no_noise_schedule`` — ``noise_scale`` 0: the gains as adapted, whatever the noise (if the
+  artifact schedules);
 * ``no_leakage`` / ``no_increment_penalty`` — that coefficient set to 0;
 * ``dead_zone_1cm`` — a dead zone of the sensor's noise level (the GA chose none);
 * ``fixed`` — no adaptation at all (the artifact's initial gains, plant gain 1).
@@ -38,12 +43,18 @@ def variants(artifact):
 
     def changed(**fields):
         return replace(artifact, adaptation=replace(settings, **fields))
-    return {'shipped': artifact,
-            'no_feedforward_correction': changed(feedforward_correction=False),
-            'no_leakage': changed(leakage=0.0),
-            'no_increment_penalty': changed(increment_penalty=0.0),
-            'dead_zone_1cm': changed(dead_zone=0.01),
-            'fixed': None}
+    result = {'shipped': artifact,
+              'no_feedforward_correction': changed(feedforward_correction=False,
+                                                   plant_gain_estimate='network')}
+    if settings.plant_gain_estimate == 'instrument':
+        result['network_plant_gain'] = changed(plant_gain_estimate='network')
+    if settings.schedules_gains:
+        result['no_noise_schedule'] = changed(noise_scale=0.0)
+    result.update({'no_leakage': changed(leakage=0.0),
+                   'no_increment_penalty': changed(increment_penalty=0.0),
+                   'dead_zone_1cm': changed(dead_zone=0.01),
+                   'fixed': None})
+    return result
 
 
 def run(quick, out_dir, artifact_path=None, seed=0):

@@ -28,6 +28,15 @@ That is the paper's law (:class:`AdaptationSettings` at its defaults). The robus
 * ``feedforward_correction``: the identified model's steady-state gain at the current
   command, ``g_hat = 1 + W . h([u, u, u])`` (clipped to ``plant_gain_bounds``), is handed
   to the controller, which divides its command by it;
+* ``plant_gain_estimate='instrument'``: the handed-over gain is not the network's but an
+  instrumental-variable estimate shared by the three axes (a wheel radius or slip scales the
+  three rows of eq. 14 alike): ``g = <z . v> / <z . u>`` over x and y, ``<>`` moving averages
+  over ``plant_gain_time_constant``, with the instrument ``z`` the reference velocity the
+  controller used for ``u(k)``. In closed loop the command carries the feedback of the
+  estimate's noise, so regressing ``v`` on ``u`` (the network) is biased (measured: the heading
+  axis at the upper bound 2 on the nominal robot under the paper's noise); the reference is
+  correlated with ``u`` and not with this robot's noise. A robot whose reference does not move
+  (``<z . u>`` below :data:`MIN_EXCITATION`) keeps its gain;
 * ``dead_zone`` ``d``: the tracking error enters the gain step as
   ``sign(eps) max(|eps| - d, 0)``;
 * ``increment_penalty`` ``lambda``: the criterion is ``E = eps^2/2 + lambda du^2/2``, so
@@ -46,10 +55,11 @@ That is the paper's law (:class:`AdaptationSettings` at its defaults). The robus
   the noise the pose filter sees. The filter's correction ``c(k) = y(k) - y(k-1) - dt g u(k)``
   (what the measurement moved the estimate by) is white when it comes from noise and slow when
   it comes from a model error, so ``n = EMA_{T_n}(|c(k) - c(k-1)|^2 / 2)`` over x and y
-  estimates the noise's share of it. The controller gets ``(rho k_P, rho^2 k_I, k_D)`` with
-  ``rho = 1 / (1 + n / sigma_n^2)``: the loop's natural frequency scales by ``rho`` (its
-  damping stays), high gains without noise, a slower loop that averages the estimate's noise
-  with it. ``sigma_n = 0`` switches the schedule off.
+  estimates the noise's share of it. The controller gets ``(rho k_P, rho^2 k_I, rho k_D)``
+  with ``rho = 1 / (1 + n / sigma_n^2)``: the loop's natural frequency scales by ``rho``,
+  high gains without noise, a slower loop that averages the estimate's noise with it; the
+  derivative, which passes the differenced noise straight through, scales with it.
+  ``sigma_n = 0`` switches the schedule off.
 """
 
 from dataclasses import dataclass, field
@@ -69,10 +79,18 @@ GAIN_NAMES = ('kp', 'ki', 'kd')
 #: the unit circle. ``kd <= 0.5`` keeps that margin for a plant up to twice as fast as nominal.
 DEFAULT_BOUNDS = {'kp': (0.5, 20.0), 'ki': (0.0, 5.0), 'kd': (0.0, 0.5)}
 IDENTIFICATION = ('velocity', 'gain')
-#: The adaptation coefficients that may differ per element of a batch (GA genes); all >= 0.
+PLANT_GAIN_ESTIMATES = ('network', 'instrument')
+#: ``<z . u>`` in (m/s)^2 below which the instrumental plant gain is held (a reference slower
+#: than 1 cm/s identifies nothing).
+MIN_EXCITATION = 1e-4
 #: Relative difference of two step lengths up to which the noise schedule treats them as
 #: consecutive ticks of one period.
 REGULAR_STEP = 0.25
+#: Tracking error (m, x and y) above which a step is a transient, not tracking: the noise
+#: schedule takes no sample from it (5 cm, five times the paper's sensor noise; the chaos run's
+#: "back in formation" bound).
+NOISE_TRACKING_LIMIT = 0.05
+#: The adaptation coefficients that may differ per element of a batch (GA genes); all >= 0.
 COEFFICIENTS = ('dead_zone', 'leakage', 'increment_penalty', 'lead_rate', 'initial_lead',
                 'noise_scale')
 
@@ -94,6 +112,11 @@ class AdaptationSettings:
         Hand the identified plant gain to the controller (needs ``'gain'``).
     plant_gain_bounds : tuple
         ``(lo, hi)`` the handed-over gain is clipped to.
+    plant_gain_estimate : str
+        ``'network'`` (the network's steady-state gain per axis) or ``'instrument'`` (one
+        instrumental-variable gain for the three axes; needs ``feedforward_correction``).
+    plant_gain_time_constant : float
+        Averaging time in s of the instrumental estimate; > 0.
     dead_zone : float or numpy.ndarray
         Tracking error in m (rad for the heading) below which the error term of the
         gain step is zero; >= 0.
@@ -126,6 +149,8 @@ class AdaptationSettings:
     lead_bounds: tuple = (0.0, 0.3)
     noise_scale: float = 0.0
     noise_time_constant: float = 1.0
+    plant_gain_estimate: str = 'network'
+    plant_gain_time_constant: float = 3.0
 
     def __post_init__(self):
         if self.identification not in IDENTIFICATION:
@@ -149,9 +174,16 @@ class AdaptationSettings:
         if not (np.isfinite(lo) and np.isfinite(hi) and 0.0 <= lo <= hi <= MAX_LEAD):
             raise AdapterError(f'adaptation.lead_bounds must satisfy 0 <= lo <= hi <= '
                                f'{MAX_LEAD:g}, got {[lo, hi]}')
-        if not (np.isfinite(self.noise_time_constant) and self.noise_time_constant > 0.0):
-            raise AdapterError('adaptation.noise_time_constant must be finite and > 0, got '
-                               f'{self.noise_time_constant!r}')
+        for name in ('noise_time_constant', 'plant_gain_time_constant'):
+            value = getattr(self, name)
+            if not (np.isfinite(value) and value > 0.0):
+                raise AdapterError(f'adaptation.{name} must be finite and > 0, got {value!r}')
+        if self.plant_gain_estimate not in PLANT_GAIN_ESTIMATES:
+            raise AdapterError(f'adaptation.plant_gain_estimate must be one of '
+                               f'{PLANT_GAIN_ESTIMATES}, got {self.plant_gain_estimate!r}')
+        if self.plant_gain_estimate == 'instrument' and not self.feedforward_correction:
+            raise AdapterError("adaptation.plant_gain_estimate 'instrument' needs "
+                               "feedforward_correction")
         initial = np.asarray(self.initial_lead, dtype=float)
         if np.any(initial < lo) or np.any(initial > hi):
             raise AdapterError(f'adaptation.initial_lead {initial.tolist()!r} outside '
@@ -182,7 +214,9 @@ class AdaptationSettings:
                 'lead_rate': float(self.lead_rate), 'initial_lead': float(self.initial_lead),
                 'lead_bounds': [float(v) for v in self.lead_bounds],
                 'noise_scale': float(self.noise_scale),
-                'noise_time_constant': float(self.noise_time_constant)}
+                'noise_time_constant': float(self.noise_time_constant),
+                'plant_gain_estimate': self.plant_gain_estimate,
+                'plant_gain_time_constant': float(self.plant_gain_time_constant)}
 
 
 def dead_zone(error, width):
@@ -313,7 +347,9 @@ class GainAdapter:
             self.previous_derivative = np.zeros(shape)
             self.noise_variance = np.zeros(self.batch_shape)
             self.previous_correction = None
+            self.correction_valid = np.zeros(self.batch_shape, dtype=bool)
             self.previous_dt = None
+            self.instrument_moments = np.zeros(self.batch_shape + (2,))
             return
         fresh = RBFNetwork(p.centres, p.widths, p.weights, p.training)
         net = self.network
@@ -347,14 +383,14 @@ class GainAdapter:
         return np.where(scale > 0.0, 1.0 / (1.0 + self.noise_variance / safe ** 2), 1.0)
 
     def _schedule(self):
-        """Per gain kind the factor ``(rho, rho^2, 1)`` the controller's gains carry,
+        """Per gain kind the factor ``(rho, rho^2, rho)`` the controller's gains carry,
         shape (..., 3, 1)."""
         rho = self.bandwidth_factor[..., None, None]
-        return np.concatenate([rho, rho ** 2, np.ones_like(rho)], axis=-2)
+        return np.concatenate([rho, rho ** 2, rho], axis=-2)
 
     @property
     def applied_gains(self):
-        """The gains the controller uses, ``[[rho k_P], [rho^2 k_I], [k_D]]`` per axis."""
+        """The gains the controller uses, ``[[rho k_P], [rho^2 k_I], [rho k_D]]`` per axis."""
         return self.gains * self._schedule()
 
     @property
@@ -373,7 +409,7 @@ class GainAdapter:
         return self.applied_gains[..., 2, :]
 
     def step(self, pose, command, reference_pose, dt, saturated=False,
-             reference_acceleration=None):
+             reference_acceleration=None, reference_velocity=None):
         """Identify the plant on the newest sample and take one gain step.
 
         Parameters
@@ -392,6 +428,9 @@ class GainAdapter:
         reference_acceleration : array_like, shape (..., 3), optional
             The ``s_r_ddot`` the controller weighted by the lead in ``u(k)``; without it
             (or with ``lead_rate`` 0) the lead does not adapt.
+        reference_velocity : array_like, shape (..., 3), optional
+            The feedforward ``s_r_dot`` of ``u(k)``: the instrument of
+            ``plant_gain_estimate='instrument'`` (without it that estimate holds).
 
         Returns
         -------
@@ -418,6 +457,7 @@ class GainAdapter:
         velocity[..., 2] = wrap_angle(velocity[..., 2])
         velocity /= dt
         settings = self.parameters.adaptation
+        regular = self._regular_step(dt)
         scale = self.parameters.input_scale
         x = np.stack([command, self.previous_velocity, self.previous_command], axis=-1) / scale
         predicted_gain = self.plant_gain  # what u(k) was divided by and the filter predicted with
@@ -431,13 +471,18 @@ class GainAdapter:
             if reference_acceleration is not None and settings.adapts_lead:
                 self._lead_step(error, np.asarray(reference_acceleration, dtype=float), dt)
             self._gain_step(error, sensitivity, command - self.previous_command, dt)
-            if settings.feedforward_correction:
+            if settings.feedforward_correction and settings.plant_gain_estimate == 'network':
                 # The model's steady-state gain at this command (u(k) = u(k-1) = v(k-1)): what
                 # a held command delivers, free of the one-step (lag) dynamics it also fits.
                 identified = self.network.gain(np.stack([command] * 3, axis=-1) / scale)
                 self.plant_gain = np.clip(identified, *settings.plant_gain_bounds)
+            elif settings.feedforward_correction and regular and reference_velocity is not None:
+                self._instrument_step(velocity, command, np.asarray(reference_velocity, float),
+                                      dt)
             if settings.schedules_gains:
-                self._noise_step(velocity, command, predicted_gain, dt)
+                transient = np.asarray(saturated, dtype=bool) | (
+                    np.hypot(error[..., 0], error[..., 1]) > NOISE_TRACKING_LIMIT)
+                self._noise_step(velocity, command, predicted_gain, dt, regular, transient)
         self._guard()
         self.previous_derivative = (error - self.previous_error) / dt
         self.previous_derivative[..., 2] = wrap_angle(error[..., 2] - self.previous_error[..., 2]) / dt
@@ -445,30 +490,58 @@ class GainAdapter:
         self.previous_velocity, self.previous_error = velocity, error
         return self.applied_gains
 
-    def _noise_step(self, velocity, command, predicted_gain, dt):
+    def _regular_step(self, dt):
+        """Whether this step and the previous one have the same period (within
+        :data:`REGULAR_STEP`), i.e. follow each other without a gap."""
+        regular = self.previous_dt is not None \
+            and abs(dt - self.previous_dt) <= REGULAR_STEP * self.previous_dt
+        self.previous_dt = dt
+        return regular
+
+    def _instrument_step(self, velocity, command, reference_velocity, dt):
+        """``g = <z . v> / <z . u>`` over x and y (moving averages over
+        ``plant_gain_time_constant``), clipped, for all three axes; held while ``<z . u>`` is
+        below :data:`MIN_EXCITATION`."""
+        settings = self.parameters.adaptation
+        z = reference_velocity[..., :2]
+        samples = np.stack([np.sum(z * velocity[..., :2], axis=-1),
+                            np.sum(z * command[..., :2], axis=-1)], axis=-1)
+        blend = min(dt / settings.plant_gain_time_constant, 1.0)
+        self.instrument_moments = self.instrument_moments + blend * (
+            samples - self.instrument_moments)
+        numerator, denominator = self.instrument_moments[..., 0], self.instrument_moments[..., 1]
+        excited = denominator > MIN_EXCITATION
+        ratio = numerator / np.where(excited, denominator, 1.0)
+        gain = np.where(excited, np.clip(ratio, *settings.plant_gain_bounds),
+                        self.plant_gain[..., 0])
+        self.plant_gain = np.repeat(gain[..., None], 3, axis=-1)
+
+    def _noise_step(self, velocity, command, predicted_gain, dt, regular, transient):
         """Advance ``n``: the moving average of ``|c(k) - c(k-1)|^2 / 2`` over x and y, with
         ``c(k) = dt (v(k) - g u(k))`` the filter's correction (``g`` the plant gain the filter
         predicted with).
 
         Only two consecutive steps of the same period (within :data:`REGULAR_STEP`) make a
         sample: across a gap (lost messages, a hold the tuner skipped) ``c`` spans several
-        ticks and one command, and its jump is not noise.
+        ticks and one command, and its jump is not noise. Nor does a ``transient`` step
+        (saturated wheels, or a tracking error above :data:`NOISE_TRACKING_LIMIT`: recovering,
+        not tracking), nor the step after one.
         """
         correction = dt * (velocity[..., :2] - predicted_gain[..., :2] * command[..., :2])
-        regular = self.previous_dt is not None \
-            and abs(dt - self.previous_dt) <= REGULAR_STEP * self.previous_dt
-        self.previous_dt = dt
         if regular and self.previous_correction is not None:
             sample = 0.25 * np.sum((correction - self.previous_correction) ** 2, axis=-1)
-            blend = dt / self.parameters.adaptation.noise_time_constant
-            self.noise_variance = self.noise_variance + min(blend, 1.0) * (
-                sample - self.noise_variance)
+            blend = min(dt / self.parameters.adaptation.noise_time_constant, 1.0)
+            self.noise_variance = np.where(
+                self.correction_valid & ~transient,
+                self.noise_variance + blend * (sample - self.noise_variance),
+                self.noise_variance)
         self.previous_correction = correction
+        self.correction_valid = ~transient
 
     def _gain_step(self, error, sensitivity, increment, dt):
         """``dk = eta (dz(eps) J - lambda du) x(k-1) - sigma dt (k - k_0)``, clipped; with the
-        noise schedule the step on ``k_P`` and ``k_I`` carries ``rho`` and ``rho^2`` (the
-        chain rule through the gains the controller used)."""
+        noise schedule the step on ``k_P``, ``k_I`` and ``k_D`` carries ``rho``, ``rho^2`` and
+        ``rho`` (the chain rule through the gains the controller used)."""
         settings = self.parameters.adaptation
         # Each coefficient is a scalar or one value per element of the batch (GA genes).
         zone, penalty, leakage = (np.asarray(getattr(settings, name), dtype=float)[..., None]

@@ -65,7 +65,8 @@ def tune_pid(artifact, scenarios, noise):
         for name in ('centres', 'widths', 'weights', 'eta_gains')},
         kp=np.repeat(combos[:, :1], 3, axis=1), ki=np.repeat(combos[:, 1:2], 3, axis=1),
         kd=np.repeat(combos[:, 2:], 3, axis=1),
-        adaptation=replace(artifact.adaptation, feedforward_correction=False, noise_scale=0.0))
+        adaptation=replace(artifact.adaptation, feedforward_correction=False, noise_scale=0.0,
+                           plant_gain_estimate='network'))
     fitness = scenarios.combine(parameters_fitness(params, scenarios, noise, adapt=False))
     best = int(np.argmin(fitness))
     kp, ki, kd = combos[best]

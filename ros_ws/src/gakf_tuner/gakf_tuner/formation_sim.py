@@ -171,7 +171,8 @@ def simulate_formation(case, replications, seed, gains=None, adapter_parameters=
                 target[:, f] = follower_reference(result.estimate[:, 0],
                                                   broadcast_velocity[:, 0], offset)[0]
             new = adapter.step(result.estimate, result.velocity_command, target, case.dt,
-                               saturated=result.saturated, reference_acceleration=acceleration)
+                               saturated=result.saturated, reference_acceleration=acceleration,
+                               reference_velocity=velocities)
             core.controller.set_gains(new[..., 0, :], new[..., 1, :], new[..., 2, :])
             core.controller.set_plant_gain(adapter.plant_gain)
             if adapter.parameters.adaptation.adapts_lead:

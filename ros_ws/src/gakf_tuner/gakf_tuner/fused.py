@@ -27,6 +27,7 @@ import math
 
 import numpy as np
 
+from gakf_tuner.adapter import MIN_EXCITATION, NOISE_TRACKING_LIMIT
 from gakf_tuner.rbf import MIN_WIDTH
 
 try:
@@ -208,7 +209,8 @@ def _closed_loop(reference_pose, reference_velocity, dt, start, centres, widths,
     (steps + 1, 3) and ``wheel_noise`` (steps, 4) are the standard normals they scale;
     ``error_weights`` (steps,) weighs each step's squared error; ``adaptation`` is
     (feedforward correction, plant gain lo, hi, dead zone, leakage, increment penalty,
-    lead rate, initial lead, lead lo, lead hi, noise scale, noise time constant).
+    lead rate, initial lead, lead lo, lead hi, noise scale, noise time constant, instrumental
+    plant gain (1) or the network's (0), its time constant).
     """
     nominal_radius, true_radius, lever, delta, max_wheel, lag, slip = robot
     sigma_xy, sigma_theta, sigma_wheel = noise_levels[0], noise_levels[1], noise_levels[2]
@@ -220,6 +222,8 @@ def _closed_loop(reference_pose, reference_velocity, dt, start, centres, widths,
                                                   adaptation[4], adaptation[5])
     lead_rate, lead0, lead_lo, lead_hi = adaptation[6], adaptation[7], adaptation[8], adaptation[9]
     noise_scale, noise_blend = adaptation[10], min(dt / adaptation[11], 1.0)
+    instrument, instrument_blend = adaptation[12] > 0.5, min(dt / adaptation[13], 1.0)
+    moment_zv, moment_zu, steps_adapted = 0.0, 0.0, 0
     steps, m = reference_pose.shape[0] - 1, widths.shape[1]
     blend = 1.0 - math.exp(-dt / lag) if lag > 0.0 else 0.0
     pose = start.copy()
@@ -235,7 +239,7 @@ def _closed_loop(reference_pose, reference_velocity, dt, start, centres, widths,
     integral, last_error, has_last = np.zeros(3), np.zeros(3), False
     error, derivative, candidate, command = np.zeros(3), np.zeros(3), np.zeros(3), np.zeros(3)
     gains = gains0.copy()
-    # The noise schedule: n, the previous filter correction (x, y), and (rho, rho^2, 1).
+    # The noise schedule: n, the previous filter correction (x, y), and (rho, rho^2, rho).
     noise_variance, has_correction = 0.0, False
     correction, previous_correction = np.zeros(2), np.zeros(2)
     schedule = np.ones(3)
@@ -278,7 +282,7 @@ def _closed_loop(reference_pose, reference_velocity, dt, start, centres, widths,
             for i in range(3):
                 command[i] = (-schedule[0] * gains[0, i] * error[i]
                               - schedule[1] * gains[1, i] * candidate[i]
-                              - gains[2, i] * derivative[i]
+                              - schedule[2] * gains[2, i] * derivative[i]
                               + (reference_velocity[k, i] + lead[i] * acceleration[i])) \
                     / plant_gain[i]
             wheels[0] = (-s * command[0] + co * command[1] + lever * command[2]) / nominal_radius
@@ -388,20 +392,38 @@ def _closed_loop(reference_pose, reference_velocity, dt, start, centres, widths,
                         value = (gains[g, a] + eta_gains[g] * (drive * regressors[g]) * schedule[g]
                                  - leakage * dt * (gains[g, a] - gains0[g, a]))
                         gains[g, a] = _clip(value, gain_low[g], gain_high[g])
-                    if correct:
+                    if correct and not instrument:
                         plant_gain[a] = _clip(identified[a], plant_lo, plant_hi)
+                steps_adapted += 1
+                # The adapter's second step has no previous period: not a regular sample.
+                if correct and instrument and steps_adapted > 1:
+                    # g = <z . v> / <z . u> over x and y, z the reference velocity of u(k).
+                    zv, zu = 0.0, 0.0
+                    for i in range(2):
+                        zv += reference_velocity[k, i] * measured[i]
+                        zu += reference_velocity[k, i] * command[i]
+                    moment_zv += instrument_blend * (zv - moment_zv)
+                    moment_zu += instrument_blend * (zu - moment_zu)
+                    if moment_zu > MIN_EXCITATION:
+                        shared = _clip(moment_zv / moment_zu, plant_lo, plant_hi)
+                        for i in range(3):
+                            plant_gain[i] = shared
                 if noise_scale > 0.0:
                     # n: moving average of |c(k) - c(k-1)|^2 / 2 over x and y, c the correction.
                     for i in range(2):
                         correction[i] = dt * (measured[i] - predicted_gain[i] * command[i])
-                    if has_correction:
+                    # A transient (saturated, or tracking error above the limit) and the step
+                    # after it make no sample.
+                    transient = saturated or math.hypot(tracking[0], tracking[1]) \
+                        > NOISE_TRACKING_LIMIT
+                    if has_correction and not transient:
                         sample = 0.25 * ((correction[0] - previous_correction[0]) ** 2
                                          + (correction[1] - previous_correction[1]) ** 2)
                         noise_variance += noise_blend * (sample - noise_variance)
                     previous_correction[:] = correction
-                    has_correction = True
+                    has_correction = not transient
                     rho = 1.0 / (1.0 + noise_variance / noise_scale ** 2)
-                    schedule[0], schedule[1] = rho, rho * rho
+                    schedule[0], schedule[1], schedule[2] = rho, rho * rho, rho
             if _diverged(c, b, w, gains, max_abs_weight):
                 resets += 1
                 c[:], b[:], w[:] = centres, widths, weights
@@ -500,7 +522,9 @@ def fitness(parameters, members, configs, reference_pose, reference_velocity, no
                                                 *a.plant_gain_bounds, a.dead_zone, a.leakage,
                                                 a.increment_penalty, a.lead_rate,
                                                 a.initial_lead, *a.lead_bounds, a.noise_scale,
-                                                a.noise_time_constant)])
+                                                a.noise_time_constant,
+                                                float(a.plant_gain_estimate == 'instrument'),
+                                                a.plant_gain_time_constant)])
     bounds = np.array([p.bounds[g] for g in ('kp', 'ki', 'kd')], dtype=float)
 
     def batch(array):

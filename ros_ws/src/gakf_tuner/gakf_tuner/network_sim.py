@@ -231,7 +231,7 @@ def simulate_network(case, controller, replications, seed, gains=None, topology=
             target = references + dt * velocities
             target[:, 0] = reference_pose[k + 1]
             new = adapter.step(result.estimate, result.velocity_command, target, dt,
-                               saturated=result.saturated)
+                               saturated=result.saturated, reference_velocity=velocities)
             core.controller.set_gains(new[..., 0, :], new[..., 1, :], new[..., 2, :])
             core.controller.set_plant_gain(adapter.plant_gain)
         truth = result.true_pose

@@ -39,6 +39,10 @@ from gakf_tuner.training import (Encoding, ScenarioSet, TrainingScenario, evalua
 #: The robust law (docs/ALGORITHMS.md): gain identification, feedforward correction, and the
 #: dead zone, leakage and increment penalty evolved as genes.
 ROBUST = AdaptationSettings(identification='gain', feedforward_correction=True)
+#: The scheduled law: the robust law with the instrumental plant gain (and the noise schedule's
+#: scale as a gene).
+SCHEDULED = AdaptationSettings(identification='gain', feedforward_correction=True,
+                               plant_gain_estimate='instrument')
 #: Weight filter of the robust law: a slow random walk (q) and the velocity noise of a
 #: differenced noisy estimate (r, in (m/s)^2), so the identified gain averages over ~seconds.
 ROBUST_TRAINING = TrainingSettings(kf_process_noise=1e-7, kf_measurement_noise=0.1)
@@ -68,7 +72,8 @@ def encoding_for(law, hidden):
     """The chromosome layout of the ``law`` (one of :data:`LAWS`)."""
     if law == 'paper':
         return Encoding(hidden=hidden)
-    return Encoding(hidden=hidden, training=ROBUST_TRAINING, adaptation=ROBUST, robust_genes=True,
+    return Encoding(hidden=hidden, training=ROBUST_TRAINING,
+                    adaptation=SCHEDULED if law == 'scheduled' else ROBUST, robust_genes=True,
                     lead_genes=law == 'robust-lead', noise_genes=law == 'scheduled')
 
 
@@ -110,7 +115,8 @@ def parse_arguments(argv):
                              'mismatched run')
     parser.add_argument('--law', choices=LAWS, default='scheduled',
                         help="scheduled: the robust law with the loop's bandwidth following "
-                             "the noise the pose filter sees; robust: gain identification, "
+                             "the noise the pose filter sees and an instrumental-variable "
+                             "plant gain; robust: gain identification, "
                              "feedforward correction, dead zone, leakage, increment penalty; "
                              "robust-lead: robust with an adaptive feedforward lead (offline "
                              "studies only: the tuner node refuses it); paper: the paper's "

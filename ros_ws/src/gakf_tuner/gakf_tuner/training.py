@@ -424,7 +424,8 @@ def simulate(parameters, scenario, adapt=True, record=False, noise=None, error_w
         result = core.step(reference_pose[k], reference_velocity[k], scenario.dt, acceleration)
         new_gains = adapter.step(result.estimate, result.velocity_command,
                                  reference_pose[k + 1], scenario.dt, saturated=result.saturated,
-                                 reference_acceleration=acceleration)
+                                 reference_acceleration=acceleration,
+                                 reference_velocity=reference_velocity[k])
         core.controller.set_gains(new_gains[..., 0, :], new_gains[..., 1, :],
                                   new_gains[..., 2, :])
         core.controller.set_plant_gain(adapter.plant_gain)

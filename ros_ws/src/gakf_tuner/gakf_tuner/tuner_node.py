@@ -231,7 +231,8 @@ class TunerNode(Node):
         reference = predict_pose(ref_pose, ref_velocity, age)
         peak = np.max(np.abs(wheel_speeds_from_velocity(pose[2], command, NOMINAL_GEOMETRY)))
         saturated = peak >= self.params['max_wheel_speed'] * (1.0 - 1e-9)
-        tuning.adapter.step(pose, command, reference, dt, saturated=saturated)
+        tuning.adapter.step(pose, command, reference, dt, saturated=saturated,
+                            reference_velocity=ref_velocity)
         tuning.steps += 1
         tuning.last_step_ns = self.get_clock().now().nanoseconds
 

@@ -28,29 +28,38 @@ def test_random_chromosomes_score_as_on_the_node_cores():
     assert len(set(np.round(rmse, 6))) == 6
 
 
-def test_the_robust_law_on_the_noisy_set_scores_as_on_the_node_cores():
-    genes = ROBUST.random(np.random.default_rng(3), 4)
-    noise = NOISY_SET.draw(7)
-    compiled = member_fitness(genes, ROBUST, NOISY_SET, noise)
+def kernel_scores(encoding, seed, generation):
+    """The compiled member scores of 4 random chromosomes, checked against the numpy batched
+    path and the per-individual reference (the node cores); returns ``(genes, noise, scores)``."""
+    genes = encoding.random(np.random.default_rng(seed), 4)
+    noise = NOISY_SET.draw(generation)
+    compiled = member_fitness(genes, encoding, NOISY_SET, noise)
     assert compiled.shape == (4, len(NOISY_SET.members))
-    np.testing.assert_allclose(compiled, member_fitness(genes, ROBUST, NOISY_SET, noise,
+    np.testing.assert_allclose(compiled, member_fitness(genes, encoding, NOISY_SET, noise,
                                                         compiled=False), rtol=1e-12)
     np.testing.assert_allclose(NOISY_SET.combine(compiled),
-                               evaluate_individually(genes, ROBUST, NOISY_SET, noise), rtol=1e-12)
+                               evaluate_individually(genes, encoding, NOISY_SET, noise),
+                               rtol=1e-12)
+    return genes, noise, compiled
+
+
+def test_the_robust_law_on_the_noisy_set_scores_as_on_the_node_cores():
+    kernel_scores(ROBUST, seed=3, generation=7)
 
 
 def test_the_noise_schedule_scores_as_on_the_node_cores():
-    scheduled = replace(ROBUST, noise_genes=True)
-    genes = scheduled.random(np.random.default_rng(8), 4)
-    noise = NOISY_SET.draw(2)
-    compiled = member_fitness(genes, scheduled, NOISY_SET, noise)
-    np.testing.assert_allclose(compiled, member_fitness(genes, scheduled, NOISY_SET, noise,
-                                                        compiled=False), rtol=1e-12)
-    np.testing.assert_allclose(NOISY_SET.combine(compiled),
-                               evaluate_individually(genes, scheduled, NOISY_SET, noise),
-                               rtol=1e-12)
+    genes, noise, compiled = kernel_scores(replace(ROBUST, noise_genes=True), seed=8,
+                                           generation=2)
     unscheduled = member_fitness(genes[:, :-1], ROBUST, NOISY_SET, noise)
     assert np.all(np.abs(compiled - unscheduled) > 1e-9)  # the schedule acts in the kernel
+
+
+def test_the_instrumental_plant_gain_scores_as_on_the_node_cores():
+    instrumental = replace(ROBUST, noise_genes=True, adaptation=replace(
+        ROBUST.adaptation, plant_gain_estimate='instrument', plant_gain_time_constant=0.5))
+    genes, noise, compiled = kernel_scores(instrumental, seed=12, generation=3)
+    network = member_fitness(genes, replace(ROBUST, noise_genes=True), NOISY_SET, noise)
+    assert np.all(np.abs(compiled - network) > 1e-9)  # the instrument acts in the kernel
 
 
 def test_common_random_numbers_and_fresh_draws():

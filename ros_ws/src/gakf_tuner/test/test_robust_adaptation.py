@@ -90,6 +90,11 @@ def test_the_controller_divides_its_command_by_the_plant_gain():
     ({'initial_lead': 0.5}, r'adaptation.initial_lead 0.5 outside adaptation.lead_bounds'),
     ({'noise_scale': -0.004}, 'adaptation.noise_scale must be finite and >= 0'),
     ({'noise_time_constant': 0.0}, 'adaptation.noise_time_constant must be finite and > 0'),
+    ({'plant_gain_estimate': 'median'}, 'adaptation.plant_gain_estimate must be one of'),
+    ({'identification': 'gain', 'plant_gain_estimate': 'instrument'},
+     "plant_gain_estimate 'instrument' needs feedforward_correction"),
+    ({'plant_gain_time_constant': 0.0},
+     'adaptation.plant_gain_time_constant must be finite and > 0'),
 ])
 def test_bad_settings_name_the_field(settings, message):
     with pytest.raises(AdapterError, match=message):
@@ -176,16 +181,17 @@ def test_the_noise_schedule_on_hand_computed_corrections():
     """Three steps at dt 0.1 with the command (1, 0, 0) and plant gain 1: the corrections
     c = y(k) - y(k-1) - dt u are (0, 0), then (0.002, -0.004); n = 0.5 * (0.002^2 + 0.004^2) / 2
     = 5e-6 after one blend of dt / T_n = 0.1 / 0.5 = 0.2: n = 1e-6; rho = 1 / (1 + 1e-6 /
-    0.001^2) = 0.5, so K_P 8 -> 4, K_I 4 -> 1, K_D unchanged."""
+    0.001^2) = 0.5, so K_P 8 -> 4, K_I 4 -> 1, K_D 0.1 -> 0.05."""
     a = schedule_adapter(noise_scale=0.001, noise_time_constant=0.5)
-    command, reference = np.array([1.0, 0.0, 0.0]), np.zeros(3)
-    a.step(np.zeros(3), command, reference, 0.1)
-    a.step(np.array([0.1, 0.0, 0.0]), command, reference, 0.1)
+    command = np.array([1.0, 0.0, 0.0])
+    poses = np.array([[0.0, 0.0, 0.0], [0.1, 0.0, 0.0], [0.202, -0.004, 0.0]])
+    for pose in poses[:2]:
+        a.step(pose, command, pose, 0.1)  # on the reference: tracking
     assert a.noise_variance == 0.0 and a.bandwidth_factor == 1.0
-    gains = a.step(np.array([0.202, -0.004, 0.0]), command, reference, 0.1)
+    gains = a.step(poses[2], command, poses[2], 0.1)
     np.testing.assert_allclose(a.noise_variance, 1e-6, rtol=1e-9)
     np.testing.assert_allclose(a.bandwidth_factor, 0.5, rtol=1e-9)
-    np.testing.assert_allclose(gains, [[4.0] * 3, [1.0] * 3, [0.1] * 3], rtol=1e-9)
+    np.testing.assert_allclose(gains, [[4.0] * 3, [1.0] * 3, [0.05] * 3], rtol=1e-9)
     np.testing.assert_allclose(a.kp, 4.0, rtol=1e-9)
     np.testing.assert_allclose(a.gains[0], 8.0)  # the adapted gains themselves are unscaled
 
@@ -195,7 +201,8 @@ def test_a_steady_model_error_is_not_noise():
     a = schedule_adapter(noise_scale=0.001)
     command = np.array([0.5, -0.3, 0.0])
     for k in range(50):
-        a.step(0.8 * k * 0.02 * command, command, np.zeros(3), 0.02)
+        pose = 0.8 * k * 0.02 * command
+        a.step(pose, command, pose, 0.02)
     assert a.noise_variance < 1e-20 and a.kp == pytest.approx(8.0)
 
 
@@ -206,7 +213,7 @@ def test_white_measurement_noise_lowers_the_bandwidth():
     a = schedule_adapter(noise_scale=np.sqrt(3.0) * 0.004)
     command = np.array([0.5, 0.0, 0.0])
     for k in range(len(noise)):
-        a.step(k * 0.02 * command + noise[k], command, np.zeros(3), 0.02)
+        a.step(k * 0.02 * command + noise[k], command, k * 0.02 * command, 0.02)
     assert 0.8 * 4.8e-5 < float(a.noise_variance) < 1.2 * 4.8e-5
     assert 0.45 < float(a.bandwidth_factor) < 0.55
 
@@ -248,9 +255,80 @@ def test_a_gap_between_samples_is_not_noise():
     a = schedule_adapter(noise_scale=0.001)
     command = np.array([0.5, 0.0, 0.0])
     for k in range(10):
-        a.step(k * 0.02 * command, command, np.zeros(3), 0.02)
-    a.step(np.array([0.14, 0.05, 0.0]), command, np.zeros(3), 0.25)  # dt clipped by the node
-    a.step(np.array([0.15, 0.05, 0.0]), command, np.zeros(3), 0.02)
+        a.step(k * 0.02 * command, command, k * 0.02 * command, 0.02)
+    for pose, dt in (([0.14, 0.05, 0.0], 0.25), ([0.15, 0.05, 0.0], 0.02)):  # 0.25: clipped
+        a.step(np.array(pose), command, np.array(pose), dt)
     assert a.noise_variance < 1e-20
-    a.step(np.array([0.16, 0.05, 0.0]), command, np.zeros(3), 0.02)
+    a.step(np.array([0.16, 0.05, 0.0]), command, np.array([0.16, 0.05, 0.0]), 0.02)
     assert a.noise_variance < 1e-20 and a.bandwidth_factor == pytest.approx(1.0)
+
+
+def instrument_adapter(**adaptation):
+    return schedule_adapter(feedforward_correction=True, plant_gain_estimate='instrument',
+                            **adaptation)
+
+
+def test_the_instrumental_plant_gain_on_hand_computed_moments():
+    """dt 0.1, averaging 0.5 s (blend 0.2): the robot moves 0.08 m per step on a command and
+    a reference of 1 m/s in x. The third step makes the first sample (the second has no
+    previous period to compare with): <z . v> = 0.2 * 0.8, <z . u> = 0.2 * 1, g = 0.8, for
+    the three axes."""
+    a = instrument_adapter(plant_gain_time_constant=0.5)
+    command = reference = np.array([1.0, 0.0, 0.0])
+    for k in range(2):
+        a.step(np.array([0.08 * k, 0.0, 0.0]), command, np.zeros(3), 0.1,
+               reference_velocity=reference)
+    np.testing.assert_allclose(a.plant_gain, 1.0)
+    a.step(np.array([0.16, 0.0, 0.0]), command, np.zeros(3), 0.1, reference_velocity=reference)
+    np.testing.assert_allclose(a.instrument_moments, [0.16, 0.2], rtol=1e-12)
+    np.testing.assert_allclose(a.plant_gain, [0.8, 0.8, 0.8], rtol=1e-12)
+
+
+def test_the_instrument_is_not_biased_by_noise_fed_back_through_the_command():
+    """A plant of gain 0.8 under a high-gain loop on a noisy estimate (sigma 1 cm): the
+    command carries -K times the noise, which the differenced estimate carries too, so a
+    regression of v on u is biased up; the reference is not."""
+    rng = np.random.default_rng(9)
+    a = instrument_adapter(plant_gain_time_constant=20.0)
+    dt, gain, kp, z = 0.02, 0.8, 20.0, np.array([0.5, 0.0, 0.0])
+    truth, estimate, command = np.zeros(3), np.zeros(3), np.zeros(3)
+    us, vs = [], []
+    for k in range(5000):
+        reference = z * k * dt
+        command = z / a.plant_gain + kp * (reference - estimate) / a.plant_gain
+        truth = truth + dt * gain * command
+        previous, estimate = estimate, truth + rng.normal(0.0, 0.01, 3)
+        a.step(estimate, command, reference + z * dt, dt, reference_velocity=z)
+        us.append(command[0])
+        vs.append((estimate[0] - previous[0]) / dt)
+    us, vs = np.array(us[1000:]), np.array(vs[1000:])
+    assert abs(a.plant_gain[0] - gain) < 0.05
+    assert np.sum(us * vs) / np.sum(us * us) > gain + 0.1
+
+
+def test_a_reference_at_rest_identifies_nothing():
+    a = instrument_adapter()
+    for k in range(100):
+        a.step(np.array([0.01 * k, 0.0, 0.0]), np.array([0.5, 0.0, 0.0]), np.zeros(3), 0.02,
+               reference_velocity=np.zeros(3))
+    np.testing.assert_allclose(a.plant_gain, 1.0)
+
+
+@pytest.mark.parametrize('reference, saturated', [
+    (np.array([0.1, 0.0, 0.0]), False),  # 10 cm off the reference: recovering, not tracking
+    (np.zeros(3), True),                 # the wheel limit scaled the command
+])
+def test_a_transient_is_not_noise(reference, saturated):
+    """A 1 cm jump of the correction while recovering: neither that step nor the next one
+    makes a sample; two tracking steps later the schedule measures again."""
+    a = schedule_adapter(noise_scale=0.001)
+    command = np.array([0.5, 0.0, 0.0])
+    poses = [k * 0.02 * command for k in range(5)]
+    for pose in poses:
+        a.step(pose, command, pose, 0.02)
+    jumped = poses[-1] + 0.02 * command + np.array([0.0, 0.01, 0.0])
+    a.step(jumped, command, jumped + reference, 0.02, saturated=saturated)
+    a.step(jumped + 0.02 * command, command, jumped + 0.02 * command, 0.02)
+    assert a.noise_variance < 1e-20
+    a.step(jumped + 0.04 * command, command, jumped + 0.04 * command, 0.02)
+    assert a.noise_variance < 1e-20  # a steady step after the jump: its difference is 0
