@@ -3,8 +3,9 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from gakf_tuner.training import (Encoding, TrainingScenario, evaluate_individually,
-                                 evaluate_population, simulate, take)
+from gakf_tuner.training import (Encoding, ScenarioSet, TrainingScenario,
+                                 evaluate_individually, evaluate_population, noisy_set,
+                                 simulate, take)
 
 SHORT = replace(TrainingScenario(), duration_s=4.0)
 
@@ -56,3 +57,17 @@ def test_record_gives_errors_and_gains_within_bounds():
     assert rmse == pytest.approx(np.sqrt(np.mean(errors ** 2)))
     assert np.all(gains[:, 0] >= 0.5) and np.all(gains[:, 0] <= 20.0)
     assert resets == 0
+
+
+def test_members_combine_by_their_geometric_or_arithmetic_mean():
+    """0.1 mm and 10 mm: the geometric mean 1 mm counts a halving of either alike; the
+    arithmetic mean 5.05 mm hardly sees the first."""
+    member = TrainingScenario()
+    rmse = np.array([[1e-4, 1e-2], [5e-5, 1e-2]])
+    geometric = ScenarioSet((member, member), aggregate='geometric')
+    np.testing.assert_allclose(geometric.combine(rmse), [1e-3, np.sqrt(5e-7)], rtol=1e-12)
+    arithmetic = ScenarioSet((member, member))
+    np.testing.assert_allclose(arithmetic.combine(rmse), [5.05e-3, 5.025e-3], rtol=1e-12)
+    assert noisy_set().aggregate == 'geometric'
+    with pytest.raises(ValueError, match="aggregate must be one of"):
+        ScenarioSet((member,), aggregate='median')
