@@ -29,8 +29,8 @@ def test_shipped_artifact_adapting_beats_it_fixed(artifact):
     adaptive, gains = steady_rms(artifact, MISMATCHED, adapt=True)
     fixed, _ = steady_rms(artifact, MISMATCHED, adapt=False)
     # The identified plant gain corrects the command; without noise the schedule leaves the
-    # gains whole (rho = 1) and the gain step raises K_P on x and y (measured: 12.4 -> 19.6
-    # within half a second, near its bound 20; 0.86 mm vs 17.9 mm RMS).
+    # gains whole (rho = 1) and the gain step raises K_P on x and y (measured: 9.3 -> its
+    # bound 20 within half a second, 19.7 at 30 s; 0.73 mm vs 13.1 mm RMS).
     assert adaptive < 0.2 * fixed
     kp, _, _ = gains[-1]
     assert np.all(kp[:2] > artifact.kp[:2] + 5.0)
@@ -48,4 +48,4 @@ def test_held_out_daisy_also_improves(artifact):
     daisy = replace(MISMATCHED, trajectory={'type': 'daisy'}, start_pose=(0.7, -0.4, 0.0))
     adaptive, _ = steady_rms(artifact, daisy, adapt=True)
     fixed, _ = steady_rms(artifact, daisy, adapt=False)
-    assert adaptive < 0.3 * fixed  # measured: 1.7 vs 11.8 mm
+    assert adaptive < 0.3 * fixed  # measured: 1.9 vs 12.6 mm
