@@ -13,6 +13,7 @@
 """
 
 import argparse
+import json
 import os
 import shutil
 import subprocess
@@ -31,7 +32,6 @@ WINDOWS = ((10.0, 20.0), (22.0, 30.0), (32.0, 40.0))
 
 def run(folder, *arguments):
     """One ``run_formation.sh`` run into ``folder``; returns its metrics.json."""
-    import json
     shutil.rmtree(folder, ignore_errors=True)  # this experiment owns its run folders
     subprocess.run([os.path.join(ROOT, 'scripts', 'run_formation.sh'), *arguments,
                     '--out', folder], check=True, stdout=subprocess.DEVNULL)

@@ -11,9 +11,10 @@ tuner node loads. Example (the shipped artifact)::
 
 By default every chromosome is scored on the noisy scenario set
 (:func:`gakf_tuner.training.noisy_set`: the nominal robot and three mismatched ones with
-noise, one noise-free mismatched run; fresh noise each generation, common to the generation) with the robust law; ``--law paper
---set single`` is the paper's law on one noise-free mismatched run (the artifact before
-issue 12).
+noise, one noise-free mismatched run; fresh noise each generation, common to the generation;
+the members combined by their geometric mean) with the scheduled law (the robust law, the
+noise schedule and the instrumental plant gain); ``--law paper --set single`` is the paper's
+law on one noise-free mismatched run (the artifact before issue 12).
 """
 
 import argparse
