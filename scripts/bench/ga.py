@@ -14,7 +14,7 @@
   (:func:`simulate`, the GA's fitness until the kernel).
 * ``scenario_set_paper_budget_wall_s``: the same budget on the default noisy scenario set
   (:func:`noisy_set`: 5 members of 30 s, fresh noise draws every generation, elites
-  re-scored), the robust law's encoding: what ``optimize`` runs for the shipped artifact
+  re-scored), the scheduled law's encoding: what ``optimize`` runs for the shipped artifact
   (target 60 s on 2 cores).
 * ``first_call_s``: the kernel's first call in this process (compiling it, or loading it from
   numba's cache on disk), outside the timings above.
@@ -83,10 +83,10 @@ def main():
     result = run_ga(lambda g: evaluate_population(g, encoding, scenario), low, high, settings,
                     np.random.default_rng(1))
     paper_s = time.perf_counter() - started
-    robust, scenarios = encoding_for('robust', 5), noisy_set()
+    scheduled, scenarios = encoding_for('scheduled', 5), noisy_set()
     started = time.perf_counter()
     set_result = run_ga(lambda g, generation: evaluate_population(
-        g, robust, scenarios, scenarios.draw(generation)), *robust.gene_bounds(), settings,
+        g, scheduled, scenarios, scenarios.draw(generation)), *scheduled.gene_bounds(), settings,
         np.random.default_rng(1), fresh_draws=True)
     set_s = time.perf_counter() - started
     steps = int(round(args.duration / scenario.dt))
