@@ -26,6 +26,7 @@ each their own process) and ``container`` (both in one ``omni_robot container`` 
 """
 
 import argparse
+import json
 import os
 import platform
 import subprocess
@@ -141,8 +142,9 @@ def start_peers(layout, folder):
     follower = os.path.join(PREFIX, 'formation_broadcast', 'lib', 'formation_broadcast',
                             'formation_follower')
     robot = os.path.join(PREFIX, 'omni_robot', 'lib', 'omni_robot', 'robot')
-    follower_args = ['-p', 'name:=f1', '-p', 'robots:=[leader, f1]',
-                     '-p', 'offset:=[-1.0, 0.0, 0.0]', '-p', 'predict_leader:=false']
+    # The same parameters as the container's, as command-line values (JSON is valid YAML).
+    follower_args = [arg for name, value in FOLLOWER_PARAMETERS.items()
+                     for arg in ('-p', f'{name}:={json.dumps(value)}')]
     return [echo, subprocess.Popen([follower, '--ros-args', *follower_args], **quiet),
             subprocess.Popen([robot, '--ros-args', '-p', 'name:=r1'], **quiet)]
 

@@ -20,15 +20,20 @@ ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)
 MODES = ('on', 'fixed', 'off')
 
 
-def run(scenario, mode, duration, out):
-    """One run; returns its metrics."""
-    folder = os.path.join(out, f'{scenario}-tuner-{mode}')
-    shutil.rmtree(folder, ignore_errors=True)  # this experiment owns its run folders
-    subprocess.run([os.path.join(ROOT, 'scripts', 'run_formation.sh'), '--scenario', scenario,
-                    '--duration', str(duration), '--tuner', mode, '--out', folder],
-                   check=True, stdout=subprocess.DEVNULL)
+def run_formation(folder, *arguments):
+    """One ``scripts/run_formation.sh`` run into ``folder`` (replaced: the experiment owns
+    its run folders); returns its metrics.json."""
+    shutil.rmtree(folder, ignore_errors=True)
+    subprocess.run([os.path.join(ROOT, 'scripts', 'run_formation.sh'), *arguments,
+                    '--out', folder], check=True, stdout=subprocess.DEVNULL)
     with open(os.path.join(folder, 'metrics.json'), encoding='utf-8') as stream:
         return json.load(stream)
+
+
+def run(scenario, mode, duration, out):
+    """One run; returns its metrics."""
+    return run_formation(os.path.join(out, f'{scenario}-tuner-{mode}'), '--scenario', scenario,
+                         '--duration', str(duration), '--tuner', mode)
 
 
 def row(scenario, mode, metrics):

@@ -13,10 +13,7 @@
 """
 
 import argparse
-import json
 import os
-import shutil
-import subprocess
 import sys
 
 import numpy as np
@@ -24,19 +21,10 @@ import numpy as np
 from omni_robot.results import emit_json
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from tuner_on_off import ROOT  # noqa: E402
+from tuner_on_off import run_formation as run  # noqa: E402
 from window_rms import window_rms  # noqa: E402
 
 WINDOWS = ((10.0, 20.0), (22.0, 30.0), (32.0, 40.0))
-
-
-def run(folder, *arguments):
-    """One ``run_formation.sh`` run into ``folder``; returns its metrics.json."""
-    shutil.rmtree(folder, ignore_errors=True)  # this experiment owns its run folders
-    subprocess.run([os.path.join(ROOT, 'scripts', 'run_formation.sh'), *arguments,
-                    '--out', folder], check=True, stdout=subprocess.DEVNULL)
-    with open(os.path.join(folder, 'metrics.json'), encoding='utf-8') as stream:
-        return json.load(stream)
 
 
 def daisy(seeds, out):

@@ -346,7 +346,7 @@ class GainAdapter:
             self.previous_integral = np.zeros(shape)
             self.previous_derivative = np.zeros(shape)
             self.noise_variance = np.zeros(self.batch_shape)
-            self.previous_correction = None
+            self.previous_correction = np.zeros(self.batch_shape + (2,))
             self.correction_valid = np.zeros(self.batch_shape, dtype=bool)
             self.previous_dt = None
             self.instrument_moments = np.zeros(self.batch_shape + (2,))
@@ -528,7 +528,7 @@ class GainAdapter:
         not tracking), nor the step after one.
         """
         correction = dt * (velocity[..., :2] - predicted_gain[..., :2] * command[..., :2])
-        if regular and self.previous_correction is not None:
+        if regular:
             sample = 0.25 * np.sum((correction - self.previous_correction) ** 2, axis=-1)
             blend = min(dt / self.parameters.adaptation.noise_time_constant, 1.0)
             self.noise_variance = np.where(

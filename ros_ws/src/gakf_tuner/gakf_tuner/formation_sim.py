@@ -102,7 +102,7 @@ def formation_leads(adapter, dt):
 
 
 def simulate_formation(case, replications, seed, gains=None, adapter_parameters=None,
-                       steady_from_s=10.0):
+                       steady_from_s=10.0, observe=None):
     """Run ``replications`` independent noisy copies of the formation at once.
 
     Parameters
@@ -116,6 +116,8 @@ def simulate_formation(case, replications, seed, gains=None, adapter_parameters=
     adapter_parameters : AdapterParameters, optional
         One individual (broadcast to every robot of every replication) or batched over
         ``(replications, robots)``.
+    observe : callable, optional
+        ``observe(time_s, adapter)`` after every adapter step (diagnostics read its state).
 
     Returns
     -------
@@ -177,6 +179,8 @@ def simulate_formation(case, replications, seed, gains=None, adapter_parameters=
             core.controller.set_plant_gain(adapter.plant_gain)
             if adapter.parameters.adaptation.adapts_lead:
                 core.controller.set_lead(formation_leads(adapter, case.dt))
+            if observe is not None:
+                observe((k + 1) * case.dt, adapter)
         truth = result.true_pose
         errors_leader[k] = np.hypot(*(truth[:, 0, :2] - reference_pose[k + 1, :2]).T)
         for f, offset in enumerate(case.offsets, start=1):

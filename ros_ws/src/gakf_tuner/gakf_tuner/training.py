@@ -154,6 +154,10 @@ class NoiseTape:
         return loc + scale * self._serve(tuple(size))
 
 
+#: How a scenario set combines its members' RMSEs (:meth:`ScenarioSet.combine`).
+AGGREGATES = ('mean', 'geometric')
+
+
 @dataclass(frozen=True)
 class ScenarioSet:
     """The runs a chromosome is scored on, and how a run's error becomes its fitness.
@@ -247,10 +251,6 @@ def noisy_set(duration_s=30.0, seed=0, steady_from_s=2.0, aggregate='geometric')
                           seed=seed + 101),
                   replace(base, wheel_radius_scale=0.8, seed=seed + 102))
     return ScenarioSet(members, validation, steady_from_s=steady_from_s, aggregate=aggregate)
-
-
-#: How a scenario set combines its members' RMSEs (:meth:`ScenarioSet.combine`).
-AGGREGATES = ('mean', 'geometric')
 
 
 def as_set(scenario):

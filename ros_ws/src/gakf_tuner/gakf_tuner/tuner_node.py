@@ -246,7 +246,7 @@ class TunerNode(Node):
         for robot, tuning in self.tuning.items():
             self._adapt(tuning)
             a = tuning.adapter
-            gains = (a.kp, a.ki, a.kd)
+            gains = tuple(a.applied_gains)  # (kp, ki, kd): the schedule evaluated once
             if a.parameters.adaptation.feedforward_correction:
                 gains += (a.plant_gain,)
             if not all(np.all(np.isfinite(g)) for g in gains):

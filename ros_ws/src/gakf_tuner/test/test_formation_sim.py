@@ -43,3 +43,13 @@ def test_formation_sim_matches_the_single_robot_simulator_for_the_leader():
     log = simulate_tracking(core, Circle().sample, 15.0, 0.02)
     summary = error_summary(log.time[1:], position_error(log.true_pose, log.reference_pose)[1:])
     assert result['leader_rms_m'][0] == pytest.approx(summary['rms_m'], rel=1e-9)
+
+
+def test_observe_sees_every_adapter_step_with_its_time():
+    params = Encoding().decode(Encoding().random(np.random.default_rng(0), 1)[0])
+    times, batches = [], []
+    simulate_formation(FormationCase(duration_s=1.0), 2, seed=0, adapter_parameters=params,
+                       steady_from_s=0.5, observe=lambda t, adapter: (times.append(t),
+                                                   batches.append(adapter.batch_shape)))
+    np.testing.assert_allclose(times, 0.02 * np.arange(1, 51))
+    assert set(batches) == {(2, 3)}
