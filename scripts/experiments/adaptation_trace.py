@@ -46,7 +46,8 @@ def trace(artifact, cell, replications):
         for t in TIMES_S:
             if abs(time_s - t) < 0.5 * case.dt:
                 samples[t] = (np.sqrt(adapter.noise_variance[0]), adapter.bandwidth_factor[0],
-                              adapter.kp[0, :, 0], adapter.plant_gain[0].copy())
+                              adapter.kp[0, :, 0], adapter.plant_gain[0].copy(),
+                              adapter.lead[0, 0, 0])
     result = simulate_formation(case, replications, 0, adapter_parameters=artifact,
                                 observe=observe)
     return (1e3 * float(np.mean(result['leader_rms_m'])),
@@ -67,10 +68,11 @@ def main(argv=None):
     for cell in args.cell:
         (leader, follower), samples = trace(artifact, cell, args.replications)
         print(f'{cell}: leader {leader:.3f} mm, followers {follower:.3f} mm')
-        for t, (noise, rho, kp, gain) in sorted(samples.items()):
+        for t, (noise, rho, kp, gain, lead) in sorted(samples.items()):
             print(f'  t {t:4.1f} s  sqrt(n) leader {1e6 * noise[0]:.3g} / follower_1 '
                   f'{1e6 * noise[1]:.3g} um  rho {rho[0]:.3f} / {rho[1]:.3f}  K_P x '
-                  f'{kp[0]:.2f} / {kp[1]:.2f}  plant gain leader {np.round(gain[0], 3)}')
+                  f'{kp[0]:.2f} / {kp[1]:.2f}  plant gain leader {np.round(gain[0], 3)}  '
+                  f'lead leader {lead:.3f} s')
     return 0
 
 

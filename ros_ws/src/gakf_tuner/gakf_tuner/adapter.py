@@ -51,6 +51,14 @@ That is the paper's law (:class:`AdaptationSettings` at its defaults). The robus
   ``s_r_ddot`` would be up to 90 degrees off on a circle and drive the lead the wrong way).
   The regressor comes from the reference, not from a measured signal, so noise in the
   estimate enters the step linearly and averages out;
+* ``lead_step='normalised'``: the lead is one value for the three axes (a motor lag delays
+  every wheel alike) and its step is normalised by the regressor's power,
+  ``dtau = gamma dt sum_xy eps z / (<|z_xy|^2> + z_min^2)`` (``<>`` a moving average over
+  ``lead_time_constant``, ``z_min`` :data:`MIN_LEAD_EXCITATION`), so ``gamma`` (1/s) sets how
+  fast the lead converges whatever the path's acceleration (the gradient step's speed scales
+  with ``|z|^2``, small on a slow circle). No dead zone: the noise enters the step linearly
+  and averages out, and a dead zone sized for the gains (mm) would freeze a lead whose
+  error is a millimetre;
 * ``noise_scale`` ``sigma_n`` and ``noise_time_constant`` ``T_n``: the loop's bandwidth follows
   the noise the pose filter sees. The filter's correction ``c(k) = y(k) - y(k-1) - dt g u(k)``
   (what the measurement moved the estimate by) is white when it comes from noise and slow when
@@ -90,6 +98,10 @@ REGULAR_STEP = 0.25
 #: schedule takes no sample from it (5 cm, five times the paper's sensor noise; the chaos run's
 #: "back in formation" bound).
 NOISE_TRACKING_LIMIT = 0.05
+#: ``z_min`` in m/s of the normalised lead step: a path whose lead sensitivity stays below it
+#: (no acceleration to speak of) moves the lead by less than ``gamma dt |eps| / z_min``.
+MIN_LEAD_EXCITATION = 1e-3
+LEAD_STEPS = ('gradient', 'normalised')
 #: The adaptation coefficients that may differ per element of a batch (GA genes); all >= 0.
 COEFFICIENTS = ('dead_zone', 'leakage', 'increment_penalty', 'lead_rate', 'initial_lead',
                 'noise_scale')
@@ -125,7 +137,8 @@ class AdaptationSettings:
     increment_penalty : float or numpy.ndarray
         ``lambda`` in s weighting the command increment in the criterion; >= 0.
     lead_rate : float or numpy.ndarray
-        ``gamma`` in 1/(m^2) of the feedforward lead's gradient step; >= 0 (0: fixed lead).
+        ``gamma`` of the feedforward lead's step, in 1/(m^2) for the gradient step, in 1/s for
+        the normalised one; >= 0 (0: fixed lead).
     initial_lead : float or numpy.ndarray
         ``tau_0`` in s, the lead before any adaptation.
     noise_scale : float or numpy.ndarray
@@ -136,6 +149,11 @@ class AdaptationSettings:
         ``(lo, hi)`` in s the lead is clipped to.
     noise_time_constant : float
         ``T_n`` in s of the noise estimate's moving average; > 0.
+    lead_step : str
+        ``'gradient'`` (one lead per axis, ``dtau = gamma dt dz(eps) z``) or ``'normalised'``
+        (one lead for the three axes, the step divided by the regressor's power).
+    lead_time_constant : float
+        Averaging time in s of the normalised step's regressor power; > 0.
     """
 
     identification: str = 'velocity'
@@ -151,6 +169,8 @@ class AdaptationSettings:
     noise_time_constant: float = 1.0
     plant_gain_estimate: str = 'network'
     plant_gain_time_constant: float = 3.0
+    lead_step: str = 'gradient'
+    lead_time_constant: float = 2.0
 
     def __post_init__(self):
         if self.identification not in IDENTIFICATION:
@@ -174,13 +194,16 @@ class AdaptationSettings:
         if not (np.isfinite(lo) and np.isfinite(hi) and 0.0 <= lo <= hi <= MAX_LEAD):
             raise AdapterError(f'adaptation.lead_bounds must satisfy 0 <= lo <= hi <= '
                                f'{MAX_LEAD:g}, got {[lo, hi]}')
-        for name in ('noise_time_constant', 'plant_gain_time_constant'):
+        for name in ('noise_time_constant', 'plant_gain_time_constant', 'lead_time_constant'):
             value = getattr(self, name)
             if not (np.isfinite(value) and value > 0.0):
                 raise AdapterError(f'adaptation.{name} must be finite and > 0, got {value!r}')
         if self.plant_gain_estimate not in PLANT_GAIN_ESTIMATES:
             raise AdapterError(f'adaptation.plant_gain_estimate must be one of '
                                f'{PLANT_GAIN_ESTIMATES}, got {self.plant_gain_estimate!r}')
+        if self.lead_step not in LEAD_STEPS:
+            raise AdapterError(f'adaptation.lead_step must be one of {LEAD_STEPS}, got '
+                               f'{self.lead_step!r}')
         if self.plant_gain_estimate == 'instrument' and not self.feedforward_correction:
             raise AdapterError("adaptation.plant_gain_estimate 'instrument' needs "
                                "feedforward_correction")
@@ -216,7 +239,9 @@ class AdaptationSettings:
                 'noise_scale': float(self.noise_scale),
                 'noise_time_constant': float(self.noise_time_constant),
                 'plant_gain_estimate': self.plant_gain_estimate,
-                'plant_gain_time_constant': float(self.plant_gain_time_constant)}
+                'plant_gain_time_constant': float(self.plant_gain_time_constant),
+                'lead_step': self.lead_step,
+                'lead_time_constant': float(self.lead_time_constant)}
 
 
 def dead_zone(error, width):
@@ -339,6 +364,7 @@ class GainAdapter:
             self.lead = self._initial_lead()
             self.lead_sensitivity = np.zeros(shape)
             self.lead_sensitivity_integral = np.zeros(shape)
+            self.lead_excitation = np.zeros(self.batch_shape)
             self.previous_pose = None
             self.previous_command = np.zeros(shape)
             self.previous_velocity = np.zeros(shape)
@@ -370,6 +396,7 @@ class GainAdapter:
         self.lead_sensitivity = np.where(mask[..., None], 0.0, self.lead_sensitivity)
         self.lead_sensitivity_integral = np.where(mask[..., None], 0.0,
                                                   self.lead_sensitivity_integral)
+        self.lead_excitation = np.where(mask, 0.0, self.lead_excitation)
 
     def _initial_lead(self):
         initial = np.asarray(self.parameters.adaptation.initial_lead, dtype=float)[..., None]
@@ -556,7 +583,9 @@ class GainAdapter:
         self.gains = np.clip(self.gains + eta * step - leak, self.gain_low, self.gain_high)
 
     def _lead_step(self, error, acceleration, dt):
-        """``dtau = gamma dt dz(eps) z``, clipped to the lead bounds.
+        """``dtau = gamma dt dz(eps) z`` (per axis) or, normalised, ``dtau = gamma dt
+        sum_xy eps z / (<|z_xy|^2> + z_min^2)`` (the three axes alike), clipped to the lead
+        bounds.
 
         ``z`` (:attr:`lead_sensitivity`) is advanced first by one semi-implicit Euler step of
         ``z' = s_r_ddot - k_P z - k_I w``, ``w' = z`` with the gains ``u(k)`` used.
@@ -569,8 +598,16 @@ class GainAdapter:
         self.lead_sensitivity_integral = self.lead_sensitivity_integral + dt * z
         zone, rate = (np.asarray(getattr(settings, name), dtype=float)[..., None]
                       for name in ('dead_zone', 'lead_rate'))
-        self.lead = np.clip(self.lead + rate * dt * dead_zone(error, zone) * z,
-                            *settings.lead_bounds)
+        if settings.lead_step == 'normalised':
+            blend = min(dt / settings.lead_time_constant, 1.0)
+            power = np.sum(z[..., :2] ** 2, axis=-1)
+            self.lead_excitation = self.lead_excitation + blend * (power - self.lead_excitation)
+            normalised = np.sum(error[..., :2] * z[..., :2], axis=-1) / (
+                self.lead_excitation + MIN_LEAD_EXCITATION ** 2)
+            drive = np.repeat(normalised[..., None], 3, axis=-1)
+        else:
+            drive = dead_zone(error, zone) * z
+        self.lead = np.clip(self.lead + rate * dt * drive, *settings.lead_bounds)
 
     def _guard(self):
         net = self.network

@@ -113,7 +113,8 @@ class _Reader:
 #: Options added after format 2 shipped; absent, they take their defaults (no lead, no
 #: noise schedule).
 LATER_OPTIONS = ('lead_rate', 'initial_lead', 'lead_bounds', 'noise_scale',
-                 'noise_time_constant', 'plant_gain_estimate', 'plant_gain_time_constant')
+                 'noise_time_constant', 'plant_gain_estimate', 'plant_gain_time_constant',
+                 'lead_step', 'lead_time_constant')
 
 
 def _adaptation(reader):

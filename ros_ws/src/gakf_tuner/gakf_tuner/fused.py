@@ -27,7 +27,7 @@ import math
 
 import numpy as np
 
-from gakf_tuner.adapter import MIN_EXCITATION, NOISE_TRACKING_LIMIT
+from gakf_tuner.adapter import MIN_EXCITATION, MIN_LEAD_EXCITATION, NOISE_TRACKING_LIMIT
 from gakf_tuner.rbf import MIN_WIDTH
 
 try:
@@ -210,7 +210,8 @@ def _closed_loop(reference_pose, reference_velocity, dt, start, centres, widths,
     ``error_weights`` (steps,) weighs each step's squared error; ``adaptation`` is
     (feedforward correction, plant gain lo, hi, dead zone, leakage, increment penalty,
     lead rate, initial lead, lead lo, lead hi, noise scale, noise time constant, instrumental
-    plant gain (1) or the network's (0), its time constant).
+    plant gain (1) or the network's (0), its time constant, normalised lead step (1) or the
+    gradient (0), the lead's power time constant).
     """
     nominal_radius, true_radius, lever, delta, max_wheel, lag, slip = robot
     sigma_xy, sigma_theta, sigma_wheel = noise_levels[0], noise_levels[1], noise_levels[2]
@@ -223,6 +224,8 @@ def _closed_loop(reference_pose, reference_velocity, dt, start, centres, widths,
     lead_rate, lead0, lead_lo, lead_hi = adaptation[6], adaptation[7], adaptation[8], adaptation[9]
     noise_scale, noise_blend = adaptation[10], min(dt / adaptation[11], 1.0)
     instrument, instrument_blend = adaptation[12] > 0.5, min(dt / adaptation[13], 1.0)
+    lead_normalised, lead_blend, lead_power = adaptation[14] > 0.5, min(dt / adaptation[15],
+                                                                        1.0), 0.0
     moment_zv, moment_zu, steps_adapted = 0.0, 0.0, 0
     steps, m = reference_pose.shape[0] - 1, widths.shape[1]
     blend = 1.0 - math.exp(-dt / lag) if lag > 0.0 else 0.0
@@ -384,8 +387,9 @@ def _closed_loop(reference_pose, reference_velocity, dt, start, centres, widths,
                             acceleration[a] - schedule[0] * gains[0, a] * lead_z[a]
                             - schedule[1] * gains[1, a] * lead_w[a])
                         lead_w[a] = lead_w[a] + dt * lead_z[a]
-                        lead[a] = _clip(lead[a] + lead_rate * dt * zoned * lead_z[a],
-                                        lead_lo, lead_hi)
+                        if not lead_normalised:
+                            lead[a] = _clip(lead[a] + lead_rate * dt * zoned * lead_z[a],
+                                            lead_lo, lead_hi)
                     drive = zoned * sensitivity[a] - penalty * (command[a] - prev_command[a])
                     regressors = (prev_error[a], prev_integral[a], prev_derivative[a])
                     for g in range(3):
@@ -394,6 +398,17 @@ def _closed_loop(reference_pose, reference_velocity, dt, start, centres, widths,
                         gains[g, a] = _clip(value, gain_low[g], gain_high[g])
                     if correct and not instrument:
                         plant_gain[a] = _clip(identified[a], plant_lo, plant_hi)
+                if lead_rate > 0.0 and lead_normalised:
+                    # One lead for the three axes, its step over the regressor's power.
+                    drive, power = 0.0, 0.0
+                    for i in range(2):
+                        drive += tracking[i] * lead_z[i]
+                        power += lead_z[i] * lead_z[i]
+                    lead_power += lead_blend * (power - lead_power)
+                    shared = _clip(lead[0] + lead_rate * dt * drive
+                                   / (lead_power + MIN_LEAD_EXCITATION ** 2), lead_lo, lead_hi)
+                    for i in range(3):
+                        lead[i] = shared
                 steps_adapted += 1
                 # The adapter's second step has no previous period: not a regular sample.
                 if correct and instrument and steps_adapted > 1:
@@ -437,6 +452,7 @@ def _closed_loop(reference_pose, reference_velocity, dt, start, centres, widths,
                 lead[:] = lead0
                 lead_z[:] = 0.0
                 lead_w[:] = 0.0
+                lead_power = 0.0
             for i in range(3):
                 prev_derivative[i] = (tracking[i] - prev_error[i]) / dt
             prev_derivative[2] = _wrap(tracking[2] - prev_error[2]) / dt
@@ -524,7 +540,9 @@ def fitness(parameters, members, configs, reference_pose, reference_velocity, no
                                                 a.initial_lead, *a.lead_bounds, a.noise_scale,
                                                 a.noise_time_constant,
                                                 float(a.plant_gain_estimate == 'instrument'),
-                                                a.plant_gain_time_constant)])
+                                                a.plant_gain_time_constant,
+                                                float(a.lead_step == 'normalised'),
+                                                a.lead_time_constant)])
     bounds = np.array([p.bounds[g] for g in ('kp', 'ki', 'kd')], dtype=float)
 
     def batch(array):

@@ -40,10 +40,10 @@ from gakf_tuner.training import (Encoding, ScenarioSet, TrainingScenario, evalua
 #: The robust law (docs/ALGORITHMS.md): gain identification, feedforward correction, and the
 #: dead zone, leakage and increment penalty evolved as genes.
 ROBUST = AdaptationSettings(identification='gain', feedforward_correction=True)
-#: The scheduled law: the robust law with the instrumental plant gain (and the noise schedule's
-#: scale as a gene).
+#: The scheduled law: the robust law with the instrumental plant gain and the normalised
+#: feedforward lead (the noise schedule's scale, the lead's rate and initial value as genes).
 SCHEDULED = AdaptationSettings(identification='gain', feedforward_correction=True,
-                               plant_gain_estimate='instrument')
+                               plant_gain_estimate='instrument', lead_step='normalised')
 #: Weight filter of the robust law: a slow random walk (q) and the velocity noise of a
 #: differenced noisy estimate (r, in (m/s)^2), so the identified gain averages over ~seconds.
 ROBUST_TRAINING = TrainingSettings(kf_process_noise=1e-7, kf_measurement_noise=0.1)
@@ -75,7 +75,8 @@ def encoding_for(law, hidden):
         return Encoding(hidden=hidden)
     return Encoding(hidden=hidden, training=ROBUST_TRAINING,
                     adaptation=SCHEDULED if law == 'scheduled' else ROBUST, robust_genes=True,
-                    lead_genes=law == 'robust-lead', noise_genes=law == 'scheduled')
+                    lead_genes=law in ('scheduled', 'robust-lead'),
+                    noise_genes=law == 'scheduled')
 
 
 def fitness_for(encoding, scenarios):
@@ -116,12 +117,12 @@ def parse_arguments(argv):
                              'mismatched run')
     parser.add_argument('--law', choices=LAWS, default='scheduled',
                         help="scheduled: the robust law with the loop's bandwidth following "
-                             "the noise the pose filter sees and an instrumental-variable "
-                             "plant gain; robust: gain identification, "
+                             "the noise the pose filter sees, an instrumental-variable "
+                             "plant gain and a feedforward lead identifying the motor lag; "
+                             "robust: gain identification, "
                              "feedforward correction, dead zone, leakage, increment penalty; "
-                             "robust-lead: robust with an adaptive feedforward lead (offline "
-                             "studies only: the tuner node refuses it); paper: the paper's "
-                             "gradient law")
+                             "robust-lead: robust with the per-axis gradient lead; paper: "
+                             "the paper's gradient law")
     parser.add_argument('--hidden', type=int, default=5, help='hidden units per axis network')
     parser.add_argument('--fixed-probabilities', action='store_true',
                         help='keep p_c and p_m fixed (the baseline) instead of Lévy flights')

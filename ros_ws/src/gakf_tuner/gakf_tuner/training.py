@@ -50,8 +50,10 @@ LOG_ETA_RANGE = (-2.0, 2.0)
 DEAD_ZONE_RANGE = (0.0, 0.01)
 LOG_LEAKAGE_RANGE = (-3.0, 0.0)
 LOG_PENALTY_RANGE = (-4.0, 0.0)
-#: log10 of the feedforward lead's rate (1/m^2) and the initial lead (s).
+#: log10 of the feedforward lead's rate (gradient step: 1/m^2; normalised step: 1/s) and the
+#: initial lead (s).
 LOG_LEAD_RATE_RANGE = (0.0, 3.0)
+LOG_NORMALISED_LEAD_RATE_RANGE = (-1.0, 1.0)
 INITIAL_LEAD_RANGE = (0.0, 0.1)
 #: log10 of the noise schedule's scale sigma_n (m): 0.3 mm to 3 cm.
 LOG_NOISE_SCALE_RANGE = (-3.5, -1.5)
@@ -281,7 +283,8 @@ class Encoding:
         one initial gain gene each for K_P, K_I, K_D.
     lead_genes : bool
         Also evolve the log10 lead rate and the initial feedforward lead (2 genes; needs
-        ``robust_genes``; an offline study option, docs/ALGORITHMS.md "Feedforward lead").
+        ``robust_genes``; the rate's range follows ``adaptation.lead_step``;
+        docs/ALGORITHMS.md "Feedforward lead").
     noise_genes : bool
         Also evolve log10 of the noise schedule's ``sigma_n`` (1 gene; needs ``robust_genes``;
         docs/ALGORITHMS.md "Noise schedule").
@@ -313,7 +316,9 @@ class Encoding:
             blocks += [('dead_zone', (), DEAD_ZONE_RANGE), ('log10_leakage', (), LOG_LEAKAGE_RANGE),
                        ('log10_increment_penalty', (), LOG_PENALTY_RANGE)]
         if self.lead_genes:
-            blocks += [('log10_lead_rate', (), LOG_LEAD_RATE_RANGE),
+            rates = LOG_NORMALISED_LEAD_RATE_RANGE if self.adaptation.lead_step == 'normalised' \
+                else LOG_LEAD_RATE_RANGE
+            blocks += [('log10_lead_rate', (), rates),
                        ('initial_lead', (), INITIAL_LEAD_RANGE)]
         if self.noise_genes:
             blocks += [('log10_noise_scale', (), LOG_NOISE_SCALE_RANGE)]

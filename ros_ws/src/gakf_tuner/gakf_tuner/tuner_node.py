@@ -6,8 +6,12 @@ Loads the artifact (``params_file``, default: the shipped one), subscribes
 ``/formation/odom`` (the robots' Kalman estimates, keyed by ``child_frame_id``),
 ``/<robot>/cmd`` and ``/<robot>/reference``, and publishes
 ``/<robot>/gains`` every tick in which they changed (12 values, the identified plant gain
-last, when the artifact's law corrects the feedforward), and unchanged ones once a second
-(names relative to the node's namespace). An estimate and a command with the same stamp
+last, when the artifact's law corrects the feedforward; 15, the feedforward lead last, when
+it has a lead), and unchanged ones once a second (names relative to the node's namespace).
+The ``leaders`` (robots tracking the trajectory) get the adapter's lead; a follower, whose
+feedforward is its leader's broadcast command and already carries the leader's lead, gets
+half a tick (the zero-order hold), as in the offline study
+(:func:`gakf_tuner.formation_sim.formation_leads`). An estimate and a command with the same stamp
 come from the same robot tick; each such pair is one adapter step. With
 ``adapt:=false`` the artifact's initial gains are published unchanged (plant gain 1).
 """
@@ -27,6 +31,7 @@ from std_msgs.msg import Float64MultiArray
 
 from gakf_tuner.adapter import GainAdapter
 from gakf_tuner.artifact import load_artifact
+from omni_robot.controller import acceleration_between_references
 from omni_robot.diagnostics import OK, WARN, DiagnosticsReporter, Health, rejected_values
 from omni_robot.kinematics import OmniGeometry, predict_pose, wheel_speeds_from_velocity
 from omni_robot.messages import (WORLD_FRAME, MessageRejected, make_gains_message,
@@ -62,6 +67,9 @@ PARAMETERS = [
     ParamSpec('params_file', '', 'Artifact YAML (default: the shipped circle artifact)',
               read_only=True),
     ParamSpec('robots', ['leader', 'follower_1', 'follower_2'], 'Robots to tune',
+              read_only=True),
+    ParamSpec('leaders', [''], 'Robots among them that track the trajectory (they get the '
+              "adapted feedforward lead, the others half a tick; default: the first robot)",
               read_only=True),
     ParamSpec('adapt', True, 'Adapt the gains online (false: publish the initial gains)'),
     ParamSpec('rate_hz', 50.0, 'Adaptation and gain publish rate (changed gains only)',
@@ -102,9 +110,18 @@ class RobotTuning:
         self.last_stamp = None
         self.published_ns = None
 
+    def add_reference(self, pose, velocity, stamp, max_gap_s):
+        """Keep a reference with its acceleration from the previous one, as the robot node
+        computes the one its controller leads on."""
+        previous = None if not self.references else \
+            (self.references[-1][1], self.references[-1][2] * 1e-9)
+        acceleration = acceleration_between_references(previous, (velocity, stamp * 1e-9),
+                                                       max_gap_s)
+        self.references.append((pose, velocity, stamp, acceleration))
+
     def reference_at(self, stamp):
-        """``(pose, velocity, stamp)`` of the newest reference stamped at or before ``stamp``
-        (the oldest one kept if all are newer), or None before the first."""
+        """``(pose, velocity, stamp, acceleration)`` of the newest reference stamped at or
+        before ``stamp`` (the oldest one kept if all are newer), or None before the first."""
         if not self.references:
             return None
         for reference in reversed(self.references):
@@ -130,13 +147,13 @@ class TunerNode(Node):
         self.params = declare_all(self, PARAMETERS)
         path = self.params['params_file'] or default_artifact()
         parameters, provenance = load_artifact(path)
-        if parameters.adaptation.uses_lead:
-            raise ValueError(f'{path}: adaptation.lead_rate/initial_lead set a feedforward lead, '
-                             'which the tuner node does not hand to the robots yet (offline '
-                             'studies only, docs/ALGORITHMS.md)')
         self.robots = [r for r in self.params['robots'] if r]
         if not self.robots:
             raise ValueError('robots must name at least one robot')
+        self.leaders = [r for r in self.params['leaders'] if r] or self.robots[:1]
+        unknown = sorted(set(self.leaders) - set(self.robots))
+        if unknown:
+            raise ValueError(f'leaders {unknown} are not among robots {self.robots}')
         self.tuning = {r: RobotTuning(parameters, self.params['adapt']) for r in self.robots}
         self.rejected = Counter()
         self.gate = PlausibilityGate(gate_settings_from_parameters(self.params))
@@ -215,14 +232,15 @@ class TunerNode(Node):
     def _on_reference(self, robot, msg):
         parsed = self._parse(msg, f'{robot}/reference')
         if parsed is not None:
-            self.tuning[robot].references.append((*parsed, stamp_ns(msg.header.stamp)))
+            self.tuning[robot].add_reference(*parsed, stamp_ns(msg.header.stamp),
+                                             self.params['reference_timeout'])
 
     def _adapt(self, tuning):
         pair = tuning.newest_pair()
         if pair is None or not tuning.references:
             return
         stamp, pose, command = pair
-        ref_pose, ref_velocity, ref_stamp = tuning.reference_at(stamp)
+        ref_pose, ref_velocity, ref_stamp, acceleration = tuning.reference_at(stamp)
         age = (stamp - ref_stamp) * 1e-9
         previous, tuning.last_stamp = tuning.last_stamp, stamp
         if previous is None or abs(age) > self.params['reference_timeout']:
@@ -232,7 +250,8 @@ class TunerNode(Node):
         peak = np.max(np.abs(wheel_speeds_from_velocity(pose[2], command, NOMINAL_GEOMETRY)))
         saturated = peak >= self.params['max_wheel_speed'] * (1.0 - 1e-9)
         tuning.adapter.step(pose, command, reference, dt, saturated=saturated,
-                            reference_velocity=ref_velocity)
+                            reference_velocity=ref_velocity,
+                            reference_acceleration=acceleration)
         tuning.steps += 1
         tuning.last_step_ns = self.get_clock().now().nanoseconds
 
@@ -247,8 +266,10 @@ class TunerNode(Node):
             self._adapt(tuning)
             a = tuning.adapter
             gains = tuple(a.applied_gains)  # (kp, ki, kd): the schedule evaluated once
-            if a.parameters.adaptation.feedforward_correction:
+            if a.parameters.adaptation.feedforward_correction or self.uses_lead:
                 gains += (a.plant_gain,)
+            if self.uses_lead:
+                gains += (self.lead(robot),)
             if not all(np.all(np.isfinite(g)) for g in gains):
                 continue
             values = np.concatenate(gains)
@@ -258,6 +279,18 @@ class TunerNode(Node):
                 continue
             self.publishers_[robot].publish(make_gains_message(*gains))
             tuning.published, tuning.published_ns = values, now_ns
+
+    @property
+    def uses_lead(self):
+        """Whether the artifact's law leads the feedforward (15-value gains messages)."""
+        return next(iter(self.tuning.values())).adapter.parameters.adaptation.uses_lead
+
+    def lead(self, robot):
+        """The feedforward lead (s, 3 axes) for ``robot``: the adapter's for a leader, half a
+        tick for a follower."""
+        if robot in self.leaders:
+            return self.tuning[robot].adapter.lead
+        return np.full(3, 0.5 * self.period)
 
     def _forget_pairs(self, jump_s):
         """Clear the stamp-ordered pairing state (a replayed bag looped); the adapters keep
@@ -279,7 +312,9 @@ class TunerNode(Node):
                       **rejected_values(self.gate.rejected, 'gated'),
                       'kp': np.round(a.kp, 4).tolist(), 'ki': np.round(a.ki, 4).tolist(),
                       'kd': np.round(a.kd, 4).tolist(),
-                      'plant_gain': np.round(a.plant_gain, 4).tolist()}
+                      'plant_gain': np.round(a.plant_gain, 4).tolist(),
+                      'lead_s': np.round(self.lead(robot), 4).tolist() if self.uses_lead
+                      else [0.0] * 3}
             if a.adapt and (age is None or age > 1.0):
                 health = Health(WARN, 'no estimate/command pair to adapt on', values)
             else:

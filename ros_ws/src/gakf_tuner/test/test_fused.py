@@ -120,3 +120,11 @@ def test_gradient_weights_and_fixed_gains_match():
 def test_control_on_the_measurement_is_left_to_the_numpy_path():
     config = replace(SHORT.robot_config(), control_on='measurement')
     assert not fused.supports(SHORT, config) and fused.supports(SHORT, SHORT.robot_config())
+
+
+def test_the_normalised_lead_scores_as_on_the_node_cores():
+    normalised = replace(ROBUST, lead_genes=True, adaptation=replace(
+        ROBUST.adaptation, lead_step='normalised', lead_time_constant=0.5))
+    genes, noise, compiled = kernel_scores(normalised, seed=5, generation=4)
+    gradient = member_fitness(genes, replace(ROBUST, lead_genes=True), NOISY_SET, noise)
+    assert np.all(np.abs(compiled - gradient) > 1e-9)  # the normalised step acts in the kernel

@@ -6,9 +6,14 @@ import numpy as np
 import pytest
 
 from gakf_tuner.adapter import AdaptationSettings, AdapterError, GainAdapter, dead_zone
+from gakf_tuner.artifact import load_artifact
+from gakf_tuner.controller_study import PLANTS, SCENARIOS
+from gakf_tuner.formation_sim import FormationCase, simulate_formation
 from gakf_tuner.rbf import RBFNetwork, TrainingSettings
 from gakf_tuner.training import Encoding
-from omni_robot.controller import GainError, PidTrackingController, reference_acceleration
+from gakf_tuner.tuner_node import default_artifact
+from omni_robot.controller import (GainError, PidTrackingController,
+                                   acceleration_between_references, reference_acceleration)
 
 
 def adapter(**adaptation):
@@ -95,6 +100,8 @@ def test_the_controller_divides_its_command_by_the_plant_gain():
      "plant_gain_estimate 'instrument' needs feedforward_correction"),
     ({'plant_gain_time_constant': 0.0},
      'adaptation.plant_gain_time_constant must be finite and > 0'),
+    ({'lead_step': 'mit'}, 'adaptation.lead_step must be one of'),
+    ({'lead_time_constant': -1.0}, 'adaptation.lead_time_constant must be finite and > 0'),
 ])
 def test_bad_settings_name_the_field(settings, message):
     with pytest.raises(AdapterError, match=message):
@@ -124,6 +131,35 @@ def test_the_lead_follows_the_error_through_its_sensitivity_filter():
     # z = 0.02 + 0.02 (1 - 2 * 0.02 - 1 * 4e-4) = 0.039192; tau += 100 * 0.02 * 0.002 * z
     np.testing.assert_allclose(a.lead_sensitivity[0], 0.039192, rtol=1e-12)
     np.testing.assert_allclose(a.lead[0], 0.01008 + 4e-3 * 0.039192, rtol=1e-12)
+
+
+def test_the_normalised_lead_step_divides_by_the_regressor_power():
+    a = lead_adapter(lead_step='normalised', lead_rate=1.0, initial_lead=0.01,
+                     lead_time_constant=0.04, dead_zone=0.005)
+    pose, command = np.zeros(3), np.array([0.1, 0.0, 0.0])
+    acceleration = np.array([1.0, 0.0, 0.0])
+    reference = np.array([0.002, 0.0, 0.0])  # eps 2 mm on x, inside the gains' dead zone
+    a.step(pose, command, reference, 0.02, reference_acceleration=acceleration)
+    a.step(pose, command, reference, 0.02, reference_acceleration=acceleration)
+    # z = (0.02, 0, 0); <|z|^2> = 0 + 0.5 (4e-4 - 0) = 2e-4 (blend dt / T = 0.5);
+    # dtau = 1 * 0.02 * (0.002 * 0.02) / (2e-4 + 1e-6), the same for the three axes
+    np.testing.assert_allclose(a.lead_excitation, 2e-4, rtol=1e-12)
+    np.testing.assert_allclose(a.lead, 0.01 + 0.02 * 4e-5 / 2.01e-4, rtol=1e-12)
+    assert a.lead.shape == (3,)
+
+
+def test_the_normalised_lead_identifies_a_motor_lag():
+    # The shipped artifact's leader, noise off, on the circle with a 0.1 s lag: the lead
+    # starts at half a period and settles at the lag.
+    shipped = load_artifact(default_artifact())[0]
+    parameters = replace(shipped, adaptation=replace(
+        shipped.adaptation, lead_step='normalised', lead_rate=1.0, initial_lead=0.01))
+    leads = []
+    case = FormationCase(duration_s=20.0, **SCENARIOS['circle'], **PLANTS['lag_0.1s'])
+    simulate_formation(case, 1, 0, adapter_parameters=parameters,
+                       observe=lambda t, adapter: leads.append(adapter.lead[0, 0, 0]))
+    assert abs(leads[-1] - 0.1) < 0.01
+    assert np.all(np.abs(np.asarray(leads[-100:]) - leads[-1]) < 2e-3)  # settled
 
 
 def test_the_lead_stays_within_its_bounds_and_without_acceleration():
@@ -156,6 +192,16 @@ def test_reference_acceleration_is_a_difference_of_reference_velocities():
     np.testing.assert_allclose(reference_acceleration(None, (1.0, 2.0, 3.0), 0.02), 0.0)
     np.testing.assert_allclose(reference_acceleration((1.0, 2.0, 3.0), (1.1, 1.9, 3.0), 0.02),
                                (5.0, -5.0, 0.0), rtol=1e-9)
+
+
+def test_acceleration_between_stamped_references():
+    first, second = ((1.0, 2.0, 0.0), 10.0), ((1.1, 1.9, 0.0), 10.02)
+    np.testing.assert_allclose(acceleration_between_references(None, first, 0.5), 0.0)
+    np.testing.assert_allclose(acceleration_between_references(first, second, 0.5),
+                               (5.0, -5.0, 0.0), rtol=1e-9)
+    np.testing.assert_allclose(acceleration_between_references(second, first, 0.5), 0.0)
+    np.testing.assert_allclose(acceleration_between_references(first, ((2.0, 2.0, 0.0), 11.0),
+                                                               0.5), 0.0)  # a 1 s gap
 
 
 def test_lead_genes_are_an_opt_in_of_the_robust_layout():

@@ -14,6 +14,7 @@ from rclpy.parameter import Parameter
 from rclpy.qos import qos_profile_sensor_data
 from std_msgs.msg import Float64MultiArray
 
+from gakf_tuner.adapter import AdaptationSettings
 from gakf_tuner.artifact import save_artifact
 from gakf_tuner.training import Encoding
 from gakf_tuner.tuner_node import RobotTuning, TunerNode
@@ -24,8 +25,8 @@ from omni_robot.robot_node import RobotNode
 pytestmark = pytest.mark.ros
 
 
-def write_artifact(path, seed=0):
-    encoding = Encoding()
+def write_artifact(path, seed=0, adaptation=None):
+    encoding = Encoding() if adaptation is None else Encoding(adaptation=adaptation)
     params = encoding.decode(encoding.random(np.random.default_rng(seed), 1)[0])
     save_artifact(str(path), params, {'seed': seed})
     return params
@@ -152,11 +153,45 @@ def test_bad_artifact_exits_non_zero_naming_the_field(tmp_path):
     assert 'format_version: must be one of [1, 2], got 7' in stderr
 
 
-def test_an_artifact_with_a_feedforward_lead_is_refused(tmp_path):
-    """The lead is an offline study option: the robots would not apply it."""
-    code, stderr = run_tuner_on_edited_artifact(tmp_path, 'lead_rate: 0.0', 'lead_rate: 30.0')
-    assert code == 2
-    assert 'which the tuner node does not hand to the robots yet' in stderr
+def test_the_leader_gets_the_adapters_lead_and_a_follower_half_a_tick(ros_context, tmp_path):
+    write_artifact(tmp_path / 'a.yaml', adaptation=AdaptationSettings(initial_lead=0.05))
+    robot = RobotNode(node_name='r1', context=ros_context, parameter_overrides=[
+        Parameter('name', value='r1'), Parameter('initial_pose', value=[1.25, -0.5, 0.0])])
+    tuner = TunerNode(context=ros_context, parameter_overrides=[
+        Parameter('params_file', value=str(tmp_path / 'a.yaml')),
+        Parameter('robots', value=['r1', 'r2']), Parameter('leaders', value=['r1']),
+        Parameter('adapt', value=False)])
+    peer = Node('peer', context=ros_context)
+    gains = {'r1': [], 'r2': []}
+    for name, received in gains.items():
+        peer.create_subscription(Float64MultiArray, f'/{name}/gains', received.append, 10)
+    executor = SingleThreadedExecutor(context=ros_context)
+    try:
+        for node in (robot, tuner, peer):
+            executor.add_node(node)
+        deadline = time.monotonic() + 5.0
+        while time.monotonic() < deadline and not (gains['r1'] and gains['r2']
+                                                   and robot.gain_updates):
+            executor.spin_once(timeout_sec=0.01)
+        robot_lead = robot.core.controller.lead.copy()
+    finally:
+        executor.shutdown()
+        for node in (robot, tuner, peer):
+            node.destroy_node()
+    leader, follower = gains['r1'][-1].data, gains['r2'][-1].data
+    assert len(leader) == len(follower) == 15
+    np.testing.assert_array_equal(leader[9:12], 1.0)  # no feedforward correction: g = 1
+    np.testing.assert_allclose(leader[12:], 0.05)
+    np.testing.assert_allclose(follower[12:], 0.01)  # half the 50 Hz tick
+    np.testing.assert_allclose(robot_lead, 0.05)  # the robot applies it
+
+
+def test_leaders_outside_the_robots_are_refused(ros_context, tmp_path):
+    write_artifact(tmp_path / 'a.yaml')
+    with pytest.raises(ValueError, match=r"leaders \['boss'\] are not among robots \['r1'\]"):
+        TunerNode(context=ros_context, parameter_overrides=[
+            Parameter('params_file', value=str(tmp_path / 'a.yaml')),
+            Parameter('robots', value=['r1']), Parameter('leaders', value=['boss'])])
 
 
 def test_a_late_estimate_is_compared_with_the_reference_of_its_own_stamp(tmp_path):
@@ -164,7 +199,17 @@ def test_a_late_estimate_is_compared_with_the_reference_of_its_own_stamp(tmp_pat
     tuning = RobotTuning(params, adapt=True)
     assert tuning.reference_at(100) is None
     for stamp in (100, 120, 140, 160):
-        tuning.references.append((np.full(3, stamp), np.zeros(3), stamp))
+        tuning.add_reference(np.full(3, stamp), np.zeros(3), stamp, max_gap_s=1.0)
     assert tuning.reference_at(145)[2] == 140  # a late estimate: not the newest (160)
     assert tuning.reference_at(160)[2] == 160
     assert tuning.reference_at(50)[2] == 100  # older than every reference kept: the oldest
+
+
+def test_a_reference_carries_the_acceleration_from_the_previous_one(tmp_path):
+    tuning = RobotTuning(write_artifact(tmp_path / 'a.yaml'), adapt=True)
+    tuning.add_reference(np.zeros(3), np.array([1.0, 0.0, 0.0]), 0, max_gap_s=0.5)
+    tuning.add_reference(np.zeros(3), np.array([1.1, -0.2, 0.0]), 20_000_000, max_gap_s=0.5)
+    tuning.add_reference(np.zeros(3), np.array([1.0, 0.0, 0.0]), 620_000_000, max_gap_s=0.5)
+    np.testing.assert_allclose(tuning.references[0][3], 0.0)  # the first: none
+    np.testing.assert_allclose(tuning.references[1][3], [5.0, -10.0, 0.0], rtol=1e-9)
+    np.testing.assert_allclose(tuning.references[2][3], 0.0)  # 0.6 s later: a restart

@@ -258,3 +258,21 @@ def reference_acceleration(previous_velocity, velocity, dt):
     if previous_velocity is None:
         return np.zeros_like(velocity)
     return (velocity - np.asarray(previous_velocity, dtype=float)) / dt
+
+
+def acceleration_between_references(previous, current, max_gap_s):
+    """``s_r_ddot`` of a stream of stamped references: the difference of the velocities of two
+    consecutive ones over their stamps' difference, zero when there is no previous one or the
+    two are not ``(0, max_gap_s]`` apart (a restart, a reordered or stale message).
+
+    Parameters
+    ----------
+    previous, current : tuple or None
+        ``(velocity, stamp_s)`` each (``previous`` None for the first reference).
+    max_gap_s : float
+        Largest stamp difference in s the difference is taken over.
+    """
+    velocity = np.asarray(current[0], dtype=float)
+    if previous is None or not 0.0 < current[1] - previous[1] <= max_gap_s:
+        return np.zeros_like(velocity)
+    return reference_acceleration(previous[0], velocity, current[1] - previous[1])

@@ -14,7 +14,7 @@ from nav_msgs.msg import Odometry
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
-from omni_robot.controller import GainError, validate_gains
+from omni_robot.controller import GainError, validate_gains, validate_lead
 from omni_robot.kinematics import body_to_world, world_to_body, wrap_angle
 
 WORLD_FRAME = 'world'
@@ -217,10 +217,16 @@ def position_sigma_from_odometry(msg):
     return math.sqrt(max(variances))
 
 
-def make_gains_message(kp, ki, kd, plant_gain=None):
+def make_gains_message(kp, ki, kd, plant_gain=None, lead=None):
     """Float64MultiArray of the 9 gains ``[kxp kyp kthp kxi kyi kthi kxd kyd kthd]``, followed
-    by the identified plant gain ``[gx gy gth]`` (12 values) when ``plant_gain`` is given."""
-    blocks = [kp, ki, kd] + ([] if plant_gain is None else [plant_gain])
+    by the identified plant gain ``[gx gy gth]`` (12 values) when ``plant_gain`` is given, and
+    by the feedforward lead ``[tx ty tth]`` in s (15 values) when ``lead`` is given (the plant
+    gain then defaults to 1)."""
+    blocks = [kp, ki, kd]
+    if plant_gain is not None or lead is not None:
+        blocks.append(np.ones(3) if plant_gain is None else plant_gain)
+    if lead is not None:
+        blocks.append(lead)
     msg = Float64MultiArray()
     msg.layout.dim = [MultiArrayDimension(label='gain', size=len(blocks), stride=3 * len(blocks)),
                       MultiArrayDimension(label='axis', size=3, stride=3)]
@@ -233,35 +239,36 @@ PLANT_GAIN_RANGE = (0.1, 10.0)
 
 
 def gains_from_message(msg, max_gain, max_kd=0.9):
-    """Validated ``(kp, ki, kd, plant_gain)`` from a gains message.
+    """Validated ``(kp, ki, kd, plant_gain, lead)`` from a gains message.
 
     ``max_kd`` guards stability: with eq. 17's backward-difference derivative the
     discrete loop has a pole on the unit circle at ``kd = 1`` (docs/ALGORITHMS.md).
-    A 9-value message carries no plant gain (it is 1, the nominal robot); a 12-value one
-    ends with it.
+    A 9-value message carries no plant gain (it is 1, the nominal robot) and no lead (0); a
+    12-value one ends with the plant gain; a 15-value one with the plant gain and the lead.
 
     Raises
     ------
     MessageRejected
         ``bad_length``, ``non_finite`` or ``out_of_range`` (kp <= 0, ki or kd < 0,
-        any gain above ``max_gain``, kd above ``max_kd``, or a plant gain outside
-        :data:`PLANT_GAIN_RANGE`).
+        any gain above ``max_gain``, kd above ``max_kd``, a plant gain outside
+        :data:`PLANT_GAIN_RANGE`, or a lead outside ``[0, MAX_LEAD]``).
     """
     data = np.asarray(msg.data, dtype=float)
-    if data.shape not in ((9,), (12,)):
-        raise MessageRejected('bad_length', f'expected 9 or 12 gains, got {data.size}')
+    if data.shape not in ((9,), (12,), (15,)):
+        raise MessageRejected('bad_length', f'expected 9, 12 or 15 gains, got {data.size}')
     if not np.all(np.isfinite(data)):
         raise MessageRejected('non_finite', 'a gain is NaN or infinite')
     try:
         kp, ki, kd = validate_gains(data[:3], data[3:6], data[6:9], max_gain, max_kd)
+        lead = validate_lead(data[12:15]) if data.size == 15 else np.zeros(3)
     except GainError as error:
         raise MessageRejected('out_of_range', str(error)) from None
-    plant_gain = data[9:] if data.size == 12 else np.ones(3)
+    plant_gain = data[9:12] if data.size >= 12 else np.ones(3)
     low, high = PLANT_GAIN_RANGE
     if np.any(plant_gain < low) or np.any(plant_gain > high):
         raise MessageRejected('out_of_range', f'plant gain {plant_gain.tolist()} outside '
                                               f'[{low:g}, {high:g}]')
-    return kp, ki, kd, plant_gain
+    return kp, ki, kd, plant_gain, lead
 
 
 def make_twist_stamped(stamp, velocity):

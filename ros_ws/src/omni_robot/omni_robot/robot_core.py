@@ -214,16 +214,19 @@ class ExternalBaseCore:
         self.controller = make_controller(config, ())
         self.expected = np.zeros(3)
 
-    def step(self, measurement, reference_pose, reference_velocity, dt, first=False):
+    def step(self, measurement, reference_pose, reference_velocity, dt, first=False,
+             reference_acceleration=None):
         """Fuse ``measurement`` (step 4: predict over ``dt`` with the last expected velocity,
         correct; skipped for the ``first`` one, which started the filter), then the command
-        (step 1). Returns a :class:`ControlResult`."""
+        (step 1, with ``reference_acceleration`` for the lead as in :meth:`RobotCore.step`).
+        Returns a :class:`ControlResult`."""
         self.measurement = np.array(measurement, dtype=float)
         if not first:
             self.filter.predict(self.expected, dt)
             self.filter.update(self.measurement)
         feedback = self.measurement if self.config.control_on == 'measurement' \
             else self.filter.state
-        command = control(self.controller, feedback, reference_pose, reference_velocity, dt)
+        command = control(self.controller, feedback, reference_pose, reference_velocity, dt,
+                          reference_acceleration)
         self.expected = command.expected
         return command

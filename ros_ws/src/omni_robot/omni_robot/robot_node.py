@@ -3,8 +3,9 @@
 ``ros2 run omni_robot robot --ros-args -p name:=leader``
 
 Subscribes ``/<name>/reference`` (nav_msgs/Odometry: desired pose + feedforward
-world velocity) and ``/<name>/gains`` (std_msgs/Float64MultiArray, 9 gains, or 12 with
-the tuner's identified plant gain).
+world velocity) and ``/<name>/gains`` (std_msgs/Float64MultiArray, 9 gains, 12 with
+the tuner's identified plant gain, 15 with its feedforward lead on the reference
+acceleration, the difference of the last two references' velocities).
 Publishes ``/formation/odom`` (its Kalman estimate and covariance; the
 ``broadcast_topic`` parameter moves it for a fault relay),
 ``/<name>/cmd``, ``/<name>/wheel_speeds`` and ``/<name>/ground_truth``.
@@ -33,7 +34,7 @@ from nav_msgs.msg import Odometry
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, Header
 
-from omni_robot.controller import validate_gains
+from omni_robot.controller import acceleration_between_references, validate_gains
 from omni_robot.diagnostics import OK, WARN, DiagnosticsReporter, Health, rejected_values
 from omni_robot.kinematics import OmniGeometry
 from omni_robot.kinematics import compose_pose, predict_pose, world_to_body
@@ -220,6 +221,7 @@ class RobotNode(Node):
         self.previous_command = (np.zeros(3), np.zeros(3))
         self.period = 1.0 / self.params['rate_hz']
         self.reference = None
+        self.reference_acceleration = np.zeros(3)
         self.gate = PlausibilityGate(gate_settings_from_parameters(
             self.params, self.params['speed_limit'], self.params['rate_limit']))
         self.was_holding = True
@@ -299,7 +301,10 @@ class RobotNode(Node):
         if verdict.acquired:
             self.get_logger().info(f'reference acquired at {np.round(pose, 3).tolist()} after '
                                    f'{self.gate.settings.reacquire_count} consistent messages')
-        self.reference = (pose, velocity, stamp_s)
+        previous, self.reference = self.reference, (pose, velocity, stamp_s)
+        self.reference_acceleration = acceleration_between_references(
+            None if previous is None else previous[1:], (velocity, stamp_s),
+            self.params['reference_timeout'])
 
     def _on_trajectory_clock(self, msg):
         origin_ns = msg.stamp.sec * 1_000_000_000 + msg.stamp.nanosec
@@ -335,9 +340,10 @@ class RobotNode(Node):
         """Give the controller the last accepted gains (kept until an external base's filter
         starts)."""
         if self.core is not None and self.controller_gains is not None:
-            kp, ki, kd, plant_gain = self.controller_gains
+            kp, ki, kd, plant_gain, lead = self.controller_gains
             self.core.controller.set_gains(kp, ki, kd)
             self.core.controller.set_plant_gain(plant_gain)
+            self.core.controller.set_lead(lead)
 
     def _on_set_parameters(self, parameters):
         updates = {p.name: p.value for p in parameters}
@@ -380,13 +386,17 @@ class RobotNode(Node):
         return min(max(elapsed, 0.0), MAX_STEP_S)
 
     def _reference_for(self, now, state_time):
-        """The reference at ``state_time`` if the accepted one is fresh at ``now``, else
-        ``(None, None)`` (hold); logs when that changes."""
+        """``(pose, velocity, acceleration)`` of the reference at ``state_time`` if the accepted
+        one is fresh at ``now``, else ``(None, None, None)`` (hold); logs when that changes.
+        The acceleration (for the controller's feedforward lead) is that of the last two
+        accepted references."""
         fresh = self.reference_is_fresh(now)
         if fresh != (not self.was_holding):
             self.get_logger().info('reference received: tracking' if fresh else
                                    'no fresh reference: holding still')
-        return self.current_reference(state_time) if fresh else (None, None)
+        if not fresh:
+            return None, None, None
+        return (*self.current_reference(state_time), self.reference_acceleration)
 
     def _on_tick(self):
         now = self.get_clock().now()
@@ -399,7 +409,8 @@ class RobotNode(Node):
         self._apply_due_plant_changes(now)
         if dt <= 0.0:
             return
-        result = self.core.step(*self._reference_for(now, state_time), dt)
+        reference_pose, reference_velocity, acceleration = self._reference_for(now, state_time)
+        result = self.core.step(reference_pose, reference_velocity, dt, acceleration)
         self.was_holding = result.holding
         self._publish(now.to_msg(), result, dt)
 
@@ -428,9 +439,10 @@ class RobotNode(Node):
         self.last_odom_s = stamp_s
         self.ticks += 1
         state_time = rclpy_time_from_seconds(stamp_s, self.get_clock().clock_type)
-        command = self.core.step(measurement, *self._reference_for(self.get_clock().now(),
-                                                                   state_time),
-                                 min(dt, MAX_STEP_S), first)
+        reference_pose, reference_velocity, acceleration = self._reference_for(
+            self.get_clock().now(), state_time)
+        command = self.core.step(measurement, reference_pose, reference_velocity,
+                                 min(dt, MAX_STEP_S), first, acceleration)
         self.was_holding = command.holding
         estimate = self.core.filter.state
         # The broadcast and /cmd keep the simulated robot's contract: the estimate at this
@@ -460,7 +472,8 @@ class RobotNode(Node):
                   'kp': np.round(controller.kp, 4).tolist(),
                   'ki': np.round(controller.ki, 4).tolist(),
                   'kd': np.round(controller.kd, 4).tolist(),
-                  'plant_gain': np.round(controller.plant_gain, 4).tolist()}
+                  'plant_gain': np.round(controller.plant_gain, 4).tolist(),
+                  'lead_s': np.round(controller.lead, 4).tolist()}
         if self.was_holding:
             return Health(WARN, 'holding still: no fresh reference', values)
         return Health(OK, 'tracking', values)

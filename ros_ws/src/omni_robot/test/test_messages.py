@@ -54,21 +54,34 @@ def test_bad_odometry_is_rejected_with_its_reason(changes, reason):
 def test_gains_message_round_trip():
     msg = make_gains_message((1, 2, 3), (4, 5, 6), (7, 8, 9))
     assert [d.label for d in msg.layout.dim] == ['gain', 'axis']
-    kp, ki, kd, plant_gain = gains_from_message(msg, max_gain=100.0, max_kd=10.0)
+    kp, ki, kd, plant_gain, lead = gains_from_message(msg, max_gain=100.0, max_kd=10.0)
     np.testing.assert_array_equal(np.concatenate([kp, ki, kd]), np.arange(1, 10))
     np.testing.assert_array_equal(plant_gain, np.ones(3))  # 9 values: the nominal robot
+    np.testing.assert_array_equal(lead, np.zeros(3))  # and no lead
 
 
 def test_gains_message_carries_the_plant_gain_last():
     msg = make_gains_message((1, 2, 3), (4, 5, 6), (0.1, 0.2, 0.3), (0.8, 0.9, 1.25))
     assert [(d.label, d.size) for d in msg.layout.dim] == [('gain', 4), ('axis', 3)]
-    *gains, plant_gain = gains_from_message(msg, max_gain=100.0)
+    *gains, plant_gain, lead = gains_from_message(msg, max_gain=100.0)
     np.testing.assert_array_equal(np.concatenate(gains), [1, 2, 3, 4, 5, 6, 0.1, 0.2, 0.3])
     np.testing.assert_array_equal(plant_gain, [0.8, 0.9, 1.25])
+    np.testing.assert_array_equal(lead, np.zeros(3))
+
+
+def test_gains_message_carries_the_lead_after_the_plant_gain():
+    msg = make_gains_message((1, 2, 3), (4, 5, 6), (0.1, 0.2, 0.3), lead=(0.1, 0.1, 0.05))
+    assert [(d.label, d.size) for d in msg.layout.dim] == [('gain', 5), ('axis', 3)]
+    *_, plant_gain, lead = gains_from_message(msg, max_gain=100.0)
+    np.testing.assert_array_equal(plant_gain, np.ones(3))  # no plant gain given: nominal
+    np.testing.assert_array_equal(lead, [0.1, 0.1, 0.05])
 
 
 @pytest.mark.parametrize('data, message', [
-    ([1.0] * 8, 'bad_length: expected 9 or 12 gains, got 8'),
+    ([1.0] * 8, 'bad_length: expected 9, 12 or 15 gains, got 8'),
+    ([1.0] * 6 + [0.1] * 3 + [1.0] * 3 + [0.1, -0.1, 0.0],
+     r'out_of_range: lead must be in \[0, 1\] s'),
+    ([1.0] * 6 + [0.1] * 3 + [1.0] * 3 + [0.1, math.nan, 0.0], 'non_finite'),
     ([1.0] * 6 + [0.1] * 3 + [1.0, 1.0, 0.05], r'out_of_range: plant gain \[1.0, 1.0, 0.05\]'),
     ([1.0] * 6 + [0.1] * 3 + [1.0, math.inf, 1.0], 'non_finite'),
     ([1.0] * 8 + [math.nan], 'non_finite'),

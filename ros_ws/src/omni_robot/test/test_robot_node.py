@@ -13,7 +13,7 @@ from rclpy.parameter import Parameter
 from rclpy.qos import qos_profile_sensor_data
 from std_msgs.msg import Float64MultiArray
 
-from omni_robot.messages import make_odometry
+from omni_robot.messages import make_gains_message, make_odometry
 from omni_robot.robot_node import BROADCAST_TOPIC, RobotNode
 
 pytestmark = pytest.mark.ros
@@ -169,6 +169,25 @@ def test_rejects_bad_gains_and_applies_good_ones(harness, spin):
     harness.gains_pub.publish(Float64MultiArray(data=[2.0] * 3 + [0.1] * 3 + [0.0] * 3))
     assert spin(harness.executor,
                 lambda: harness.robot.core.controller.kp.tolist() == [2.0, 2.0, 2.0], 3.0)
+
+
+def test_a_lead_on_the_gains_topic_weights_the_references_acceleration(harness, spin):
+    harness.gains_pub.publish(make_gains_message([2.0] * 3, [0.0] * 3, [0.0] * 3,
+                                                 lead=[0.1, 0.1, 0.0]))
+    assert spin(harness.executor,
+                lambda: harness.robot.core.controller.lead.tolist() == [0.1, 0.1, 0.0], 3.0)
+    harness.reference = (0.5, 0.0, 0.0)  # acquired by the plausibility gate first
+    assert spin(harness.executor, lambda: harness.robot.reference is not None, 3.0)
+    harness.reference = None
+    now = harness.peer.get_clock().now().nanoseconds * 1e-9
+    for stamp, velocity in ((now, (0.10, 0.0, 0.0)), (now + 0.02, (0.12, -0.01, 0.0))):
+        msg = make_odometry(harness.peer.get_clock().now().to_msg(), 'r1', (0.5, 0.0, 0.0),
+                            velocity)
+        msg.header.stamp.sec, msg.header.stamp.nanosec = int(stamp), int(stamp % 1 * 1e9)
+        harness.reference_pub.publish(msg)
+    # (0.12 - 0.10, -0.01 - 0) / 0.02 s
+    assert spin(harness.executor, lambda: np.allclose(harness.robot.reference_acceleration,
+                                                      (1.0, -0.5, 0.0), atol=1e-6), 3.0)
 
 
 def test_gain_parameters_are_initial_gains_checked_like_the_topic(harness, ros_context):
