@@ -38,9 +38,11 @@ def results(quick_run):
 def test_ablation_of_the_robust_law(results):
     with open(results / 'ablation.json', encoding='utf-8') as stream:
         rows = json.load(stream)['rows']
-    assert len(rows) == 2 * 2 * 3 * 8  # scenarios x noise x plants x variants
+    assert len(rows) == 2 * 2 * 3 * 10  # scenarios x noise x plants x variants
     by = {(r['scenario'], r['noise'], r['plant'], r['variant']): r['leader_rms_m_mean']
           for r in rows}
+    followers = {(r['scenario'], r['noise'], r['plant'], r['variant']): r['follower_rms_m_mean']
+                 for r in rows}
     for scenario in ('circle', 'daisy'):
         # The feedforward correction is what recovers a wheel-radius mismatch.
         assert by[(scenario, 'off', 'radius_-20%', 'shipped')] < 0.5 * by[
@@ -49,6 +51,11 @@ def test_ablation_of_the_robust_law(results):
         for variant in ('no_noise_schedule', 'network_plant_gain'):
             assert by[(scenario, 'on', 'nominal', 'shipped')] < 0.8 * by[
                 (scenario, 'on', 'nominal', variant)]
+        # The lead carries the motor lag; the bandwidth floor the noisy followers.
+        assert by[(scenario, 'off', 'lag_0.1s', 'shipped')] < 0.5 * by[
+            (scenario, 'off', 'lag_0.1s', 'no_lead')]
+        assert followers[(scenario, 'on', 'nominal', 'shipped')] < followers[
+            (scenario, 'on', 'nominal', 'no_bandwidth_floor')]
     assert '| circle | on | radius_-20% |' in (results / 'ablation.md').read_text()
 
 

@@ -3,6 +3,7 @@
 
     scripts/experiments/adaptation_trace.py [--artifact FILE] [--cell circle/on/nominal ...]
                                             [--set NAME=VALUE ...] [--replications 3]
+                                            [--follower-lead half_tick|own|leader|SECONDS]
 
 Runs the controller study's offline formation (:mod:`gakf_tuner.formation_sim`) with an
 artifact (default: the shipped one), optionally with options of its ``adaptation`` block
@@ -20,7 +21,7 @@ import numpy as np
 
 from gakf_tuner.artifact import load_artifact
 from gakf_tuner.controller_study import NOISE, PLANTS, SCENARIOS
-from gakf_tuner.formation_sim import FormationCase, simulate_formation
+from gakf_tuner.formation_sim import FOLLOWER_LEADS, FormationCase, simulate_formation
 from gakf_tuner.tuner_node import default_artifact
 
 TIMES_S = (5.0, 10.0, 20.0, 39.0)
@@ -32,11 +33,16 @@ def changed(artifact, assignments):
     for assignment in assignments:
         name, _, text = assignment.partition('=')
         default = getattr(artifact.adaptation, name)  # AttributeError names an unknown one
-        values[name] = text if isinstance(default, str) else float(text)
+        if isinstance(default, bool):
+            if text not in ('true', 'false'):
+                raise ValueError(f'{name} takes true or false, got {text!r}')
+            values[name] = text == 'true'
+        else:
+            values[name] = text if isinstance(default, str) else float(text)
     return replace(artifact, adaptation=replace(artifact.adaptation, **values))
 
 
-def trace(artifact, cell, replications):
+def trace(artifact, cell, replications, follower_lead='half_tick'):
     """Mean RMS (mm) and the adapter's state at :data:`TIMES_S` for one cell."""
     scenario, noise, plant = cell.split('/')
     case = FormationCase(duration_s=40.0, **SCENARIOS[scenario], **NOISE[noise], **PLANTS[plant])
@@ -49,7 +55,7 @@ def trace(artifact, cell, replications):
                               adapter.kp[0, :, 0], adapter.plant_gain[0].copy(),
                               adapter.lead[0, 0, 0])
     result = simulate_formation(case, replications, 0, adapter_parameters=artifact,
-                                observe=observe)
+                                observe=observe, follower_lead=follower_lead)
     return (1e3 * float(np.mean(result['leader_rms_m'])),
             1e3 * float(np.mean(result['follower_rms_m']))), samples
 
@@ -63,10 +69,15 @@ def main(argv=None):
     parser.add_argument('--set', nargs='*', default=[], dest='assignments',
                         help='adaptation options NAME=VALUE to change')
     parser.add_argument('--replications', type=int, default=3)
+    parser.add_argument('--follower-lead', default='half_tick',
+                        help=f"the followers' feedforward lead: {', '.join(FOLLOWER_LEADS)} or "
+                             'seconds (default half_tick, what the study and the tuner use)')
     args = parser.parse_args(argv)
     artifact = changed(load_artifact(args.artifact or default_artifact())[0], args.assignments)
     for cell in args.cell:
-        (leader, follower), samples = trace(artifact, cell, args.replications)
+        follower_lead = args.follower_lead if args.follower_lead in FOLLOWER_LEADS \
+            else float(args.follower_lead)
+        (leader, follower), samples = trace(artifact, cell, args.replications, follower_lead)
         print(f'{cell}: leader {leader:.3f} mm, followers {follower:.3f} mm')
         for t, (noise, rho, kp, gain, lead) in sorted(samples.items()):
             print(f'  t {t:4.1f} s  sqrt(n) leader {1e6 * noise[0]:.3g} / follower_1 '

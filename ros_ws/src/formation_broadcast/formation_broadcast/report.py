@@ -6,7 +6,8 @@ Reads the bag's ``/formation/run_info`` (scenario, offsets, rates), the robots'
 * ``xy.png`` — paths of all robots with the leader's reference (paper Fig. 9/13);
 * ``leader_error.png`` — the leader's x, y, theta tracking error (Fig. 10/14);
 * ``formation_error.png`` — each follower's formation error (Fig. 11-12/15-16);
-* ``gains.png`` — the gains each robot received over time;
+* ``gains.png`` — the gains, identified plant gain and feedforward lead each robot received
+  over time;
 * ``metrics.json`` — the run script's keys, computed by the same RunMetrics;
 * ``summary.md`` — one page embedding the figures.
 """
@@ -69,9 +70,9 @@ def load_run(bag):
             msg = usable.decode(topic, data, Float64MultiArray)
             try:
                 if msg is not None:
-                    gains_from_message(msg, max_gain=math.inf, max_kd=math.inf)
+                    blocks = gains_from_message(msg, max_gain=math.inf, max_kd=math.inf)
                     gains.setdefault(robot_of(topic), []).append(
-                        (log_time * 1e-9, list(msg.data[:9])))
+                        (log_time * 1e-9, np.concatenate(blocks).tolist()))
             except MessageRejected as error:
                 usable.skip(topic, error.reason)
     if info is None:
@@ -145,24 +146,29 @@ def plot_formation_error(metrics, path):
     _save(figure, path)
 
 
+#: The panels of the gains figure: (label, index of the x value in the 15 decoded values).
+GAIN_PANELS = (('K_P', 0), ('K_I', 3), ('K_D', 6), ('plant gain', 9), ('lead (s)', 12))
+
+
 def plot_gains(gains, path):
-    """K_P, K_I, K_D (x axis) each robot received over time."""
-    figure, axes = plt.subplots(3, 1, figsize=(7, 6), sharex=True)
+    """K_P, K_I, K_D, the plant gain and the feedforward lead (x axis; y dotted) each robot
+    received over time (a 9-value message: plant gain 1, lead 0)."""
+    figure, axes = plt.subplots(len(GAIN_PANELS), 1, figsize=(7, 8), sharex=True)
     start = min((g[0][0] for g in gains.values() if g), default=0.0)
     for robot, series in sorted(gains.items()):
         t = np.array([s[0] for s in series]) - start
         values = np.array([s[1] for s in series])
-        for k, name in enumerate(('K_P', 'K_I', 'K_D')):
-            line, = axes[k].plot(t, values[:, 3 * k], lw=1, label=f'{robot} x')
-            axes[k].plot(t, values[:, 3 * k + 1], lw=1, ls=':', color=line.get_color(),
-                         label=f'{robot} y')
-            axes[k].set_ylabel(name)
+        for axis, (name, index) in zip(axes, GAIN_PANELS):
+            line, = axis.plot(t, values[:, index], lw=1, label=f'{robot} x')
+            axis.plot(t, values[:, index + 1], lw=1, ls=':', color=line.get_color(),
+                      label=f'{robot} y')
+            axis.set_ylabel(name)
     if gains:
         axes[0].legend(fontsize=6, ncol=3)
     else:
         axes[0].text(0.5, 0.5, 'no /<robot>/gains in this bag (tuner off)', ha='center',
                      transform=axes[0].transAxes)
-    axes[0].set_title('Gains received by each robot')
+    axes[0].set_title('Gains, plant gain and lead received by each robot')
     axes[-1].set_xlabel('time (s)')
     _save(figure, path)
 

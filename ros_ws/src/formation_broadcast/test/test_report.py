@@ -119,3 +119,19 @@ def test_a_bag_recorded_before_the_body_frame_twist_is_read_as_world_frame(tmp_p
         (_, _, velocity), = usable.states('/leader/ground_truth', msg, 100.0)
         expected = (1.0, 0.0, 0.0) if marked else (0.0, -1.0, 0.0)
         assert velocity == pytest.approx(expected, abs=1e-12)
+
+
+def test_gains_messages_of_every_length_decode_to_gains_plant_gain_and_lead(tmp_path):
+    from formation_broadcast.report import load_run
+    messages = [m for m in clean_messages() if m[1] != '/leader/gains']
+    log = int(101.0 * 1e9)
+    for offset, msg in enumerate((
+            make_gains_message([3.0] * 3, [1.0] * 3, [0.0] * 3),
+            make_gains_message([3.0] * 3, [1.0] * 3, [0.0] * 3, [0.8] * 3),
+            make_gains_message([3.0] * 3, [1.0] * 3, [0.0] * 3, [0.8] * 3, [0.1, 0.1, 0.0]))):
+        messages.append((log + offset, '/leader/gains', serialize_message(msg)))
+    _, _, gains, _, _ = load_run(write(tmp_path / 'bag', messages))
+    values = [v for _, v in gains['leader']]
+    assert values[0] == [3.0] * 3 + [1.0] * 3 + [0.0] * 3 + [1.0] * 3 + [0.0] * 3
+    assert values[1][9:] == [0.8] * 3 + [0.0] * 3
+    assert values[2][9:] == [0.8] * 3 + [0.1, 0.1, 0.0]

@@ -6,12 +6,15 @@ Runs the controller study's offline formation (:mod:`gakf_tuner.formation_sim`) 
 shipped artifact and with one change at a time to its ``adaptation`` block:
 
 * ``shipped`` — as trained (feedforward correction, leakage, increment penalty, dead zone,
-  and with the scheduled law the noise schedule and the instrumental plant gain);
+  and with the scheduled law the noise schedule, its bandwidth floor, the instrumental plant
+  gain and the normalised lead);
 * ``no_feedforward_correction`` — the identified plant gain is not handed to the controller;
 * ``network_plant_gain`` — the network's per-axis gain instead of the instrumental one (if the
   artifact uses the instrument);
 * ``no_noise_schedule`` — ``noise_scale`` 0: the gains as adapted, whatever the noise (if the
   artifact schedules);
+* ``no_bandwidth_floor`` — the schedule without its floor (if the artifact has one);
+* ``no_lead`` — no feedforward lead (rate and initial lead 0; if the artifact has a lead);
 * ``no_leakage`` / ``no_increment_penalty`` — that coefficient set to 0;
 * ``dead_zone_1cm`` — a dead zone of the sensor's noise level (the GA chose none);
 * ``fixed`` — no adaptation at all (the artifact's initial gains, plant gain 1).
@@ -50,6 +53,10 @@ def variants(artifact):
         result['network_plant_gain'] = changed(plant_gain_estimate='network')
     if settings.schedules_gains:
         result['no_noise_schedule'] = changed(noise_scale=0.0)
+    if settings.bandwidth_floor:
+        result['no_bandwidth_floor'] = changed(bandwidth_floor=False)
+    if settings.uses_lead:
+        result['no_lead'] = changed(lead_rate=0.0, initial_lead=0.0)
     result.update({'no_leakage': changed(leakage=0.0),
                    'no_increment_penalty': changed(increment_penalty=0.0),
                    'dead_zone_1cm': changed(dead_zone=0.01),

@@ -67,7 +67,16 @@ That is the paper's law (:class:`AdaptationSettings` at its defaults). The robus
   with ``rho = 1 / (1 + n / sigma_n^2)``: the loop's natural frequency scales by ``rho``,
   high gains without noise, a slower loop that averages the estimate's noise with it; the
   derivative, which passes the differenced noise straight through, scales with it.
-  ``sigma_n = 0`` switches the schedule off.
+  ``sigma_n = 0`` switches the schedule off;
+* ``bandwidth_floor`` (with the schedule): ``rho`` never falls below ``K* / k_P`` with
+  ``K* = sqrt(m / n)``, ``m = EMA_{T_n}(|Delta^2 s_r_dot|^2 / 12)`` over x and y the white
+  noise of the reference velocity (a follower's feedforward is its leader's noisy command).
+  A robot driven by a feedforward with white velocity noise of variance ``m`` and seen
+  through an estimate whose per-step noise is ``n`` is a random walk observed in noise; the
+  steady-state Kalman gain of that is ``alpha = dt sqrt(m / n)`` (for ``alpha << 1``), i.e.
+  a loop bandwidth ``K* = sqrt(m / n)``: a lower ``k_P`` lets the feedforward's noise
+  integrate. A leader's reference (the trajectory) is smooth, ``m ~ 0``, and the floor does
+  nothing.
 """
 
 from dataclasses import dataclass, field
@@ -102,6 +111,8 @@ NOISE_TRACKING_LIMIT = 0.05
 #: (no acceleration to speak of) moves the lead by less than ``gamma dt |eps| / z_min``.
 MIN_LEAD_EXCITATION = 1e-3
 LEAD_STEPS = ('gradient', 'normalised')
+#: Noise estimate (m^2) below which the bandwidth floor treats the estimate as noise-free.
+MIN_NOISE = 1e-18
 #: The adaptation coefficients that may differ per element of a batch (GA genes); all >= 0.
 COEFFICIENTS = ('dead_zone', 'leakage', 'increment_penalty', 'lead_rate', 'initial_lead',
                 'noise_scale')
@@ -154,6 +165,9 @@ class AdaptationSettings:
         (one lead for the three axes, the step divided by the regressor's power).
     lead_time_constant : float
         Averaging time in s of the normalised step's regressor power; > 0.
+    bandwidth_floor : bool
+        Keep the noise schedule's bandwidth at or above what the reference velocity's noise
+        needs (``K* = sqrt(m / n)``; needs a ``noise_scale`` to act).
     """
 
     identification: str = 'velocity'
@@ -171,14 +185,16 @@ class AdaptationSettings:
     plant_gain_time_constant: float = 3.0
     lead_step: str = 'gradient'
     lead_time_constant: float = 2.0
+    bandwidth_floor: bool = False
 
     def __post_init__(self):
         if self.identification not in IDENTIFICATION:
             raise AdapterError(f'adaptation.identification must be one of {IDENTIFICATION}, '
                                f'got {self.identification!r}')
-        if not isinstance(self.feedforward_correction, (bool, np.bool_)):
-            raise AdapterError('adaptation.feedforward_correction must be true or false, got '
-                               f'{self.feedforward_correction!r}')
+        for name in ('feedforward_correction', 'bandwidth_floor'):
+            if not isinstance(getattr(self, name), (bool, np.bool_)):
+                raise AdapterError(f'adaptation.{name} must be true or false, got '
+                                   f'{getattr(self, name)!r}')
         if self.feedforward_correction and self.identification != 'gain':
             raise AdapterError("adaptation.feedforward_correction needs identification 'gain'")
         lo, hi = self.plant_gain_bounds
@@ -241,7 +257,8 @@ class AdaptationSettings:
                 'plant_gain_estimate': self.plant_gain_estimate,
                 'plant_gain_time_constant': float(self.plant_gain_time_constant),
                 'lead_step': self.lead_step,
-                'lead_time_constant': float(self.lead_time_constant)}
+                'lead_time_constant': float(self.lead_time_constant),
+                'bandwidth_floor': bool(self.bandwidth_floor)}
 
 
 def dead_zone(error, width):
@@ -376,6 +393,9 @@ class GainAdapter:
             self.correction_valid = np.zeros(self.batch_shape, dtype=bool)
             self.previous_dt = None
             self.instrument_moments = np.zeros(self.batch_shape + (2,))
+            self.reference_noise = np.zeros(self.batch_shape)
+            self.reference_history = np.zeros(self.batch_shape + (2, 2))
+            self.reference_history_length = np.zeros(self.batch_shape, dtype=int)
             return
         fresh = RBFNetwork(p.centres, p.widths, p.weights, p.training)
         net = self.network
@@ -404,10 +424,18 @@ class GainAdapter:
 
     @property
     def bandwidth_factor(self):
-        """``rho = 1 / (1 + n / sigma_n^2)`` of the noise schedule, shape (...); 1 without it."""
-        scale = np.asarray(self.parameters.adaptation.noise_scale, dtype=float)
+        """``rho = 1 / (1 + n / sigma_n^2)`` of the noise schedule, shape (...); 1 without it.
+        With ``bandwidth_floor`` at least ``sqrt(m / n) / k_P`` (``k_P`` the mean of x and y),
+        at most 1."""
+        settings = self.parameters.adaptation
+        scale = np.asarray(settings.noise_scale, dtype=float)
         safe = np.where(scale > 0.0, scale, 1.0)
-        return np.where(scale > 0.0, 1.0 / (1.0 + self.noise_variance / safe ** 2), 1.0)
+        rho = 1.0 / (1.0 + self.noise_variance / safe ** 2)
+        if settings.bandwidth_floor:
+            floor = np.sqrt(self.reference_noise / np.maximum(self.noise_variance, MIN_NOISE)) \
+                / np.mean(self.gains[..., 0, :2], axis=-1)
+            rho = np.minimum(np.maximum(rho, floor), 1.0)
+        return np.where(scale > 0.0, rho, 1.0)
 
     def _schedule(self):
         """Per gain kind the factor ``(rho, rho^2, rho)`` the controller's gains carry,
@@ -510,6 +538,9 @@ class GainAdapter:
                 transient = np.asarray(saturated, dtype=bool) | (
                     np.hypot(error[..., 0], error[..., 1]) > NOISE_TRACKING_LIMIT)
                 self._noise_step(velocity, command, predicted_gain, dt, regular, transient)
+                if settings.bandwidth_floor and reference_velocity is not None:
+                    self._reference_noise_step(np.asarray(reference_velocity, dtype=float), dt,
+                                               regular, transient)
         self._guard()
         self.previous_derivative = (error - self.previous_error) / dt
         self.previous_derivative[..., 2] = wrap_angle(error[..., 2] - self.previous_error[..., 2]) / dt
@@ -564,6 +595,27 @@ class GainAdapter:
                 self.noise_variance)
         self.previous_correction = correction
         self.correction_valid = ~transient
+
+    def _reference_noise_step(self, reference_velocity, dt, regular, transient):
+        """Advance ``m``: the moving average of ``|z(k) - 2 z(k-1) + z(k-2)|^2 / 12`` over x
+        and y, ``z`` the reference velocity (white noise of variance ``m`` per axis gives
+        ``m``: the second difference has variance ``6 m``; a smooth reference gives ~0).
+        Three consecutive ticks make a sample, none of them a transient (as for ``n``)."""
+        previous, before = self.reference_history[..., 0, :], self.reference_history[..., 1, :]
+        z = np.broadcast_to(reference_velocity[..., :2], previous.shape)
+        length = self.reference_history_length
+        if regular:
+            sample = np.sum((z - 2.0 * previous + before) ** 2, axis=-1) / 12.0
+            blend = min(dt / self.parameters.adaptation.noise_time_constant, 1.0)
+            self.reference_noise = np.where((length >= 2) & ~transient,
+                                            self.reference_noise + blend * (
+                                                sample - self.reference_noise),
+                                            self.reference_noise)
+            length = np.minimum(length + 1, 2)
+        else:
+            length = np.ones_like(length)
+        self.reference_history_length = np.where(transient, 0, length)
+        self.reference_history = np.stack([z, previous], axis=-2)
 
     def _gain_step(self, error, sensitivity, increment, dt):
         """``dk = eta (dz(eps) J - lambda du) x(k-1) - sigma dt (k - k_0)``, clipped; with the

@@ -114,7 +114,7 @@ class _Reader:
 #: noise schedule).
 LATER_OPTIONS = ('lead_rate', 'initial_lead', 'lead_bounds', 'noise_scale',
                  'noise_time_constant', 'plant_gain_estimate', 'plant_gain_time_constant',
-                 'lead_step', 'lead_time_constant')
+                 'lead_step', 'lead_time_constant', 'bandwidth_floor')
 
 
 def _adaptation(reader):

@@ -86,23 +86,36 @@ def broadcast_parameters(parameters, batch_shape):
     return replace(parameters, **arrays)
 
 
-def formation_leads(adapter, dt):
+#: What the followers' lead is (the default first; the others for diagnostics): half a tick,
+#: their own adapter's, or the leader's.
+FOLLOWER_LEADS = ('half_tick', 'own', 'leader')
+
+
+def formation_leads(adapter, dt, follower_lead='half_tick'):
     """Every robot's feedforward lead, shape ``(replications, robots, 3)``: the leader's
     (robot 0) from its adapter; the followers' ``dt / 2`` with a lead law, else 0.
 
     Only the leader's reference acceleration is a clean signal (the trajectory's); a
     follower's is a difference of the leader's noisy broadcast velocity, and its feedforward
     (the leader's command) already carries the leader's lead, so it keeps the zero-order
-    hold's half step.
+    hold's half step. ``follower_lead`` (one of :data:`FOLLOWER_LEADS`, or a number of
+    seconds) replaces that for a diagnostic.
     """
-    follower = dt / 2 if adapter.parameters.adaptation.uses_lead else 0.0
+    if follower_lead == 'own':
+        return adapter.lead.copy()
+    if follower_lead == 'leader':
+        return np.repeat(adapter.lead[:, :1], adapter.lead.shape[1], axis=1)
+    if follower_lead == 'half_tick':
+        follower = dt / 2 if adapter.parameters.adaptation.uses_lead else 0.0
+    else:
+        follower = float(follower_lead)
     leads = np.full(adapter.lead.shape, follower)
     leads[:, 0] = adapter.lead[:, 0]
     return leads
 
 
 def simulate_formation(case, replications, seed, gains=None, adapter_parameters=None,
-                       steady_from_s=10.0, observe=None):
+                       steady_from_s=10.0, observe=None, follower_lead='half_tick'):
     """Run ``replications`` independent noisy copies of the formation at once.
 
     Parameters
@@ -118,6 +131,8 @@ def simulate_formation(case, replications, seed, gains=None, adapter_parameters=
         ``(replications, robots)``.
     observe : callable, optional
         ``observe(time_s, adapter)`` after every adapter step (diagnostics read its state).
+    follower_lead : str or float
+        The followers' lead (:func:`formation_leads`; default half a tick).
 
     Returns
     -------
@@ -139,7 +154,7 @@ def simulate_formation(case, replications, seed, gains=None, adapter_parameters=
             params = broadcast_parameters(params, batch)
         adapter = GainAdapter(params)
         core.controller.set_gains(adapter.kp, adapter.ki, adapter.kd)
-        core.controller.set_lead(formation_leads(adapter, case.dt))
+        core.controller.set_lead(formation_leads(adapter, case.dt, follower_lead))
     elif gains is not None:
         core.controller.set_gains(*[np.broadcast_to(g, batch + (3,)) for g in gains])
     errors_leader = np.empty((steps, replications))
@@ -178,7 +193,7 @@ def simulate_formation(case, replications, seed, gains=None, adapter_parameters=
             core.controller.set_gains(new[..., 0, :], new[..., 1, :], new[..., 2, :])
             core.controller.set_plant_gain(adapter.plant_gain)
             if adapter.parameters.adaptation.adapts_lead:
-                core.controller.set_lead(formation_leads(adapter, case.dt))
+                core.controller.set_lead(formation_leads(adapter, case.dt, follower_lead))
             if observe is not None:
                 observe((k + 1) * case.dt, adapter)
         truth = result.true_pose

@@ -27,7 +27,8 @@ import math
 
 import numpy as np
 
-from gakf_tuner.adapter import MIN_EXCITATION, MIN_LEAD_EXCITATION, NOISE_TRACKING_LIMIT
+from gakf_tuner.adapter import (MIN_EXCITATION, MIN_LEAD_EXCITATION, MIN_NOISE,
+                                NOISE_TRACKING_LIMIT)
 from gakf_tuner.rbf import MIN_WIDTH
 
 try:
@@ -211,7 +212,7 @@ def _closed_loop(reference_pose, reference_velocity, dt, start, centres, widths,
     (feedforward correction, plant gain lo, hi, dead zone, leakage, increment penalty,
     lead rate, initial lead, lead lo, lead hi, noise scale, noise time constant, instrumental
     plant gain (1) or the network's (0), its time constant, normalised lead step (1) or the
-    gradient (0), the lead's power time constant).
+    gradient (0), the lead's power time constant, bandwidth floor (1) or not (0)).
     """
     nominal_radius, true_radius, lever, delta, max_wheel, lag, slip = robot
     sigma_xy, sigma_theta, sigma_wheel = noise_levels[0], noise_levels[1], noise_levels[2]
@@ -226,6 +227,8 @@ def _closed_loop(reference_pose, reference_velocity, dt, start, centres, widths,
     instrument, instrument_blend = adaptation[12] > 0.5, min(dt / adaptation[13], 1.0)
     lead_normalised, lead_blend, lead_power = adaptation[14] > 0.5, min(dt / adaptation[15],
                                                                         1.0), 0.0
+    bandwidth_floor, reference_noise, reference_length = adaptation[16] > 0.5, 0.0, 0
+    reference_previous, reference_before = np.zeros(2), np.zeros(2)
     moment_zv, moment_zu, steps_adapted = 0.0, 0.0, 0
     steps, m = reference_pose.shape[0] - 1, widths.shape[1]
     blend = 1.0 - math.exp(-dt / lag) if lag > 0.0 else 0.0
@@ -438,6 +441,27 @@ def _closed_loop(reference_pose, reference_velocity, dt, start, centres, widths,
                     previous_correction[:] = correction
                     has_correction = not transient
                     rho = 1.0 / (1.0 + noise_variance / noise_scale ** 2)
+                    if bandwidth_floor:
+                        # m: white noise of the reference velocity (second differences).
+                        if steps_adapted > 1:
+                            if reference_length >= 2 and not transient:
+                                sample = 0.0
+                                for i in range(2):
+                                    second = (reference_velocity[k, i]
+                                              - 2.0 * reference_previous[i] + reference_before[i])
+                                    sample += second * second
+                                reference_noise += noise_blend * (sample / 12.0 - reference_noise)
+                            reference_length = min(reference_length + 1, 2)
+                        else:
+                            reference_length = 1
+                        if transient:
+                            reference_length = 0
+                        for i in range(2):
+                            reference_before[i] = reference_previous[i]
+                            reference_previous[i] = reference_velocity[k, i]
+                        floor = math.sqrt(reference_noise / max(noise_variance, MIN_NOISE)) \
+                            / (0.5 * (gains[0, 0] + gains[0, 1]))
+                        rho = min(max(rho, floor), 1.0)
                     schedule[0], schedule[1], schedule[2] = rho, rho * rho, rho
             if _diverged(c, b, w, gains, max_abs_weight):
                 resets += 1
@@ -542,7 +566,8 @@ def fitness(parameters, members, configs, reference_pose, reference_velocity, no
                                                 float(a.plant_gain_estimate == 'instrument'),
                                                 a.plant_gain_time_constant,
                                                 float(a.lead_step == 'normalised'),
-                                                a.lead_time_constant)])
+                                                a.lead_time_constant,
+                                                float(a.bandwidth_floor))])
     bounds = np.array([p.bounds[g] for g in ('kp', 'ki', 'kd')], dtype=float)
 
     def batch(array):

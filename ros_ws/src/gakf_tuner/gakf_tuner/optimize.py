@@ -40,10 +40,12 @@ from gakf_tuner.training import (Encoding, ScenarioSet, TrainingScenario, evalua
 #: The robust law (docs/ALGORITHMS.md): gain identification, feedforward correction, and the
 #: dead zone, leakage and increment penalty evolved as genes.
 ROBUST = AdaptationSettings(identification='gain', feedforward_correction=True)
-#: The scheduled law: the robust law with the instrumental plant gain and the normalised
-#: feedforward lead (the noise schedule's scale, the lead's rate and initial value as genes).
+#: The scheduled law: the robust law with the instrumental plant gain, the normalised
+#: feedforward lead and the bandwidth floor (the noise schedule's scale, the lead's rate and
+#: initial value as genes).
 SCHEDULED = AdaptationSettings(identification='gain', feedforward_correction=True,
-                               plant_gain_estimate='instrument', lead_step='normalised')
+                               plant_gain_estimate='instrument', lead_step='normalised',
+                               bandwidth_floor=True)
 #: Weight filter of the robust law: a slow random walk (q) and the velocity noise of a
 #: differenced noisy estimate (r, in (m/s)^2), so the identified gain averages over ~seconds.
 ROBUST_TRAINING = TrainingSettings(kf_process_noise=1e-7, kf_measurement_noise=0.1)

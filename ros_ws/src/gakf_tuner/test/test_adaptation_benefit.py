@@ -29,11 +29,13 @@ def test_shipped_artifact_adapting_beats_it_fixed(artifact):
     adaptive, gains = steady_rms(artifact, MISMATCHED, adapt=True)
     fixed, _ = steady_rms(artifact, MISMATCHED, adapt=False)
     # The identified plant gain corrects the command; without noise the schedule leaves the
-    # gains whole (rho = 1) and the gain step raises K_P on x and y (measured: 9.3 -> its
-    # bound 20 within half a second, 19.7 at 30 s; 0.73 mm vs 13.1 mm RMS).
+    # gains whole (rho = 1). The gain step raises K_P on x and y while the start's error is
+    # large and the leakage pulls it back as the error vanishes (measured: 4.4 -> its bound
+    # 20 within half a second, 15 at 5 s, 7.1 at 20 s, 5.5 at 30 s; 0.31 mm vs 17.7 mm RMS).
     assert adaptive < 0.2 * fixed
-    kp, _, _ = gains[-1]
-    assert np.all(kp[:2] > artifact.kp[:2] + 5.0)
+    kp = np.array([g[0][:2] for g in gains])
+    assert np.all(kp[:50].max(axis=0) > 2.0 * artifact.kp[:2])  # the first second
+    assert np.all((artifact.kp[:2] < kp[-1]) & (kp[-1] < 0.5 * kp[:50].max(axis=0)))
 
 
 def test_adaptation_rescues_the_default_gains(artifact):

@@ -128,3 +128,14 @@ def test_the_normalised_lead_scores_as_on_the_node_cores():
     genes, noise, compiled = kernel_scores(normalised, seed=5, generation=4)
     gradient = member_fitness(genes, replace(ROBUST, lead_genes=True), NOISY_SET, noise)
     assert np.all(np.abs(compiled - gradient) > 1e-9)  # the normalised step acts in the kernel
+
+
+def test_the_bandwidth_floor_scores_as_on_the_node_cores():
+    # A tiny sigma_n puts rho far below the floor the circle's own velocity changes set
+    # (sqrt(m / n) / k_P ~ 1e-4), so the floor is what the gains carry.
+    floored = replace(ROBUST, adaptation=replace(ROBUST.adaptation, noise_scale=1e-6,
+                                                 bandwidth_floor=True))
+    genes, noise, compiled = kernel_scores(floored, seed=9, generation=5)
+    unfloored = member_fitness(genes, replace(floored, adaptation=replace(
+        floored.adaptation, bandwidth_floor=False)), NOISY_SET, noise)
+    assert np.all(np.abs(compiled - unfloored) > 1e-9)  # the floor acts in the kernel

@@ -102,6 +102,7 @@ def test_the_controller_divides_its_command_by_the_plant_gain():
      'adaptation.plant_gain_time_constant must be finite and > 0'),
     ({'lead_step': 'mit'}, 'adaptation.lead_step must be one of'),
     ({'lead_time_constant': -1.0}, 'adaptation.lead_time_constant must be finite and > 0'),
+    ({'bandwidth_floor': 1}, 'adaptation.bandwidth_floor must be true or false, got 1'),
 ])
 def test_bad_settings_name_the_field(settings, message):
     with pytest.raises(AdapterError, match=message):
@@ -262,6 +263,32 @@ def test_white_measurement_noise_lowers_the_bandwidth():
         a.step(k * 0.02 * command + noise[k], command, k * 0.02 * command, 0.02)
     assert 0.8 * 4.8e-5 < float(a.noise_variance) < 1.2 * 4.8e-5
     assert 0.45 < float(a.bandwidth_factor) < 0.55
+
+
+def test_the_bandwidth_floor_is_sqrt_m_over_n_per_k_p():
+    a = schedule_adapter(noise_scale=0.001, bandwidth_floor=True)
+    a.noise_variance = np.array(1e-6)  # rho = 1 / (1 + 1) = 0.5
+    for m, expected in ((4e-6, 0.5),        # K* = sqrt(4) = 2 /s, 2 / 8 = 0.25 < rho
+                        (2.56e-5, 0.6325),  # K* = sqrt(25.6) = 5.06 /s, / 8 = 0.6325
+                        (1e-4, 1.0)):       # K* = 10 /s above k_P: at most the gains
+        a.reference_noise = np.array(m)
+        np.testing.assert_allclose(a.bandwidth_factor, expected, rtol=1e-4)
+    a.noise_variance = np.array(0.0)  # no noise: no schedule, whatever m
+    np.testing.assert_allclose(a.bandwidth_factor, 1.0)
+
+
+def test_the_reference_noise_is_the_white_part_of_the_reference_velocity():
+    """White noise of sigma 5 mm/s on a circle's velocity gives m -> sigma^2 (the second
+    difference has variance 6 sigma^2 per axis); the circle alone gives ~0."""
+    time = np.arange(1500) * 0.02
+    circle = 0.35 * np.stack([-np.sin(0.35 * time), np.cos(0.35 * time), 0.0 * time], axis=-1)
+    noise = np.random.default_rng(7).normal(0.0, 0.005, circle.shape)
+    for velocity, low, high in ((circle, 0.0, 1e-9), (circle + noise, 0.8 * 2.5e-5,
+                                                       1.2 * 2.5e-5)):
+        a = schedule_adapter(noise_scale=0.001, bandwidth_floor=True)
+        for k, z in enumerate(velocity):
+            a.step(np.zeros(3), np.zeros(3), np.zeros(3), 0.02, reference_velocity=z)
+        assert low <= float(a.reference_noise) <= high
 
 
 def test_the_schedule_leaves_fixed_gains_alone_and_is_off_at_zero():
