@@ -163,6 +163,9 @@ def plot_gains(gains, path):
             axis.plot(t, values[:, index + 1], lw=1, ls=':', color=line.get_color(),
                       label=f'{robot} y')
             axis.set_ylabel(name)
+    plant = axes[[name for name, _ in GAIN_PANELS].index('plant gain')]
+    low, high = plant.get_ylim()  # a plant gain of 1 +- 1e-6 is 1, not an offset axis
+    plant.set_ylim(min(low, 0.95), max(high, 1.05))
     if gains:
         axes[0].legend(fontsize=6, ncol=3)
     else:

@@ -155,6 +155,8 @@ class TunerNode(Node):
         if unknown:
             raise ValueError(f'leaders {unknown} are not among robots {self.robots}')
         self.tuning = {r: RobotTuning(parameters, self.params['adapt']) for r in self.robots}
+        # The artifact's law leads the feedforward: 15-value gains messages.
+        self.uses_lead = parameters.adaptation.uses_lead
         self.rejected = Counter()
         self.gate = PlausibilityGate(gate_settings_from_parameters(self.params))
         self.clock_jump = ClockJumpDetector()
@@ -279,11 +281,6 @@ class TunerNode(Node):
                 continue
             self.publishers_[robot].publish(make_gains_message(*gains))
             tuning.published, tuning.published_ns = values, now_ns
-
-    @property
-    def uses_lead(self):
-        """Whether the artifact's law leads the feedforward (15-value gains messages)."""
-        return next(iter(self.tuning.values())).adapter.parameters.adaptation.uses_lead
 
     def lead(self, robot):
         """The feedforward lead (s, 3 axes) for ``robot``: the adapter's for a leader, half a

@@ -55,6 +55,11 @@ def mutate(path, change):
      'adaptation.identification must be one of'),
     (lambda d: d['adaptation'].update(feedforward_correction='yes'),
      'adaptation.feedforward_correction: must be bool'),
+    (lambda d: d['adaptation'].update(lead_step='mit'), 'adaptation.lead_step must be one of'),
+    (lambda d: d['adaptation'].update(lead_time_constant=-2.0),
+     'adaptation.lead_time_constant: must be >= 0'),
+    (lambda d: d['adaptation'].update(bandwidth_floor=3),
+     'adaptation.bandwidth_floor: must be bool'),
     (lambda d: d['parameters'].pop('y'), 'parameters.y.centres: missing'),
     (lambda d: d['parameters']['x'].update(widths=[1.0, 1.0]),
      r'parameters.x.widths: must have shape \[5\], got \[2\]'),
@@ -87,11 +92,13 @@ def test_a_version_1_artifact_loads_as_the_papers_law(artifact):
 def test_an_artifact_from_before_the_lead_and_the_schedule_loads_without_them(artifact):
     path, _ = artifact
     mutate(path, lambda d: [d['adaptation'].pop(k) for k in (
-        'lead_rate', 'initial_lead', 'lead_bounds', 'noise_scale', 'noise_time_constant')])
+        'lead_rate', 'initial_lead', 'lead_bounds', 'noise_scale', 'noise_time_constant',
+        'lead_step', 'lead_time_constant', 'bandwidth_floor')])
     loaded, _ = load_artifact(str(path))
     assert not loaded.adaptation.uses_lead and loaded.adaptation.lead_bounds == (0.0, 0.3)
     assert not loaded.adaptation.schedules_gains
     assert loaded.adaptation.noise_time_constant == 1.0
+    assert loaded.adaptation.lead_step == 'gradient' and not loaded.adaptation.bandwidth_floor
 
 
 def test_robust_settings_round_trip(tmp_path):
