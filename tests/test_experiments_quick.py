@@ -51,11 +51,12 @@ def test_ablation_of_the_robust_law(results):
         for variant in ('no_noise_schedule', 'network_plant_gain'):
             assert by[(scenario, 'on', 'nominal', 'shipped')] < 0.8 * by[
                 (scenario, 'on', 'nominal', variant)]
-        # The lead carries the motor lag; the bandwidth floor the noisy followers.
+        # The lead carries the motor lag; the bandwidth floor the noisy followers under it
+        # (without a lag it costs them a little: docs/RESULTS.md, ablation).
         assert by[(scenario, 'off', 'lag_0.1s', 'shipped')] < 0.5 * by[
             (scenario, 'off', 'lag_0.1s', 'no_lead')]
-        assert followers[(scenario, 'on', 'nominal', 'shipped')] < followers[
-            (scenario, 'on', 'nominal', 'no_bandwidth_floor')]
+        assert followers[(scenario, 'on', 'lag_0.1s', 'shipped')] < 0.9 * followers[
+            (scenario, 'on', 'lag_0.1s', 'no_bandwidth_floor')]
     assert '| circle | on | radius_-20% |' in (results / 'ablation.md').read_text()
 
 
