@@ -3,7 +3,7 @@
 
     scripts/experiments/adaptation_trace.py [--artifact FILE] [--cell circle/on/nominal ...]
                                             [--set NAME=VALUE ...] [--replications 3]
-                                            [--follower-lead own|half_tick|leader|SECONDS]
+                                            [--follower-lead half_tick|own|leader|SECONDS]
 
 Runs the controller study's offline formation (:mod:`gakf_tuner.formation_sim`) with an
 artifact (default: the shipped one), optionally with options of its ``adaptation`` block
@@ -42,7 +42,7 @@ def changed(artifact, assignments):
     return replace(artifact, adaptation=replace(artifact.adaptation, **values))
 
 
-def trace(artifact, cell, replications, follower_lead='own'):
+def trace(artifact, cell, replications, follower_lead='half_tick'):
     """Mean RMS (mm) and the adapter's state at :data:`TIMES_S` for one cell."""
     scenario, noise, plant = cell.split('/')
     case = FormationCase(duration_s=40.0, **SCENARIOS[scenario], **NOISE[noise], **PLANTS[plant])
@@ -69,9 +69,9 @@ def main(argv=None):
     parser.add_argument('--set', nargs='*', default=[], dest='assignments',
                         help='adaptation options NAME=VALUE to change')
     parser.add_argument('--replications', type=int, default=3)
-    parser.add_argument('--follower-lead', default='own',
+    parser.add_argument('--follower-lead', default='half_tick',
                         help=f"the followers' feedforward lead: {', '.join(FOLLOWER_LEADS)} or "
-                             'seconds (default own, what the study and the tuner use)')
+                             'seconds (default half_tick, what the study and the tuner use)')
     args = parser.parse_args(argv)
     artifact = changed(load_artifact(args.artifact or default_artifact())[0], args.assignments)
     for cell in args.cell:

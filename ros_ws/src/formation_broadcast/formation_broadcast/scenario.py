@@ -404,7 +404,8 @@ def node_plan(scenario, output_dir, seed=0, tuner='on', artifact='', record=True
                               params))
     if tuner != 'off':
         specs.append(NodeSpec('tuner', 'gakf_tuner', 'tuner', {
-            'params_file': artifact, 'robots': robots, 'adapt': tuner == 'on',
+            'params_file': artifact, 'robots': robots, 'leaders': [LEADER],
+            'adapt': tuner == 'on',
             'rate_hz': scenario.rate_hz}))
     return specs
 

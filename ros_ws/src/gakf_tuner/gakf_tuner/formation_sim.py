@@ -86,21 +86,20 @@ def broadcast_parameters(parameters, batch_shape):
     return replace(parameters, **arrays)
 
 
-#: What the followers' lead is (the default first; the others for diagnostics): their own
-#: adapter's, half a tick, or the leader's.
-FOLLOWER_LEADS = ('own', 'half_tick', 'leader')
+#: What the followers' lead is (the default first; the others for diagnostics): half a tick,
+#: their own adapter's, or the leader's.
+FOLLOWER_LEADS = ('half_tick', 'own', 'leader')
 
 
-def formation_leads(adapter, dt, follower_lead='own'):
-    """Every robot's feedforward lead, shape ``(replications, robots, 3)``: by default each
-    robot's own adapter's, as the tuner node sends them.
+def formation_leads(adapter, dt, follower_lead='half_tick'):
+    """Every robot's feedforward lead, shape ``(replications, robots, 3)``: the leader's
+    (robot 0) from its adapter; the followers' ``dt / 2`` with a lead law, else 0.
 
-    A follower's reference acceleration is a difference of the leader's noisy broadcast
-    velocity and its feedforward (the leader's command) already carries the leader's lead;
-    its own lead identifies what is left (measured: as good as half a tick under noise, better
-    without; docs/ALGORITHMS.md). ``follower_lead`` (one of :data:`FOLLOWER_LEADS`, or a
-    number of seconds) replaces the followers' for a diagnostic (``half_tick``: ``dt / 2``
-    with a lead law, else 0).
+    Only the leader's reference acceleration is a clean signal (the trajectory's); a
+    follower's is a difference of the leader's noisy broadcast velocity, and its feedforward
+    (the leader's command) already carries the leader's lead, so it keeps the zero-order
+    hold's half step. ``follower_lead`` (one of :data:`FOLLOWER_LEADS`, or a number of
+    seconds) replaces that for a diagnostic.
     """
     if follower_lead == 'own':
         return adapter.lead.copy()
@@ -116,7 +115,7 @@ def formation_leads(adapter, dt, follower_lead='own'):
 
 
 def simulate_formation(case, replications, seed, gains=None, adapter_parameters=None,
-                       steady_from_s=10.0, observe=None, follower_lead='own'):
+                       steady_from_s=10.0, observe=None, follower_lead='half_tick'):
     """Run ``replications`` independent noisy copies of the formation at once.
 
     Parameters
@@ -133,7 +132,7 @@ def simulate_formation(case, replications, seed, gains=None, adapter_parameters=
     observe : callable, optional
         ``observe(time_s, adapter)`` after every adapter step (diagnostics read its state).
     follower_lead : str or float
-        The followers' lead (:func:`formation_leads`; default their own adapter's).
+        The followers' lead (:func:`formation_leads`; default half a tick).
 
     Returns
     -------

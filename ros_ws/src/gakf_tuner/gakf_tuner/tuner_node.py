@@ -8,7 +8,9 @@ Loads the artifact (``params_file``, default: the shipped one), subscribes
 ``/<robot>/gains`` every tick in which they changed (12 values, the identified plant gain
 last, when the artifact's law corrects the feedforward; 15, the feedforward lead last, when
 it has a lead), and unchanged ones once a second (names relative to the node's namespace).
-Every robot gets its own adapter's lead, as in the offline study
+The ``leaders`` (robots tracking the trajectory) get the adapter's lead; a follower, whose
+feedforward is its leader's broadcast command and already carries the leader's lead, gets
+half a tick (the zero-order hold), as in the offline study
 (:func:`gakf_tuner.formation_sim.formation_leads`). An estimate and a command with the same stamp
 come from the same robot tick; each such pair is one adapter step. With
 ``adapt:=false`` the artifact's initial gains are published unchanged (plant gain 1).
@@ -65,6 +67,9 @@ PARAMETERS = [
     ParamSpec('params_file', '', 'Artifact YAML (default: the shipped circle artifact)',
               read_only=True),
     ParamSpec('robots', ['leader', 'follower_1', 'follower_2'], 'Robots to tune',
+              read_only=True),
+    ParamSpec('leaders', [''], 'Robots among them that track the trajectory (they get the '
+              "adapted feedforward lead, the others half a tick; default: the first robot)",
               read_only=True),
     ParamSpec('adapt', True, 'Adapt the gains online (false: publish the initial gains)'),
     ParamSpec('rate_hz', 50.0, 'Adaptation and gain publish rate (changed gains only)',
@@ -145,6 +150,10 @@ class TunerNode(Node):
         self.robots = [r for r in self.params['robots'] if r]
         if not self.robots:
             raise ValueError('robots must name at least one robot')
+        self.leaders = [r for r in self.params['leaders'] if r] or self.robots[:1]
+        unknown = sorted(set(self.leaders) - set(self.robots))
+        if unknown:
+            raise ValueError(f'leaders {unknown} are not among robots {self.robots}')
         self.tuning = {r: RobotTuning(parameters, self.params['adapt']) for r in self.robots}
         # The artifact's law leads the feedforward: 15-value gains messages.
         self.uses_lead = parameters.adaptation.uses_lead
@@ -262,7 +271,7 @@ class TunerNode(Node):
             if a.parameters.adaptation.feedforward_correction or self.uses_lead:
                 gains += (a.plant_gain,)
             if self.uses_lead:
-                gains += (a.lead,)
+                gains += (self.lead(robot),)
             if not all(np.all(np.isfinite(g)) for g in gains):
                 continue
             values = np.concatenate(gains)
@@ -272,6 +281,13 @@ class TunerNode(Node):
                 continue
             self.publishers_[robot].publish(make_gains_message(*gains))
             tuning.published, tuning.published_ns = values, now_ns
+
+    def lead(self, robot):
+        """The feedforward lead (s, 3 axes) for ``robot``: the adapter's for a leader, half a
+        tick for a follower."""
+        if robot in self.leaders:
+            return self.tuning[robot].adapter.lead
+        return np.full(3, 0.5 * self.period)
 
     def _forget_pairs(self, jump_s):
         """Clear the stamp-ordered pairing state (a replayed bag looped); the adapters keep
@@ -294,7 +310,7 @@ class TunerNode(Node):
                       'kp': np.round(a.kp, 4).tolist(), 'ki': np.round(a.ki, 4).tolist(),
                       'kd': np.round(a.kd, 4).tolist(),
                       'plant_gain': np.round(a.plant_gain, 4).tolist(),
-                      'lead_s': np.round(a.lead, 4).tolist() if self.uses_lead
+                      'lead_s': np.round(self.lead(robot), 4).tolist() if self.uses_lead
                       else [0.0] * 3}
             if a.adapt and (age is None or age > 1.0):
                 health = Health(WARN, 'no estimate/command pair to adapt on', values)

@@ -153,14 +153,14 @@ def test_bad_artifact_exits_non_zero_naming_the_field(tmp_path):
     assert 'format_version: must be one of [1, 2], got 7' in stderr
 
 
-def test_every_robot_gets_its_adapters_lead_that_the_robot_applies(ros_context, tmp_path):
+def test_the_leader_gets_the_adapters_lead_and_a_follower_half_a_tick(ros_context, tmp_path):
     write_artifact(tmp_path / 'a.yaml', adaptation=AdaptationSettings(initial_lead=0.05))
     robot = RobotNode(node_name='r1', context=ros_context, parameter_overrides=[
         Parameter('name', value='r1'), Parameter('initial_pose', value=[1.25, -0.5, 0.0])])
     tuner = TunerNode(context=ros_context, parameter_overrides=[
         Parameter('params_file', value=str(tmp_path / 'a.yaml')),
-        Parameter('robots', value=['r1', 'r2']), Parameter('adapt', value=False)])
-    tuner.tuning['r2'].adapter.lead = np.array([0.02, 0.02, 0.02])  # as if adapted
+        Parameter('robots', value=['r1', 'r2']), Parameter('leaders', value=['r1']),
+        Parameter('adapt', value=False)])
     peer = Node('peer', context=ros_context)
     gains = {'r1': [], 'r2': []}
     for name, received in gains.items():
@@ -178,12 +178,20 @@ def test_every_robot_gets_its_adapters_lead_that_the_robot_applies(ros_context, 
         executor.shutdown()
         for node in (robot, tuner, peer):
             node.destroy_node()
-    first, second = gains['r1'][-1].data, gains['r2'][-1].data
-    assert len(first) == len(second) == 15
-    np.testing.assert_array_equal(first[9:12], 1.0)  # no feedforward correction: g = 1
-    np.testing.assert_allclose(first[12:], 0.05)
-    np.testing.assert_allclose(second[12:], 0.02)
+    leader, follower = gains['r1'][-1].data, gains['r2'][-1].data
+    assert len(leader) == len(follower) == 15
+    np.testing.assert_array_equal(leader[9:12], 1.0)  # no feedforward correction: g = 1
+    np.testing.assert_allclose(leader[12:], 0.05)
+    np.testing.assert_allclose(follower[12:], 0.01)  # half the 50 Hz tick
     np.testing.assert_allclose(robot_lead, 0.05)  # the robot applies it
+
+
+def test_leaders_outside_the_robots_are_refused(ros_context, tmp_path):
+    write_artifact(tmp_path / 'a.yaml')
+    with pytest.raises(ValueError, match=r"leaders \['boss'\] are not among robots \['r1'\]"):
+        TunerNode(context=ros_context, parameter_overrides=[
+            Parameter('params_file', value=str(tmp_path / 'a.yaml')),
+            Parameter('robots', value=['r1']), Parameter('leaders', value=['boss'])])
 
 
 def test_a_late_estimate_is_compared_with_the_reference_of_its_own_stamp(tmp_path):
