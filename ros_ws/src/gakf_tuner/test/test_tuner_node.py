@@ -32,6 +32,23 @@ def write_artifact(path, seed=0, adaptation=None):
     return params
 
 
+def spin_nodes(context, nodes, seconds, read, done=lambda: False):
+    """Spin ``nodes`` on one executor for ``seconds`` (or until ``done()``); returns ``read()``
+    taken before they are destroyed."""
+    executor = SingleThreadedExecutor(context=context)
+    try:
+        for node in nodes:
+            executor.add_node(node)
+        deadline = time.monotonic() + seconds
+        while time.monotonic() < deadline and not done():
+            executor.spin_once(timeout_sec=0.01)
+        return read()
+    finally:
+        executor.shutdown()
+        for node in nodes:
+            node.destroy_node()
+
+
 def test_tuner_publishes_finite_bounded_gains_that_the_robot_applies(ros_context, tmp_path):
     params = write_artifact(tmp_path / 'a.yaml')
     robot = RobotNode(node_name='r1', context=ros_context, parameter_overrides=[
@@ -50,18 +67,8 @@ def test_tuner_publishes_finite_bounded_gains_that_the_robot_applies(ros_context
         reference.publish(make_odometry(peer.get_clock().now().to_msg(), 'r1', pose, velocity))
 
     peer.create_timer(0.02, publish_reference)
-    executor = SingleThreadedExecutor(context=ros_context)
-    try:
-        for node in (robot, tuner, peer):
-            executor.add_node(node)
-        deadline = time.monotonic() + 4.0
-        while time.monotonic() < deadline:
-            executor.spin_once(timeout_sec=0.01)
-        robot_kp = robot.core.controller.kp.copy()
-    finally:
-        executor.shutdown()
-        for node in (robot, tuner, peer):
-            node.destroy_node()
+    robot_kp = spin_nodes(ros_context, (robot, tuner, peer), 4.0,
+                          lambda: robot.core.controller.kp.copy())
     assert len(gains) > 100
     assert tuner.tuning['r1'].steps > 100
     data = np.array([g.data for g in gains])
@@ -165,19 +172,9 @@ def test_the_leader_gets_the_adapters_lead_and_a_follower_half_a_tick(ros_contex
     gains = {'r1': [], 'r2': []}
     for name, received in gains.items():
         peer.create_subscription(Float64MultiArray, f'/{name}/gains', received.append, 10)
-    executor = SingleThreadedExecutor(context=ros_context)
-    try:
-        for node in (robot, tuner, peer):
-            executor.add_node(node)
-        deadline = time.monotonic() + 5.0
-        while time.monotonic() < deadline and not (gains['r1'] and gains['r2']
-                                                   and robot.gain_updates):
-            executor.spin_once(timeout_sec=0.01)
-        robot_lead = robot.core.controller.lead.copy()
-    finally:
-        executor.shutdown()
-        for node in (robot, tuner, peer):
-            node.destroy_node()
+    robot_lead = spin_nodes(ros_context, (robot, tuner, peer), 5.0,
+                            lambda: robot.core.controller.lead.copy(),
+                            done=lambda: gains['r1'] and gains['r2'] and robot.gain_updates)
     leader, follower = gains['r1'][-1].data, gains['r2'][-1].data
     assert len(leader) == len(follower) == 15
     np.testing.assert_array_equal(leader[9:12], 1.0)  # no feedforward correction: g = 1
