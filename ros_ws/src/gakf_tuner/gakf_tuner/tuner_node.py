@@ -12,7 +12,10 @@ The ``leaders`` (robots tracking the trajectory) get the adapter's lead; a follo
 feedforward is its leader's broadcast command and already carries the leader's lead, gets
 half a tick (the zero-order hold), as in the offline study
 (:func:`gakf_tuner.formation_sim.formation_leads`). An estimate and a command with the same stamp
-come from the same robot tick; each such pair is one adapter step. With
+come from the same robot tick; each such pair is one adapter step, and a tick steps through
+every pair that completed since the last one, oldest first (taking only the newest would drop
+a sample whenever two ticks of a robot land between two of the tuner's: a quarter of them in
+one measured run, and the plant gain's estimate twice as noisy). With
 ``adapt:=false`` the artifact's initial gains are published unchanged (plant gain 1).
 """
 
@@ -129,14 +132,12 @@ class RobotTuning:
                 return reference
         return self.references[0]
 
-    def newest_pair(self):
-        """The newest (stamp, pose) whose command arrived too, newer than the last step."""
-        for stamp, pose in reversed(self.estimates):
-            if self.last_stamp is not None and stamp <= self.last_stamp:
-                return None
-            if stamp in self.commands:
-                return stamp, pose, self.commands[stamp]
-        return None
+    def new_pairs(self):
+        """Every (stamp, pose, command) newer than the last step whose command arrived too,
+        oldest first: a tick that finds two new samples steps the adapter through both."""
+        return [(stamp, pose, self.commands[stamp]) for stamp, pose in self.estimates
+                if (self.last_stamp is None or stamp > self.last_stamp)
+                and stamp in self.commands]
 
 
 class TunerNode(Node):
@@ -238,10 +239,13 @@ class TunerNode(Node):
                                              self.params['reference_timeout'])
 
     def _adapt(self, tuning):
-        pair = tuning.newest_pair()
-        if pair is None or not tuning.references:
+        """Step the adapter through the robot's new pairs (:meth:`RobotTuning.new_pairs`)."""
+        if not tuning.references:
             return
-        stamp, pose, command = pair
+        for stamp, pose, command in tuning.new_pairs():
+            self._adapt_pair(tuning, stamp, pose, command)
+
+    def _adapt_pair(self, tuning, stamp, pose, command):
         ref_pose, ref_velocity, ref_stamp, acceleration = tuning.reference_at(stamp)
         age = (stamp - ref_stamp) * 1e-9
         previous, tuning.last_stamp = tuning.last_stamp, stamp

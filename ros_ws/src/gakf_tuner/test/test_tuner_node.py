@@ -210,3 +210,38 @@ def test_a_reference_carries_the_acceleration_from_the_previous_one(tmp_path):
     np.testing.assert_allclose(tuning.references[0][3], 0.0)  # the first: none
     np.testing.assert_allclose(tuning.references[1][3], [5.0, -10.0, 0.0], rtol=1e-9)
     np.testing.assert_allclose(tuning.references[2][3], 0.0)  # 0.6 s later: a restart
+
+
+def test_every_new_pair_is_returned_oldest_first_once(tmp_path):
+    tuning = RobotTuning(write_artifact(tmp_path / 'a.yaml'), adapt=True)
+    for stamp in (100, 120, 140):
+        tuning.estimates.append((stamp, np.full(3, stamp / 1000)))
+    tuning.commands.update({100: np.zeros(3), 140: np.ones(3)})  # 120's command not here yet
+    assert [pair[0] for pair in tuning.new_pairs()] == [100, 140]
+    tuning.last_stamp = 100  # stepped through 100: a tick that missed 140 still gets it
+    tuning.commands[120] = np.zeros(3)
+    assert [pair[0] for pair in tuning.new_pairs()] == [120, 140]
+    np.testing.assert_array_equal(tuning.new_pairs()[1][2], np.ones(3))
+    tuning.last_stamp = 140
+    assert tuning.new_pairs() == []
+
+
+def test_one_tick_steps_the_adapter_through_every_new_pair(ros_context, tmp_path):
+    write_artifact(tmp_path / 'a.yaml')
+    tuner = TunerNode(context=ros_context, parameter_overrides=[
+        Parameter('params_file', value=str(tmp_path / 'a.yaml')),
+        Parameter('robots', value=['r1'])])
+    try:
+        tuning = tuner.tuning['r1']
+        tuning.add_reference(np.zeros(3), np.array([0.1, 0.0, 0.0]), 0, max_gap_s=0.5)
+        for k in range(3):
+            stamp = k * 20_000_000
+            tuning.estimates.append((stamp, np.array([0.002 * k, 0.0, 0.0])))
+            tuning.commands[stamp] = np.array([0.1, 0.0, 0.0])
+        tuner._adapt(tuning)
+        # The first pair only starts the differences; the two after it are both steps.
+        assert tuning.steps == 2 and tuning.last_stamp == 40_000_000
+        tuner._adapt(tuning)
+        assert tuning.steps == 2  # nothing new
+    finally:
+        tuner.destroy_node()
