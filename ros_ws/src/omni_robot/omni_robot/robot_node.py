@@ -362,17 +362,22 @@ class RobotNode(Node):
             -self.gate.settings.future_tolerance_s <= age <= self.params['reference_timeout']
 
     def current_reference(self, now):
-        """The latest reference moved forward to ``now`` along its feedforward velocity.
+        """The latest reference moved to ``now``: its pose along its feedforward velocity,
+        its velocity along the acceleration of the last two references.
 
-        The reference is stamped when it was computed; extrapolating by its age
-        (clipped to ``[0, reference_timeout]``) removes the up-to-one-period lag
-        between the reference's tick and this robot's tick (backwards too, for a
-        reference stamped after ``now``).
+        The reference is stamped when it was computed; moving it by its age (clipped to
+        ``[-reference_timeout, reference_timeout]``) removes the up-to-one-period offset
+        between the reference's tick and this robot's tick, backwards too (a reference
+        stamped after ``now``). The velocity moves too, by at most one period: the
+        stamp's velocity would act up to a tick early or late, by the phase of two timers,
+        which the controller's lead (identified offline, where there is no such phase) cannot
+        know; a reference older than a tick (lost messages) keeps its velocity.
         """
         pose, velocity, stamp = self.reference
         limit = self.params['reference_timeout']
         age = min(max(now.nanoseconds * 1e-9 - stamp, -limit), limit)
-        return predict_pose(pose, velocity, age), velocity
+        phase = min(max(age, -self.period), self.period)
+        return predict_pose(pose, velocity, age), velocity + phase * self.reference_acceleration
 
     def _step_length(self, now):
         """Time since the last tick, clipped to ``MAX_STEP_S``; counts missed ticks."""

@@ -190,6 +190,21 @@ def test_a_lead_on_the_gains_topic_weights_the_references_acceleration(harness, 
                                                       (1.0, -0.5, 0.0), atol=1e-6), 3.0)
 
 
+def test_the_reference_moves_to_the_robots_tick_velocity_by_at_most_a_period(harness):
+    from rclpy.time import Time
+    robot = harness.robot
+    robot.reference = (np.array([1.0, 2.0, 0.0]), np.array([0.1, 0.0, 0.0]), 10.0)
+    robot.reference_acceleration = np.array([1.0, -0.5, 0.0])
+    # Stamped half a period after the robot's tick: moved back along both.
+    pose, velocity = robot.current_reference(Time(nanoseconds=9_990_000_000))
+    np.testing.assert_allclose(pose, (1.0 - 0.001, 2.0, 0.0), atol=1e-12)
+    np.testing.assert_allclose(velocity, (0.1 - 0.01, 0.005, 0.0), atol=1e-12)
+    # 0.2 s old (references lost): the pose moves 0.2 s, the velocity one 50 Hz period.
+    pose, velocity = robot.current_reference(Time(nanoseconds=10_200_000_000))
+    np.testing.assert_allclose(pose, (1.02, 2.0, 0.0), atol=1e-12)
+    np.testing.assert_allclose(velocity, (0.1 + 0.02, -0.01, 0.0), atol=1e-12)
+
+
 def test_gain_parameters_are_initial_gains_checked_like_the_topic(harness, ros_context):
     # One truth: the parameters are the initial gains, read-only after the start; the gains
     # topic changes the gains; both go through validate_gains with the same limits.
