@@ -58,6 +58,9 @@ class RobotConfig:
         Diagonals of the filter's Q, R and P0 (the filter's model, not the truth).
     kp, ki, kd : tuple
         Default gains of eq. 17.
+    lead : tuple
+        Default feedforward lead ``tau`` in s (0: eq. 17 as the paper writes it; the robot
+        node starts at half its period, the zero-order hold's delay).
     control_on : str
         ``'estimate'`` (control on the Kalman estimate) or ``'measurement'``.
     """
@@ -71,6 +74,7 @@ class RobotConfig:
     kp: tuple = DEFAULT_KP
     ki: tuple = DEFAULT_KI
     kd: tuple = DEFAULT_KD
+    lead: tuple = (0.0, 0.0, 0.0)
     control_on: str = 'estimate'
 
     def __post_init__(self):
@@ -127,8 +131,11 @@ def control(controller, feedback_pose, reference_pose, reference_velocity, dt,
 
 def make_controller(config, batch_shape):
     """The eq. 17 controller of ``config`` for a batch."""
-    return PidTrackingController(config.kp, config.ki, config.kd, config.nominal_geometry,
-                                 config.plant.max_wheel_speed, batch_shape=batch_shape)
+    controller = PidTrackingController(config.kp, config.ki, config.kd,
+                                       config.nominal_geometry, config.plant.max_wheel_speed,
+                                       batch_shape=batch_shape)
+    controller.set_lead(config.lead)
+    return controller
 
 
 def make_filter(config, first_measurement):

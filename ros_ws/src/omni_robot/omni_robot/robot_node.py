@@ -5,7 +5,8 @@
 Subscribes ``/<name>/reference`` (nav_msgs/Odometry: desired pose + feedforward
 world velocity) and ``/<name>/gains`` (std_msgs/Float64MultiArray, 9 gains, 12 with
 the tuner's identified plant gain, 15 with its feedforward lead on the reference
-acceleration, the difference of the last two references' velocities).
+acceleration, the difference of the last two references' velocities; without a lead on the
+topic the feedforward leads by half a period, the delay of the command's zero-order hold).
 Publishes ``/formation/odom`` (its Kalman estimate and covariance; the
 ``broadcast_topic`` parameter moves it for a fault relay),
 ``/<name>/cmd``, ``/<name>/wheel_speeds`` and ``/<name>/ground_truth``.
@@ -194,7 +195,11 @@ def robot_config_from_parameters(values):
         sensor=PoseSensor(values['sensor_sigma_xy'], values['sensor_sigma_theta']),
         kf_process_noise_density=tuple(values['kf_process_noise']),
         kf_measurement_variance=tuple(values['kf_measurement_variance']),
-        kp=tuple(kp), ki=tuple(ki), kd=tuple(kd), control_on=values['control_on'])
+        kp=tuple(kp), ki=tuple(ki), kd=tuple(kd), control_on=values['control_on'],
+        # A command held over one period acts, on average, half a period after the reference
+        # it was computed for (the zero-order hold): the feedforward leads by that until a
+        # tuner sends its own lead.
+        lead=(0.5 / values['rate_hz'],) * 3)
 
 
 class RobotNode(Node):
@@ -332,6 +337,8 @@ class RobotNode(Node):
         except MessageRejected as error:
             self._reject('gains', error)
             return
+        if len(msg.data) < 15:  # no lead on the message: the robot's own (half a period)
+            gains = (*gains[:4], np.asarray(self.config.lead))
         self.controller_gains = gains
         self._apply_gains()
         self.gain_updates += 1

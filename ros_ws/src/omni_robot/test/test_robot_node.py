@@ -190,6 +190,19 @@ def test_a_lead_on_the_gains_topic_weights_the_references_acceleration(harness, 
                                                       (1.0, -0.5, 0.0), atol=1e-6), 3.0)
 
 
+def test_the_lead_is_half_a_period_until_a_gains_message_brings_one(harness, spin):
+    assert spin(harness.executor, lambda: harness.robot.core is not None, 3.0)
+    np.testing.assert_allclose(harness.robot.core.controller.lead, 0.01)  # 50 Hz
+    harness.gains_pub.publish(make_gains_message([2.0] * 3, [0.0] * 3, [0.0] * 3,
+                                                 lead=[0.1, 0.1, 0.0]))
+    assert spin(harness.executor, lambda: harness.robot.gain_updates == 1, 3.0)
+    np.testing.assert_allclose(harness.robot.core.controller.lead, (0.1, 0.1, 0.0))
+    harness.gains_pub.publish(make_gains_message([3.0] * 3, [0.0] * 3, [0.0] * 3))  # 9 values
+    assert spin(harness.executor, lambda: harness.robot.gain_updates == 2, 3.0)
+    np.testing.assert_allclose(harness.robot.core.controller.kp, 3.0)
+    np.testing.assert_allclose(harness.robot.core.controller.lead, 0.01)
+
+
 def test_the_reference_moves_to_the_robots_tick_velocity_by_at_most_a_period(harness):
     from rclpy.time import Time
     robot = harness.robot
