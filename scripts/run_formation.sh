@@ -228,9 +228,15 @@ done
 stop_all
 failed=()
 for i in "${!pids[@]}"; do
-    # A node that ignores SIGINT for 10 s is killed and counts as failed.
+    # A node that ignores SIGINT for 10 s is killed and counts as failed; SIGUSR1 first makes
+    # it write every thread's traceback to its log (faulthandler, omni_robot.node_runner).
     for _ in $(seq 100); do kill -0 "${pids[$i]}" 2>/dev/null || break; sleep 0.1; done
-    if kill -0 "${pids[$i]}" 2>/dev/null; then kill -KILL "${pids[$i]}" 2>/dev/null || true; fi
+    if kill -0 "${pids[$i]}" 2>/dev/null; then
+        echo "[run] node ${names[$i]} ignored SIGINT for 10 s: killed (tracebacks in its log)" >&2
+        kill -USR1 "${pids[$i]}" 2>/dev/null || true
+        sleep 0.5
+        kill -KILL "${pids[$i]}" 2>/dev/null || true
+    fi
     reap "${pids[$i]}" "${names[$i]}"
     [[ $reaped_status -eq 0 ]] || failed+=("${names[$i]} (exit $reaped_status)")
 done

@@ -16,7 +16,12 @@ rules:
 * Teardown is bounded: rclpy's ``destroy_node`` hung in about 1 of 40 runs
   on two cores, after ``on_shutdown`` had saved the node's outputs. From then
   on, after ``TEARDOWN_LIMIT_S``, a watchdog prints where it hangs and ends the process
-  with the node's exit code; nothing is lost, and the log says so.
+  with the node's exit code; nothing is lost, and the log says so. That watchdog is a
+  Python thread, and the hang seen on 2026-12-16 (``destroy_when_not_in_use`` of an
+  external-base robot, traceback from SIGUSR1) held the GIL, so it never ran: faulthandler's
+  C watchdog backs it up ``BACKSTOP_S`` later (tracebacks, exit 1). The nodes now leave the
+  executor (``remove_node``) before they are destroyed, so that nothing of the executor
+  still holds them (whether that ends the hang is not known yet).
 """
 
 import faulthandler
@@ -39,6 +44,8 @@ from omni_robot.ros_params import parameter_help
 FULL_FAILURE_REPORTS = 5
 #: Seconds the teardown (executor and node destruction) may take before the watchdog exits.
 TEARDOWN_LIMIT_S = 5.0
+#: Seconds after that at which faulthandler's watchdog, which needs no GIL, ends the process.
+BACKSTOP_S = 2.0
 
 
 def _teardown_watchdog(program, code):
@@ -155,6 +162,8 @@ def run_nodes(node_factories, program, args=None, executor_kind=None, keep_going
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     signal.signal(signal.SIGINT, stop)
     signal.signal(signal.SIGTERM, stop)
+    # A process that does not stop is sent SIGUSR1 before it is killed: say where it hangs.
+    faulthandler.register(signal.SIGUSR1, all_threads=True)
     nodes, executor, code, failures = [], None, 0, 0
     try:
         for factory in node_factories:
@@ -227,10 +236,13 @@ def _teardown(program, nodes, executor, code):
                 code = code or 1
     watchdog = _teardown_watchdog(program, code)
     watchdog.start()
-    # The executor must let go of the nodes first: destroy_node() waits until its handle is
-    # no longer in use, and an executor that still holds it hangs it for good (seen twice in
-    # about forty 9-process runs on two cores).
+    faulthandler.dump_traceback_later(TEARDOWN_LIMIT_S + BACKSTOP_S, exit=True)
+    # The executor must let go of the nodes first: destroy_node() waits, holding the GIL,
+    # until its handle is no longer in use, and an executor that still holds it hangs it for
+    # good (seen twice in about forty 9-process runs on two cores, once more on 2026-12-16).
     if executor is not None:
+        for node in nodes:
+            executor.remove_node(node)
         executor.shutdown()
         # The executor's wait generator holds the nodes' handles until it is finalised; a
         # reference cycle would keep it alive until the next collection.
@@ -238,5 +250,6 @@ def _teardown(program, nodes, executor, code):
     for node in nodes:
         node.destroy_node()
     rclpy.try_shutdown()
+    faulthandler.cancel_dump_traceback_later()
     watchdog.cancel()
     return code

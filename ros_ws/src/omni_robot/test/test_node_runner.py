@@ -3,6 +3,7 @@
 import signal
 import subprocess
 import sys
+import threading
 import time
 
 import pytest
@@ -42,6 +43,70 @@ def test_hung_teardown_ends_after_the_limit_with_the_nodes_exit_code():
     assert 4.5 < time.monotonic() - stopped < 15.0
     assert 'outputs saved' in out
     assert 'hangs: teardown hung for 5 s in rclpy' in err and 'destroy_node' in err
+
+
+GIL_HUNG_NODE = HUNG_NODE.replace(
+    'time.sleep(120)', 'ctypes.PyDLL(None).sleep(120)  # C, and the GIL is not released'
+).replace('import sys, time', 'import ctypes, sys, time')
+
+
+def test_a_teardown_hung_holding_the_gil_is_ended_by_the_c_backstop():
+    process = subprocess.Popen([sys.executable, '-c', GIL_HUNG_NODE], stdout=subprocess.PIPE,
+                               stderr=subprocess.PIPE, text=True)
+    try:
+        assert process.stdout.readline().strip() == 'spinning'
+        process.send_signal(signal.SIGINT)
+        stopped = time.monotonic()
+        out, err = process.communicate(timeout=30)
+    finally:
+        if process.poll() is None:
+            process.kill()
+    # The Python watchdog (5 s) cannot run; faulthandler's (7 s) exits 1 with the tracebacks.
+    assert process.returncode == 1
+    assert 6.5 < time.monotonic() - stopped < 15.0
+    assert 'outputs saved' in out
+    assert 'Timeout (0:00:07)!' in err and 'destroy_node' in err
+
+
+STUCK_NODE = '''
+import sys, time
+from rclpy.node import Node
+from omni_robot.node_runner import run_node
+
+class Stuck(Node):
+    def __init__(self):
+        super().__init__('stuck')
+        self.create_timer(0.05, self.callback_that_never_returns)
+    def callback_that_never_returns(self):
+        print('stuck', flush=True)
+        time.sleep(120)  # stands for a spin that never comes back to check the stop flag
+
+sys.exit(run_node(Stuck, 'stuck'))
+'''
+
+
+def test_sigusr1_makes_a_stuck_node_say_where_it_is():
+    # run_formation.sh sends it to a node that ignored SIGINT for 10 s, before SIGKILL.
+    process = subprocess.Popen([sys.executable, '-c', STUCK_NODE], stdout=subprocess.PIPE,
+                               stderr=subprocess.PIPE, text=True)
+    bound = threading.Timer(30.0, process.kill)  # ends the reads below if nothing comes
+    bound.start()
+    try:
+        assert process.stdout.readline().strip() == 'stuck'
+        process.send_signal(signal.SIGINT)  # only sets the flag: the callback never returns
+        process.send_signal(signal.SIGUSR1)
+        lines = []
+        while not any('callback_that_never_returns' in line for line in lines):
+            line = process.stderr.readline()
+            if not line:
+                break
+            lines.append(line)
+    finally:
+        bound.cancel()
+        process.kill()
+        process.communicate(timeout=30)
+    err = ''.join(lines)
+    assert 'Current thread' in err and 'callback_that_never_returns' in err
 
 
 def test_executor_defaults_to_events_and_a_node_may_insist_on_single(monkeypatch):
