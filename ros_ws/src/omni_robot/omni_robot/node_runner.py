@@ -13,15 +13,16 @@ rules:
   it and before anything is published; 1 with a traceback for anything raised while
   running (a runtime bug is not a bad parameter) or by ``on_shutdown``; teardown always
   runs.
-* Teardown is bounded: rclpy's ``destroy_node`` hung in about 1 of 40 runs
-  on two cores, after ``on_shutdown`` had saved the node's outputs. From then
-  on, after ``TEARDOWN_LIMIT_S``, a watchdog prints where it hangs and ends the process
-  with the node's exit code; nothing is lost, and the log says so. That watchdog is a
-  Python thread, and the hang seen on 2026-12-16 (``destroy_when_not_in_use`` of an
-  external-base robot, traceback from SIGUSR1) held the GIL, so it never ran: faulthandler's
-  C watchdog backs it up ``BACKSTOP_S`` later (tracebacks, exit 1). The nodes now leave the
-  executor (``remove_node``) before they are destroyed, so that nothing of the executor
-  still holds them (whether that ends the hang is not known yet).
+* Teardown is bounded and does not destroy the nodes: rclpy's ``destroy_node`` hung in
+  about 1 of 40 formation runs on two cores (2 of about 35 on 2026-12-16, nine processes
+  each), after ``on_shutdown`` had saved the node's outputs, in ``destroy_when_not_in_use``
+  holding the GIL (tracebacks from SIGUSR1 and faulthandler: a robot and a recorder, with
+  either executor, the second after its node had left the executor). So after ``on_shutdown``, the executor's shutdown and
+  ``rclpy.try_shutdown()``, the process ends with ``os._exit`` (the interpreter's
+  finalisation would destroy the nodes); the middleware participant ends with it. Two
+  watchdogs bound what is left: a Python thread after ``TEARDOWN_LIMIT_S`` (where it hangs,
+  the node's exit code) and faulthandler's C thread, which needs no GIL, ``BACKSTOP_S``
+  later (tracebacks, exit 1).
 """
 
 import faulthandler
@@ -129,9 +130,9 @@ def run_node(node_factory, program, args=None, executor_kind=None, parameters=No
     Returns
     -------
     int
-        Process exit code: 0 on a clean stop or after ``--help``, 2 on a configuration error,
-        1 on a failure while running or in ``on_shutdown`` (the same code when the watchdog
-        cuts a hung teardown short).
+        0 after ``--help``. Otherwise the process ends here (:func:`run_nodes`) with 0 on a
+        clean stop, 2 on a configuration error, 1 on a failure while running or in
+        ``on_shutdown`` (the same code when the watchdog cuts a hung teardown short).
     """
     if wants_help(sys.argv if args is None else args):
         print_help(program, summary, parameters)
@@ -153,10 +154,8 @@ def run_nodes(node_factories, program, args=None, executor_kind=None, keep_going
         A callback that raises is printed with its traceback and counted, and the nodes go
         on (a container of independent nodes); otherwise it stops them all with exit 1.
 
-    Returns
-    -------
-    int
-        As for :func:`run_node`.
+    Does not return: the process ends with the exit code of :func:`run_node` (the nodes are
+    not destroyed, see the module docstring).
     """
     stop = StopFlag()
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
@@ -203,7 +202,10 @@ def run_nodes(node_factories, program, args=None, executor_kind=None, keep_going
         code = 1
     finally:
         code = _teardown(program, nodes, executor, code)
-    return code
+    # Exit here, not through the interpreter's finalisation, which would destroy the nodes.
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(code)
 
 
 def _build(node_factory, program):
@@ -225,7 +227,8 @@ def _build(node_factory, program):
 
 
 def _teardown(program, nodes, executor, code):
-    """Save the nodes' outputs and destroy them, whatever happens; returns the exit code."""
+    """Save the nodes' outputs and stop the executor and rclpy, whatever happens; returns the
+    exit code."""
     for node in nodes:
         if hasattr(node, 'on_shutdown'):
             try:
@@ -236,20 +239,16 @@ def _teardown(program, nodes, executor, code):
                 code = code or 1
     watchdog = _teardown_watchdog(program, code)
     watchdog.start()
+    # Never cancelled: the process ends before it fires unless something below hangs.
     faulthandler.dump_traceback_later(TEARDOWN_LIMIT_S + BACKSTOP_S, exit=True)
-    # The executor must let go of the nodes first: destroy_node() waits, holding the GIL,
-    # until its handle is no longer in use, and an executor that still holds it hangs it for
-    # good (seen twice in about forty 9-process runs on two cores, once more on 2026-12-16).
     if executor is not None:
         for node in nodes:
             executor.remove_node(node)
         executor.shutdown()
-        # The executor's wait generator holds the nodes' handles until it is finalised; a
-        # reference cycle would keep it alive until the next collection.
         gc.collect()
-    for node in nodes:
-        node.destroy_node()
+    # The nodes are not destroyed: rclpy's destroy_node() waits, holding the GIL, until its
+    # handle is no longer in use, and hung there for good (module docstring). The process
+    # ends right after this, and its middleware participant ends with it.
     rclpy.try_shutdown()
-    faulthandler.cancel_dump_traceback_later()
     watchdog.cancel()
     return code

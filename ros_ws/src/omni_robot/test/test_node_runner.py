@@ -1,4 +1,4 @@
-"""The shared main(): a hung rclpy teardown is bounded by the watchdog and said in the log."""
+"""The shared main(): exit codes, help, and a teardown that cannot hang the exit."""
 
 import signal
 import subprocess
@@ -28,7 +28,7 @@ sys.exit(run_node(Hangs, 'hangs'))
 '''
 
 
-def test_hung_teardown_ends_after_the_limit_with_the_nodes_exit_code():
+def test_the_nodes_are_not_destroyed_so_a_hanging_destroy_cannot_stop_the_exit():
     process = subprocess.Popen([sys.executable, '-c', HUNG_NODE], stdout=subprocess.PIPE,
                                stderr=subprocess.PIPE, text=True)
     try:
@@ -39,15 +39,15 @@ def test_hung_teardown_ends_after_the_limit_with_the_nodes_exit_code():
     finally:
         if process.poll() is None:
             process.kill()
-    assert process.returncode == 0
-    assert 4.5 < time.monotonic() - stopped < 15.0
-    assert 'outputs saved' in out
-    assert 'hangs: teardown hung for 5 s in rclpy' in err and 'destroy_node' in err
+    assert process.returncode == 0, err
+    assert time.monotonic() - stopped < 4.5  # before the watchdog's limit: nothing waited
+    assert 'outputs saved' in out and 'teardown hung' not in err
 
 
-GIL_HUNG_NODE = HUNG_NODE.replace(
-    'time.sleep(120)', 'ctypes.PyDLL(None).sleep(120)  # C, and the GIL is not released'
-).replace('import sys, time', 'import ctypes, sys, time')
+GIL_HUNG_NODE = HUNG_NODE.replace('import sys, time', """import ctypes, sys, time
+import rclpy
+# Stands for rclpy's teardown blocking in C++ without releasing the GIL.
+rclpy.try_shutdown = lambda: ctypes.PyDLL(None).sleep(120)""")
 
 
 def test_a_teardown_hung_holding_the_gil_is_ended_by_the_c_backstop():
@@ -65,7 +65,7 @@ def test_a_teardown_hung_holding_the_gil_is_ended_by_the_c_backstop():
     assert process.returncode == 1
     assert 6.5 < time.monotonic() - stopped < 15.0
     assert 'outputs saved' in out
-    assert 'Timeout (0:00:07)!' in err and 'destroy_node' in err
+    assert 'Timeout (0:00:07)!' in err and '_teardown' in err
 
 
 STUCK_NODE = '''
@@ -185,11 +185,9 @@ class Node_(Node):
         if '{failure}' == 'shutdown':
             raise KeyboardInterrupt
     def on_shutdown(self):
+        print('saving', flush=True)
         if '{failure}' == 'shutdown':
             raise RuntimeError('could not save')
-    def destroy_node(self):
-        print('destroyed', flush=True)
-        super().destroy_node()
 
 sys.exit(run_node(Node_, 'exits'))
 '''
@@ -209,4 +207,4 @@ def test_exit_codes_say_configuration_or_failure(failure, code, says):
     assert says in done.stderr
     assert ('Traceback' in done.stderr) == (code == 1)
     if failure in ('runtime', 'shutdown'):
-        assert 'destroyed' in done.stdout  # teardown ran
+        assert 'saving' in done.stdout  # teardown ran
