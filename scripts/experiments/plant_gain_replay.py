@@ -1,0 +1,148 @@
+#!/usr/bin/env python3
+"""Replay a recorded run's leader through the tuner's adapter and compare with what it sent.
+
+    scripts/experiments/plant_gain_replay.py RUN_DIR [RUN_DIR ...] [--artifact FILE]
+                                             [--robot leader] [--from 10] [--json FILE]
+
+From each run's bag: the robot's broadcast estimates, its ``/<robot>/cmd`` commands (paired by
+stamp, as the tuner pairs them) and its references. Every pair is stepped through a fresh
+:class:`~gakf_tuner.adapter.GainAdapter` of the artifact (default: the shipped one), in stamp
+order, with the reference stamped at or before the pair's as the tuner takes it. Printed per
+run, from ``--from`` seconds on: the standard deviation of the replayed plant gain and of the
+one on ``/<robot>/gains``, the tuner's step count (its last diagnostics) against the pairs,
+and how much of the robot's along-track error the sent plant gain explains (the correlation of
+the 0.5 s means of the along-track error and of ``(1/g - 1) |s_r_dot| / K_P``, what a
+feedforward divided by a wrong ``g`` leaves against a loop of bandwidth ``K_P``).
+"""
+
+import argparse
+
+import numpy as np
+from geometry_msgs.msg import TwistStamped
+from nav_msgs.msg import Odometry
+from rclpy.serialization import deserialize_message
+from std_msgs.msg import Float64MultiArray
+from diagnostic_msgs.msg import DiagnosticArray
+
+from formation_broadcast.bag import read_messages
+from gakf_tuner.adapter import GainAdapter
+from gakf_tuner.artifact import load_artifact
+from gakf_tuner.tuner_node import default_artifact
+from omni_robot.controller import acceleration_between_references
+from omni_robot.kinematics import predict_pose
+from omni_robot.messages import pose_velocity_from_odometry
+from omni_robot.results import emit_json
+
+#: Window (s) of the means whose correlation is reported.
+MEAN_WINDOW_S = 0.5
+
+
+def stamp_ns(header):
+    return header.stamp.sec * 1_000_000_000 + header.stamp.nanosec
+
+
+def read_run(run, robot):
+    """Estimates, commands by stamp, references (with acceleration), the sent gains (receive
+    time, plant gain x, K_P x) and the tuner's last step count, from one run's bag."""
+    estimates, commands, references, gains, steps = [], {}, [], [], None
+    topics = ['/formation/odom', f'/{robot}/cmd', f'/{robot}/reference', f'/{robot}/gains',
+              '/diagnostics']
+    for topic, _, log_time, _, data in read_messages(f'{run}/bag', topics=topics):
+        if topic == '/formation/odom':
+            msg = deserialize_message(data, Odometry)
+            if msg.child_frame_id == robot:
+                estimates.append((stamp_ns(msg.header), pose_velocity_from_odometry(msg)[0]))
+        elif topic.endswith('/cmd'):
+            msg = deserialize_message(data, TwistStamped)
+            commands[stamp_ns(msg.header)] = np.array(
+                [msg.twist.linear.x, msg.twist.linear.y, msg.twist.angular.z])
+        elif topic.endswith('/reference'):
+            msg = deserialize_message(data, Odometry)
+            pose, velocity = pose_velocity_from_odometry(msg)
+            stamp = stamp_ns(msg.header)
+            previous = (references[-1][1], references[-1][2] * 1e-9) if references else None
+            references.append((pose, velocity, stamp, acceleration_between_references(
+                previous, (velocity, stamp * 1e-9), 0.5)))
+        elif topic.endswith('/gains'):
+            msg = deserialize_message(data, Float64MultiArray)
+            gains.append((log_time, msg.data[9] if len(msg.data) > 9 else 1.0, msg.data[0]))
+        else:
+            for status in deserialize_message(data, DiagnosticArray).status:
+                values = {kv.key: kv.value for kv in status.values}
+                if 'tuner' in status.name and 'steps' in values:
+                    steps = int(values['steps'])
+    return sorted(estimates, key=lambda e: e[0]), commands, references, np.array(gains), steps
+
+
+def replay(parameters, estimates, commands, references):
+    """``(stamp_ns, plant gain x)`` of every pair stepped through a fresh adapter."""
+    adapter = GainAdapter(parameters)
+    stamps = np.array([r[2] for r in references])
+    last, out = None, []
+    for stamp, pose in estimates:
+        index = np.searchsorted(stamps, stamp, side='right') - 1
+        if stamp not in commands or index < 0:
+            continue
+        ref_pose, ref_velocity, ref_stamp, acceleration = references[index]
+        previous, last = last, stamp
+        if previous is None:
+            continue
+        dt = min(max((stamp - previous) * 1e-9, 1e-3), 0.25)
+        adapter.step(pose, commands[stamp], predict_pose(ref_pose, ref_velocity,
+                                                         (stamp - ref_stamp) * 1e-9),
+                     dt, reference_velocity=ref_velocity, reference_acceleration=acceleration)
+        out.append((stamp, adapter.plant_gain[0]))
+    return np.array(out, dtype=float)
+
+
+def explained(run, robot, gains, start_s):
+    """Correlation of the along-track error's and the plant-gain error's window means."""
+    truth = np.load(f'{run}/ground_truth.npz')
+    t, pose = truth[f'{robot}_t'], truth[f'{robot}_pose']
+    rt = truth['reference_t']
+    reference = np.stack([np.interp(t, rt, truth['reference_pose'][:, i]) for i in range(2)], 1)
+    velocity = np.stack([np.interp(t, rt, truth['reference_velocity'][:, i]) for i in range(2)],
+                        1)
+    speed = np.linalg.norm(velocity, axis=1)
+    along = np.sum((pose[:, :2] - reference) * velocity, axis=1) / np.maximum(speed, 1e-6)
+    g = np.interp(t, gains[:, 0] * 1e-9, gains[:, 1])
+    kp = np.interp(t, gains[:, 0] * 1e-9, gains[:, 2])
+    predicted = (1.0 / g - 1.0) * speed / kp
+    keep = t >= t[0] + start_s
+    width = max(int(round(MEAN_WINDOW_S / np.median(np.diff(t)))), 1)
+    kernel = np.ones(width) / width
+    return float(np.corrcoef(np.convolve(along[keep], kernel, 'valid'),
+                             np.convolve(predicted[keep], kernel, 'valid'))[0, 1])
+
+
+def main(argv=None):
+    """Command-line entry point."""
+    parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
+    parser.add_argument('runs', nargs='+')
+    parser.add_argument('--artifact', help='default: the shipped one')
+    parser.add_argument('--robot', default='leader')
+    parser.add_argument('--from', dest='start_s', type=float, default=10.0)
+    parser.add_argument('--json', help='write the rows here')
+    args = parser.parse_args(argv)
+    parameters = load_artifact(args.artifact or default_artifact())[0]
+    rows = {}
+    for run in args.runs:
+        estimates, commands, references, gains, steps = read_run(run, args.robot)
+        replayed = replay(parameters, estimates, commands, references)
+        start_ns = estimates[0][0] + args.start_s * 1e9
+        rows[run] = {
+            'pairs': sum(stamp in commands for stamp, _ in estimates), 'tuner_steps': steps,
+            'replayed_plant_gain_std': float(np.std(replayed[replayed[:, 0] >= start_ns, 1])),
+            'sent_plant_gain_std': float(np.std(gains[gains[:, 0] >= start_ns, 1])),
+            'along_track_correlation': explained(run, args.robot, gains, args.start_s)}
+        r = rows[run]
+        print(f"{run}: {r['tuner_steps']} tuner steps of {r['pairs']} pairs; plant gain std "
+              f"replayed {r['replayed_plant_gain_std'] * 100:.2f} %, sent "
+              f"{r['sent_plant_gain_std'] * 100:.2f} %; along-track error vs plant-gain error "
+              f"r = {r['along_track_correlation']:.2f}")
+    if args.json:
+        emit_json(rows, args.json)
+
+
+if __name__ == '__main__':
+    main()
