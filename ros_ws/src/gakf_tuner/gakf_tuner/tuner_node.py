@@ -15,7 +15,7 @@ half a tick (the zero-order hold), as in the offline study
 come from the same robot tick; each such pair is one adapter step, and a tick steps through
 every pair that completed since the last one, oldest first (taking only the newest would drop
 a sample whenever two ticks of a robot land between two of the tuner's: a quarter of them in
-one measured run, and the plant gain's estimate twice as noisy). With
+one measured run, and its plant-gain estimate 2.8 times as noisy). With
 ``adapt:=false`` the artifact's initial gains are published unchanged (plant gain 1).
 """
 
