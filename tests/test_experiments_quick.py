@@ -51,8 +51,8 @@ def test_ablation_of_the_robust_law(results):
         for variant in ('no_noise_schedule', 'network_plant_gain'):
             assert by[(scenario, 'on', 'nominal', 'shipped')] < 0.8 * by[
                 (scenario, 'on', 'nominal', variant)]
-        # The lead carries the motor lag; the bandwidth floor the noisy followers under it
-        # (without a lag it costs them a little: docs/RESULTS.md, ablation).
+        # The lead carries the motor lag; the bandwidth floor the noisy followers (most of all
+        # under the lag: docs/RESULTS.md, ablation).
         assert by[(scenario, 'off', 'lag_0.1s', 'shipped')] < 0.5 * by[
             (scenario, 'off', 'lag_0.1s', 'no_lead')]
         assert followers[(scenario, 'on', 'lag_0.1s', 'shipped')] < 0.9 * followers[

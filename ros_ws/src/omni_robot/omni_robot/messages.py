@@ -238,13 +238,14 @@ def make_gains_message(kp, ki, kd, plant_gain=None, lead=None):
 PLANT_GAIN_RANGE = (0.1, 10.0)
 
 
-def gains_from_message(msg, max_gain, max_kd=0.9):
+def gains_from_message(msg, max_gain, max_kd=0.9, default_lead=(0.0, 0.0, 0.0)):
     """Validated ``(kp, ki, kd, plant_gain, lead)`` from a gains message.
 
     ``max_kd`` guards stability: with eq. 17's backward-difference derivative the
     discrete loop has a pole on the unit circle at ``kd = 1`` (docs/ALGORITHMS.md).
-    A 9-value message carries no plant gain (it is 1, the nominal robot) and no lead (0); a
-    12-value one ends with the plant gain; a 15-value one with the plant gain and the lead.
+    A 9-value message carries no plant gain (it is 1, the nominal robot) and no lead
+    (``default_lead``: the receiver's own); a 12-value one ends with the plant gain; a 15-value
+    one with the plant gain and the lead.
 
     Raises
     ------
@@ -260,7 +261,7 @@ def gains_from_message(msg, max_gain, max_kd=0.9):
         raise MessageRejected('non_finite', 'a gain is NaN or infinite')
     try:
         kp, ki, kd = validate_gains(data[:3], data[3:6], data[6:9], max_gain, max_kd)
-        lead = validate_lead(data[12:15]) if data.size == 15 else np.zeros(3)
+        lead = validate_lead(data[12:15]) if data.size == 15 else np.array(default_lead, float)
     except GainError as error:
         raise MessageRejected('out_of_range', str(error)) from None
     plant_gain = data[9:12] if data.size >= 12 else np.ones(3)

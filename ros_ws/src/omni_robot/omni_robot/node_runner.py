@@ -26,7 +26,6 @@ rules:
 """
 
 import faulthandler
-import gc
 import os
 import signal
 import sys
@@ -242,10 +241,7 @@ def _teardown(program, nodes, executor, code):
     # Never cancelled: the process ends before it fires unless something below hangs.
     faulthandler.dump_traceback_later(TEARDOWN_LIMIT_S + BACKSTOP_S, exit=True)
     if executor is not None:
-        for node in nodes:
-            executor.remove_node(node)
         executor.shutdown()
-        gc.collect()
     # The nodes are not destroyed: rclpy's destroy_node() waits, holding the GIL, until its
     # handle is no longer in use, and hung there for good (module docstring). The process
     # ends right after this, and its middleware participant ends with it.

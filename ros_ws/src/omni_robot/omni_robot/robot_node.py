@@ -333,12 +333,11 @@ class RobotNode(Node):
 
     def _on_gains(self, msg):
         try:
-            gains = gains_from_message(msg, self.params['max_gain'], self.params['max_kd'])
+            gains = gains_from_message(msg, self.params['max_gain'], self.params['max_kd'],
+                                       default_lead=self.config.lead)
         except MessageRejected as error:
             self._reject('gains', error)
             return
-        if len(msg.data) < 15:  # no lead on the message: the robot's own (half a period)
-            gains = (*gains[:4], np.asarray(self.config.lead))
         self.controller_gains = gains
         self._apply_gains()
         self.gain_updates += 1

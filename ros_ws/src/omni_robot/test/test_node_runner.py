@@ -28,8 +28,10 @@ sys.exit(run_node(Hangs, 'hangs'))
 '''
 
 
-def test_the_nodes_are_not_destroyed_so_a_hanging_destroy_cannot_stop_the_exit():
-    process = subprocess.Popen([sys.executable, '-c', HUNG_NODE], stdout=subprocess.PIPE,
+def interrupt_when_spinning(script):
+    """Run ``script``, SIGINT it once it spins; ``(exit code, stdout, stderr, seconds from the
+    signal to the exit)``."""
+    process = subprocess.Popen([sys.executable, '-c', script], stdout=subprocess.PIPE,
                                stderr=subprocess.PIPE, text=True)
     try:
         assert process.stdout.readline().strip() == 'spinning'
@@ -39,8 +41,13 @@ def test_the_nodes_are_not_destroyed_so_a_hanging_destroy_cannot_stop_the_exit()
     finally:
         if process.poll() is None:
             process.kill()
-    assert process.returncode == 0, err
-    assert time.monotonic() - stopped < 4.5  # before the watchdog's limit: nothing waited
+    return process.returncode, out, err, time.monotonic() - stopped
+
+
+def test_the_nodes_are_not_destroyed_so_a_hanging_destroy_cannot_stop_the_exit():
+    code, out, err, elapsed = interrupt_when_spinning(HUNG_NODE)
+    assert code == 0, err
+    assert elapsed < 4.5  # before the watchdog's limit: nothing waited
     assert 'outputs saved' in out and 'teardown hung' not in err
 
 
@@ -51,19 +58,10 @@ rclpy.try_shutdown = lambda: ctypes.PyDLL(None).sleep(120)""")
 
 
 def test_a_teardown_hung_holding_the_gil_is_ended_by_the_c_backstop():
-    process = subprocess.Popen([sys.executable, '-c', GIL_HUNG_NODE], stdout=subprocess.PIPE,
-                               stderr=subprocess.PIPE, text=True)
-    try:
-        assert process.stdout.readline().strip() == 'spinning'
-        process.send_signal(signal.SIGINT)
-        stopped = time.monotonic()
-        out, err = process.communicate(timeout=30)
-    finally:
-        if process.poll() is None:
-            process.kill()
+    code, out, err, elapsed = interrupt_when_spinning(GIL_HUNG_NODE)
     # The Python watchdog (5 s) cannot run; faulthandler's (7 s) exits 1 with the tracebacks.
-    assert process.returncode == 1
-    assert 6.5 < time.monotonic() - stopped < 15.0
+    assert code == 1
+    assert 6.5 < elapsed < 15.0
     assert 'outputs saved' in out
     assert 'Timeout (0:00:07)!' in err and '_teardown' in err
 
