@@ -1,10 +1,16 @@
-"""Three robots, the leader trajectory, two followers and the monitor in one executor."""
+"""Three robots, the leader trajectory, two followers and the monitor in one executor, on a
+simulated clock the test advances.
 
-import time
+On the wall clock a stall of the test process (0.5 s once in CI, stop 24) stops the trajectory
+and re-acquires the reference, a transient the settling time then reports. On ``/clock`` the
+nodes only see time the loop has let pass, so the machine's load cannot move the figures; the
+multi-process runs in ``test_run_script.py`` keep the wall clock.
+"""
 
 import pytest
-from rclpy.executors import SingleThreadedExecutor
+from rclpy.executors import SingleThreadedExecutor, TimeoutException
 from rclpy.parameter import Parameter
+from rosgraph_msgs.msg import Clock
 from visualization_msgs.msg import Marker, MarkerArray
 
 from formation_broadcast.follower_node import FollowerNode
@@ -17,22 +23,48 @@ pytestmark = [pytest.mark.ros, pytest.mark.slow]
 START = {'leader': [1.25, -0.5, 0.0], 'follower_1': [0.3, 0.2, 0.0],
          'follower_2': [1.0, -1.6, 0.0]}
 OFFSETS = {'follower_1': [-1.0, 0.6, 0.0], 'follower_2': [-1.0, -0.6, 0.0]}
+CLOCK_START_S = 1000.0
+CLOCK_STEP_S = 0.005    # a quarter of the nodes' 50 Hz period
+RUN_SECONDS = 10.0
+SIM_TIME = Parameter('use_sim_time', value=True)
+
+
+def spin_until_idle(executor, quiet_s=0.003):
+    """Run ready callbacks until none is ready for ``quiet_s`` (messages in flight arrive)."""
+    while True:
+        try:
+            handler, _, _ = executor.wait_for_ready_callbacks(timeout_sec=quiet_s)
+        except TimeoutException:
+            return
+        handler()
+        handler.result()
+
+
+def run_on_sim_clock(executor, clock_node, seconds):
+    """Publish ``/clock`` from ``CLOCK_START_S`` in ``CLOCK_STEP_S`` steps, each run to idle."""
+    publisher = clock_node.create_publisher(Clock, '/clock', 10)
+    for k in range(int(round(seconds / CLOCK_STEP_S)) + 1):
+        message = Clock()
+        nanoseconds = round((CLOCK_START_S + k * CLOCK_STEP_S) * 1e9)
+        message.clock.sec, message.clock.nanosec = divmod(nanoseconds, 1_000_000_000)
+        publisher.publish(message)
+        spin_until_idle(executor)
 
 
 def test_triangle_formation_on_the_circle(ros_context, tmp_path):
     nodes = [RobotNode(node_name=name, context=ros_context, parameter_overrides=[
-        Parameter('name', value=name), Parameter('initial_pose', value=pose)])
+        Parameter('name', value=name), Parameter('initial_pose', value=pose), SIM_TIME])
         for name, pose in START.items()]
-    nodes.append(LeaderTrajectoryNode(context=ros_context))
+    nodes.append(LeaderTrajectoryNode(context=ros_context, parameter_overrides=[SIM_TIME]))
     for name, offset in OFFSETS.items():
         nodes.append(FollowerNode(node_name=f'{name}_formation', context=ros_context,
                                   parameter_overrides=[
                                       Parameter('name', value=name),
                                       Parameter('offset', value=offset),
-                                      Parameter('robots', value=list(START))]))
+                                      Parameter('robots', value=list(START)), SIM_TIME]))
     monitor = MonitorNode(context=ros_context, parameter_overrides=[
         Parameter('steady_from_s', value=5.0),
-        Parameter('output', value=str(tmp_path / 'metrics.json'))])
+        Parameter('output', value=str(tmp_path / 'metrics.json')), SIM_TIME])
     nodes.append(monitor)
     received = []
     monitor.create_subscription(MarkerArray, MARKERS_TOPIC, received.append, 10)
@@ -40,14 +72,14 @@ def test_triangle_formation_on_the_circle(ros_context, tmp_path):
     try:
         for node in nodes:
             executor.add_node(node)
-        deadline = time.monotonic() + 10.0
-        while time.monotonic() < deadline:
-            executor.spin_once(timeout_sec=0.01)
+        run_on_sim_clock(executor, monitor, RUN_SECONDS)
         metrics = monitor.compute()
+        end_s = monitor.get_clock().now().nanoseconds * 1e-9
     finally:
         executor.shutdown()
         for node in nodes:
             node.destroy_node()
+    assert end_s == pytest.approx(CLOCK_START_S + RUN_SECONDS)
     assert metrics['leader']['settling_time_s'] < 4.0
     assert metrics['leader']['rms_error_m'] < 0.02
     for name in OFFSETS:
