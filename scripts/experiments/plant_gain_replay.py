@@ -5,14 +5,15 @@
                                              [--robot leader] [--from 10] [--json FILE]
 
 From each run's bag: the robot's broadcast estimates, its ``/<robot>/cmd`` commands (paired by
-stamp, as the tuner pairs them) and its references. Every pair is stepped through a fresh
-:class:`~gakf_tuner.adapter.GainAdapter` of the artifact (default: the shipped one), in stamp
-order, with the reference stamped at or before the pair's as the tuner takes it. Printed per
-run, from ``--from`` seconds on: the standard deviation of the replayed plant gain and of the
-one on ``/<robot>/gains``, the tuner's step count (its last diagnostics) against the pairs,
-and how much of the robot's along-track error the sent plant gain explains (the correlation of
-the 0.5 s means of the along-track error and of ``(1/g - 1) |s_r_dot| / K_P``, what a
-feedforward divided by a wrong ``g`` leaves against a loop of bandwidth ``K_P``).
+stamp, as the tuner pairs them) and its references. Every pair is stepped, in stamp order,
+through a fresh :class:`~gakf_tuner.tuner_node.RobotTuning` of the artifact (default: the
+shipped one), the tuner's own pair step, with the references stamped at or before the pair's.
+Printed per run, from ``--from`` seconds on: the standard deviation of the replayed plant
+gain and of the one on ``/<robot>/gains``, the tuner's step count (its last diagnostics)
+against the pairs, and how much of the robot's along-track error the sent plant gain
+explains (the correlation of the 0.5 s means of the along-track error and of
+``(1/g - 1) |s_r_dot| / K_P``, what a feedforward divided by a wrong ``g`` leaves against a
+loop of bandwidth ``K_P``).
 """
 
 import argparse
@@ -25,11 +26,8 @@ from std_msgs.msg import Float64MultiArray
 from diagnostic_msgs.msg import DiagnosticArray
 
 from formation_broadcast.bag import read_messages
-from gakf_tuner.adapter import GainAdapter
 from gakf_tuner.artifact import load_artifact
-from gakf_tuner.tuner_node import default_artifact
-from omni_robot.controller import acceleration_between_references
-from omni_robot.kinematics import predict_pose
+from gakf_tuner.tuner_node import RobotTuning, default_artifact
 from omni_robot.messages import pose_velocity_from_odometry
 from omni_robot.results import emit_json
 
@@ -42,7 +40,7 @@ def stamp_ns(header):
 
 
 def read_run(run, robot):
-    """Estimates, commands by stamp, references (with acceleration), the sent gains (receive
+    """Estimates, commands by stamp, references ``(pose, velocity, stamp)``, the sent gains (receive
     time, plant gain x, K_P x) and the tuner's last step count, from one run's bag."""
     estimates, commands, references, gains, steps = [], {}, [], [], None
     topics = ['/formation/odom', f'/{robot}/cmd', f'/{robot}/reference', f'/{robot}/gains',
@@ -58,11 +56,7 @@ def read_run(run, robot):
                 [msg.twist.linear.x, msg.twist.linear.y, msg.twist.angular.z])
         elif topic.endswith('/reference'):
             msg = deserialize_message(data, Odometry)
-            pose, velocity = pose_velocity_from_odometry(msg)
-            stamp = stamp_ns(msg.header)
-            previous = (references[-1][1], references[-1][2] * 1e-9) if references else None
-            references.append((pose, velocity, stamp, acceleration_between_references(
-                previous, (velocity, stamp * 1e-9), 0.5)))
+            references.append((*pose_velocity_from_odometry(msg), stamp_ns(msg.header)))
         elif topic.endswith('/gains'):
             msg = deserialize_message(data, Float64MultiArray)
             gains.append((log_time, msg.data[9] if len(msg.data) > 9 else 1.0, msg.data[0]))
@@ -74,24 +68,21 @@ def read_run(run, robot):
     return sorted(estimates, key=lambda e: e[0]), commands, references, np.array(gains), steps
 
 
-def replay(parameters, estimates, commands, references):
-    """``(stamp_ns, plant gain x)`` of every pair stepped through a fresh adapter."""
-    adapter = GainAdapter(parameters)
-    stamps = np.array([r[2] for r in references])
-    last, out = None, []
+def replay(parameters, estimates, commands, references, reference_timeout=0.5,
+           max_wheel_speed=30.0):
+    """``(stamp_ns, plant gain x)`` of every pair stepped through a fresh
+    :class:`~gakf_tuner.tuner_node.RobotTuning` (the tuner's own pair step), each reference
+    added once the pairs reach its stamp."""
+    tuning = RobotTuning(parameters, adapt=True)
+    added, out = 0, []
     for stamp, pose in estimates:
-        index = np.searchsorted(stamps, stamp, side='right') - 1
-        if stamp not in commands or index < 0:
+        while added < len(references) and references[added][2] <= stamp:
+            tuning.add_reference(*references[added], reference_timeout)
+            added += 1
+        if stamp not in commands or not tuning.references:
             continue
-        ref_pose, ref_velocity, ref_stamp, acceleration = references[index]
-        previous, last = last, stamp
-        if previous is None:
-            continue
-        dt = min(max((stamp - previous) * 1e-9, 1e-3), 0.25)
-        adapter.step(pose, commands[stamp], predict_pose(ref_pose, ref_velocity,
-                                                         (stamp - ref_stamp) * 1e-9),
-                     dt, reference_velocity=ref_velocity, reference_acceleration=acceleration)
-        out.append((stamp, adapter.plant_gain[0]))
+        tuning.step(stamp, pose, commands[stamp], reference_timeout, max_wheel_speed)
+        out.append((stamp, tuning.adapter.plant_gain[0]))
     return np.array(out, dtype=float)
 
 

@@ -418,6 +418,16 @@ class GainAdapter:
                                                   self.lead_sensitivity_integral)
         self.lead_excitation = np.where(mask, 0.0, self.lead_excitation)
 
+    def interrupt(self):
+        """Forget the previous sample (the samples have a gap): the next :meth:`step` only
+        starts the differences again, and no noise sample spans the gap. What was learned
+        (gains, network, plant gain, lead, noise estimates) stays."""
+        self.previous_pose = None
+        self.previous_dt = None
+        self.previous_derivative = np.zeros_like(self.previous_derivative)
+        self.correction_valid = np.zeros_like(self.correction_valid)
+        self.reference_history_length = np.zeros_like(self.reference_history_length)
+
     def _initial_lead(self):
         initial = np.asarray(self.parameters.adaptation.initial_lead, dtype=float)[..., None]
         return np.broadcast_to(initial, self.batch_shape + (3,)).astype(float)

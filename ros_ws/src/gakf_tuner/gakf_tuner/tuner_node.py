@@ -58,6 +58,10 @@ PAIRING_DEPTH = 10
 #: References kept per robot: the broadcast estimate may arrive late (network delay), and is
 #: compared with the reference that was current at its own stamp, not the newest one.
 REFERENCE_DEPTH = 50
+#: A pair further than this (s) from the adapter's previous sample starts its differences
+#: again (:meth:`GainAdapter.interrupt`): a velocity or a noise sample across the gap would
+#: span the gap.
+MAX_PAIR_GAP_S = 0.25
 
 
 def default_artifact():
@@ -100,6 +104,7 @@ class RobotTuning:
         self.commands = {}
         self.references = deque(maxlen=REFERENCE_DEPTH)
         self.last_stamp = None
+        self.sample_stamp = None
         self.steps = 0
         self.last_step_ns = None
         self.published = None
@@ -111,6 +116,7 @@ class RobotTuning:
         self.commands.clear()
         self.references.clear()
         self.last_stamp = None
+        self.sample_stamp = None
         self.published_ns = None
 
     def add_reference(self, pose, velocity, stamp, max_gap_s):
@@ -138,6 +144,52 @@ class RobotTuning:
         return [(stamp, pose, self.commands[stamp]) for stamp, pose in self.estimates
                 if (self.last_stamp is None or stamp > self.last_stamp)
                 and stamp in self.commands]
+
+    def step(self, stamp, pose, command, reference_timeout, max_wheel_speed):
+        """Step the adapter on one (estimate, command) pair, with the reference of its stamp
+        moved to it.
+
+        A pair whose reference is further than ``reference_timeout`` from it is skipped, and
+        the adapter's differences (velocity, the filter's correction, the noise samples)
+        start again at the next pair it takes, as they do after a gap of more than
+        :data:`MAX_PAIR_GAP_S`: divided by the time since the adapter's previous sample, not
+        since the pair visited last, so a skipped stretch never counts as one tick.
+
+        Parameters
+        ----------
+        stamp : int
+            The pair's stamp (ns).
+        pose, command : numpy.ndarray, shape (3,)
+            The broadcast estimate and the world-frame command of that stamp.
+        reference_timeout : float
+            Largest ``|pair stamp - reference stamp|`` adapted on (s).
+        max_wheel_speed : float
+            The robots' wheel limit (rad/s): a command reaching it was saturated.
+
+        Returns
+        -------
+        bool
+            Whether the adapter took a gain step (False: skipped, or the first sample of a
+            new run of differences).
+        """
+        self.last_stamp = stamp
+        ref_pose, ref_velocity, ref_stamp, acceleration = self.reference_at(stamp)
+        age = (stamp - ref_stamp) * 1e-9
+        if abs(age) > reference_timeout:
+            self.sample_stamp = None
+            return False
+        gap = None if self.sample_stamp is None else (stamp - self.sample_stamp) * 1e-9
+        self.sample_stamp = stamp
+        continuous = gap is not None and gap <= MAX_PAIR_GAP_S
+        if not continuous:
+            self.adapter.interrupt()
+        peak = np.max(np.abs(wheel_speeds_from_velocity(pose[2], command, NOMINAL_GEOMETRY)))
+        self.adapter.step(pose, command, predict_pose(ref_pose, ref_velocity, age),
+                          gap if continuous else MAX_PAIR_GAP_S,
+                          saturated=peak >= max_wheel_speed * (1.0 - 1e-9),
+                          reference_velocity=ref_velocity, reference_acceleration=acceleration)
+        self.steps += int(continuous)
+        return continuous
 
 
 class TunerNode(Node):
@@ -243,23 +295,9 @@ class TunerNode(Node):
         if not tuning.references:
             return
         for stamp, pose, command in tuning.new_pairs():
-            self._adapt_pair(tuning, stamp, pose, command)
-
-    def _adapt_pair(self, tuning, stamp, pose, command):
-        ref_pose, ref_velocity, ref_stamp, acceleration = tuning.reference_at(stamp)
-        age = (stamp - ref_stamp) * 1e-9
-        previous, tuning.last_stamp = tuning.last_stamp, stamp
-        if previous is None or abs(age) > self.params['reference_timeout']:
-            return
-        dt = min(max((stamp - previous) * 1e-9, 1e-3), 0.25)
-        reference = predict_pose(ref_pose, ref_velocity, age)
-        peak = np.max(np.abs(wheel_speeds_from_velocity(pose[2], command, NOMINAL_GEOMETRY)))
-        saturated = peak >= self.params['max_wheel_speed'] * (1.0 - 1e-9)
-        tuning.adapter.step(pose, command, reference, dt, saturated=saturated,
-                            reference_velocity=ref_velocity,
-                            reference_acceleration=acceleration)
-        tuning.steps += 1
-        tuning.last_step_ns = self.get_clock().now().nanoseconds
+            if tuning.step(stamp, pose, command, self.params['reference_timeout'],
+                           self.params['max_wheel_speed']):
+                tuning.last_step_ns = self.get_clock().now().nanoseconds
 
     def _on_tick(self):
         now_ns = self.get_clock().now().nanoseconds

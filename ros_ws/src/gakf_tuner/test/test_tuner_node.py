@@ -15,9 +15,9 @@ from rclpy.qos import qos_profile_sensor_data
 from std_msgs.msg import Float64MultiArray
 
 from gakf_tuner.adapter import AdaptationSettings
-from gakf_tuner.artifact import save_artifact
+from gakf_tuner.artifact import load_artifact, save_artifact
 from gakf_tuner.training import Encoding
-from gakf_tuner.tuner_node import RobotTuning, TunerNode
+from gakf_tuner.tuner_node import RobotTuning, TunerNode, default_artifact
 from formation_broadcast.trajectories import Circle
 from omni_robot.messages import make_odometry
 from omni_robot.robot_node import RobotNode
@@ -245,3 +245,46 @@ def test_one_tick_steps_the_adapter_through_every_new_pair(ros_context, tmp_path
         assert tuning.steps == 2  # nothing new
     finally:
         tuner.destroy_node()
+
+
+def straight_run(tuning, stamps_ms, with_reference):
+    """The robot at 0.5 m/s along x on a nominal plant: pose = reference = 0.5 t, command 0.5;
+    references only where ``with_reference(ms)``. Returns the adapter's steps taken."""
+    command = np.array([0.5, 0.0, 0.0])
+    stepped = []
+    for ms in stamps_ms:
+        stamp, pose = ms * 1_000_000, np.array([0.5e-3 * ms, 0.0, 0.0])
+        if with_reference(ms):
+            tuning.add_reference(pose, command, stamp, max_gap_s=0.5)
+        stepped.append(tuning.step(stamp, pose, command, reference_timeout=0.5,
+                                   max_wheel_speed=30.0))
+    return stepped
+
+
+def test_pairs_skipped_for_a_stale_reference_do_not_count_as_one_tick():
+    """The chaos run's collapse (K_P 12 -> 0.01, plant gain 1.47): the trajectory restarted,
+    the pairs of 0.7 s without a fresh reference were skipped, and the first pair after them
+    was divided by one tick (the last pair visited) while its pose had moved 0.35 m since the
+    adapter's previous sample: a 17 m/s velocity and a noise sample of ~(0.35 m)^2."""
+    tuning = RobotTuning(load_artifact(default_artifact())[0], adapt=True)
+    stamps = range(0, 3000, 20)
+    stepped = straight_run(tuning, stamps, lambda ms: not 1000 < ms < 1700)
+    adapter = tuning.adapter
+    assert adapter.noise_variance < 1e-12 and adapter.bandwidth_factor == pytest.approx(1.0)
+    np.testing.assert_allclose(adapter.plant_gain, 1.0, atol=0.02)
+    stale = [ms for ms, s in zip(stamps, stepped) if not s]
+    # The first pair; the skipped ones (reference older than 0.5 s from 1.5 s on); the one
+    # that restarts the differences.
+    assert stale == [0, *range(1520, 1720, 20)]
+    assert tuning.steps == len(stamps) - len(stale)
+
+
+def test_a_gap_in_the_estimates_restarts_the_differences():
+    """Estimates lost for 0.4 s (> MAX_PAIR_GAP_S) with fresh references: the pair after the
+    gap only starts the differences again; a gap of 0.1 s is stepped over its true length."""
+    tuning = RobotTuning(load_artifact(default_artifact())[0], adapt=True)
+    stamps = [*range(0, 1000, 20), *range(1400, 1600, 20), *range(1700, 2000, 20)]
+    stepped = straight_run(tuning, stamps, lambda ms: True)
+    assert [ms for ms, s in zip(stamps, stepped) if not s] == [0, 1400]
+    assert tuning.adapter.noise_variance < 1e-12
+    np.testing.assert_allclose(tuning.adapter.plant_gain, 1.0, atol=0.02)
