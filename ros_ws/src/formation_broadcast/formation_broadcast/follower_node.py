@@ -3,7 +3,8 @@
 ``ros2 run formation_broadcast formation_follower --ros-args -p name:=follower_1``
 
 One process per follower (so a crash takes one robot's logic, never the
-formation's). Subscribes ``/formation/odom`` and keys robots by
+formation's), or many in a container. Subscribes ``/formation/odom`` (as raw bytes, one
+subscription per container: :mod:`omni_robot.broadcast_hub`) and keys robots by
 ``child_frame_id``; publishes ``/<name>/reference`` (leader pose (+) offset,
 with the leader moved forward to now along its broadcast twist) as soon as the
 leader's broadcast arrives, and ``/<name>/formation_error`` (``[ex, ey, etheta,
@@ -30,7 +31,6 @@ from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
-from rclpy.serialization import deserialize_message
 from std_msgs.msg import Float64MultiArray, Header, String
 
 from formation_broadcast.formation import (FRAMES, FormationConfigError, follower_reference,
@@ -40,14 +40,13 @@ from formation_broadcast.prediction import BroadcastPredictor
 from formation_broadcast.leader_trajectory_node import LATCHED_QOS, load_trajectory_config
 from formation_broadcast.scenario import HANDOVER_TOPIC, TRAJECTORY_CLOCK_TOPIC
 from formation_broadcast.trajectories import trajectory_from_config
+from omni_robot.broadcast_hub import broadcast_hub
 from omni_robot.diagnostics import OK, WARN, DiagnosticsReporter, Health, rejected_values
-from omni_robot.messages import (MessageRejected, child_frame_id_from_cdr, fill_odometry,
-                                 pose_velocity_from_odometry, position_sigma_from_odometry,
-                                 stamp_to_seconds)
+from omni_robot.messages import (MessageRejected, fill_odometry, pose_velocity_from_odometry,
+                                 position_sigma_from_odometry, stamp_to_seconds)
 from omni_robot.plausibility import GATE_PARAMETERS, PlausibilityGate, \
     gate_settings_from_parameters
 from omni_robot.node_runner import run_node
-from omni_robot.robot_node import BROADCAST_TOPIC, broadcast_qos
 from omni_robot.ros_params import ParamSpec, declare_all
 from omni_robot.sim_time import ClockJumpDetector, clock_started
 
@@ -115,10 +114,9 @@ class FollowerNode(Node):
             Odometry, f'{self.robot_name}/reference', qos_profile_sensor_data)
         self.error_pub = self.create_publisher(
             Float64MultiArray, f'{self.robot_name}/formation_error', qos_profile_sensor_data)
-        # Raw bytes: only the broadcasts this follower uses are converted (issue 15).
-        self.create_subscription(Odometry, BROADCAST_TOPIC, self._on_broadcast_bytes,
-                                 broadcast_qos(max(len(self._robot_list()), 3)), raw=True)
+        # Raw bytes, shared in a container: only the broadcasts used are converted (issue 15).
         self.unused_broadcasts = 0
+        broadcast_hub(self, self, max(len(self._robot_list()), 3))
         self.leader_gaps = 0
         self.reference_msg = Odometry()
         self.timer = self.create_timer(1.0 / self.params['rate_hz'], self._on_timer)
@@ -215,23 +213,20 @@ class FollowerNode(Node):
         return name in (self.leader, self.robot_name, self.succession.original) \
             or name in self.succession.successors
 
-    def _on_broadcast_bytes(self, data):
-        try:
-            name = child_frame_id_from_cdr(data)
-        except MessageRejected as error:
-            self.rejected[error.reason] += 1
-            return
+    def wants_broadcast(self, name):
+        """The :class:`~omni_robot.broadcast_hub.BroadcastHub` asks: ``name``'s broadcast is
+        converted if this follower uses it, or to be refused as an unknown robot."""
         if self._allowed(name) and not self._uses(name):
             self.unused_broadcasts += 1
-            return
-        try:
-            msg = deserialize_message(data, Odometry)
-        except Exception:  # noqa: BLE001 - any malformed CDR; rclpy raises several types
-            self.rejected['malformed'] += 1
-            return
-        self._on_broadcast(msg)
+            return False
+        return True
 
-    def _on_broadcast(self, msg):
+    def on_broadcast_rejected(self, reason):
+        """Broadcast bytes that are no Odometry (counted, never applied)."""
+        self.rejected[reason] += 1
+
+    def on_broadcast(self, msg):
+        """A deserialized broadcast the hub delivers: validated, gated, kept per robot."""
         name = msg.child_frame_id
         if not self._allowed(name):
             self.rejected['unknown_robot'] += 1

@@ -46,10 +46,12 @@ class Trail:
         self._min_step = min_step
 
     def add(self, pose):
-        """Append the position of ``pose`` if it moved far enough."""
+        """Append the position of ``pose`` if it moved far enough; returns whether it did."""
         point = (float(pose[0]), float(pose[1]))
-        if not self._points or math.dist(point, self._points[-1]) >= self._min_step:
-            self._points.append(point)
+        if self._points and math.dist(point, self._points[-1]) < self._min_step:
+            return False
+        self._points.append(point)
+        return True
 
     def points(self):
         """``(k, 2)`` oldest first."""

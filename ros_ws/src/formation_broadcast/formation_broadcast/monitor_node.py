@@ -9,7 +9,7 @@ polygon, the leader's reference and a bounded trail per robot, for Foxglove's 3D
 (docs/foxglove/formation.json).
 """
 
-from collections import Counter
+from collections import Counter, deque
 import json
 import os
 import sys
@@ -105,7 +105,8 @@ class MonitorNode(Node):
         self.diagnostics = DiagnosticsReporter(self, 'monitor', 'formation', self.health)
         self.latest = {}
         self.latest_reference = None
-        self.trails = {robot: Trail(self.params['trail_length']) for robot in self.truth_topics}
+        self.trails = {robot: TrailMessage(self.params['trail_length'])
+                       for robot in self.truth_topics}
         self.markers_pub = None
         if self.params['markers_rate_hz'] > 0.0:
             self.markers_pub = self.create_publisher(MarkerArray, MARKERS_TOPIC, 10)
@@ -205,19 +206,38 @@ class MonitorNode(Node):
             self.get_logger().info(f'wrote {self.params["timeseries_output"]}')
 
 
+class TrailMessage(Trail):
+    """A :class:`~formation_broadcast.markers.Trail` that also keeps its points as
+    ``geometry_msgs/Point``, each made once when kept: rebuilding every trail's 300 points at
+    10 Hz was a quarter of a 25-robot container's CPU (py-spy, 2026-12-17)."""
+
+    def __init__(self, length, min_step=0.01):
+        super().__init__(length, min_step)
+        self.messages = deque(maxlen=int(length))
+
+    def add(self, pose):
+        """As :meth:`Trail.add`, keeping the point's message too."""
+        kept = super().add(pose)
+        if kept:
+            self.messages.append(Point(x=float(pose[0]), y=float(pose[1]), z=0.0))
+        return kept
+
+
 def _marker(stamp, namespace, index, kind, colour, scale, points=()):
+    """One marker in ``world``; ``points`` are ``(x, y)`` pairs or ``geometry_msgs/Point``."""
     marker = Marker(ns=namespace, id=index, type=kind, action=Marker.ADD)
     marker.header.stamp, marker.header.frame_id = stamp, WORLD_FRAME
     marker.pose.orientation.w = 1.0
     marker.scale.x, marker.scale.y, marker.scale.z = scale
     marker.color = ColorRGBA(r=colour[0], g=colour[1], b=colour[2], a=1.0)
-    marker.points = [Point(x=float(x), y=float(y), z=0.0) for x, y in points]
+    marker.points = [p if isinstance(p, Point) else Point(x=float(p[0]), y=float(p[1]), z=0.0)
+                     for p in points]
     return marker
 
 
 def markers_message(stamp, poses, reference, trails, order, radius=None):
     """``MarkerArray`` of the robots' ``poses`` (``{name: pose}``), the leader's ``reference``
-    pose (or None), their ``trails`` (``{name: Trail}``); ``order`` is the leader then the
+    pose (or None), their ``trails`` (``{name: TrailMessage}``); ``order`` is the leader then the
     followers (the polygon's order, and each robot's marker id)."""
     radius = OmniGeometry().half_length if radius is None else radius
     markers = []
@@ -236,7 +256,7 @@ def markers_message(stamp, poses, reference, trails, order, radius=None):
         name.text = robot
         markers.append(name)
         markers.append(_marker(stamp, 'trail', index, Marker.LINE_STRIP, colour,
-                               (0.01, 0.0, 0.0), trails[robot].points()))
+                               (0.01, 0.0, 0.0), trails[robot].messages))
     present = [poses[robot] for robot in order if robot in poses]
     if len(present) >= 2:
         markers.append(_marker(stamp, 'formation', 0, Marker.LINE_STRIP, POLYGON_COLOUR,

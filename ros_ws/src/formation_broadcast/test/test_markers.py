@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from formation_broadcast.markers import Trail, footprint, formation_polygon, heading_arrow
-from formation_broadcast.monitor_node import markers_message
+from formation_broadcast.monitor_node import TrailMessage, markers_message
 
 
 def test_footprint_is_a_closed_circle_starting_on_the_heading():
@@ -23,8 +23,8 @@ def test_heading_arrow_and_polygon():
 
 def test_trail_is_bounded_and_skips_a_standing_robot():
     trail = Trail(3, min_step=0.01)
-    for x in (0.0, 0.005, 0.02, 0.04, 0.06):
-        trail.add(np.array([x, 0.0, 0.0]))
+    kept = [trail.add(np.array([x, 0.0, 0.0])) for x in (0.0, 0.005, 0.02, 0.04, 0.06)]
+    assert kept == [True, False, True, True, True]
     np.testing.assert_allclose(trail.points(), [[0.02, 0.0], [0.04, 0.0], [0.06, 0.0]])
     assert Trail(5).points().shape == (0, 2)
     with pytest.raises(ValueError, match='trail length must be >= 2, got 1'):
@@ -33,14 +33,17 @@ def test_trail_is_bounded_and_skips_a_standing_robot():
 
 def test_markers_message_skips_robots_not_heard_yet():
     from builtin_interfaces.msg import Time
-    trails = {name: Trail(10) for name in ('leader', 'follower_1')}
+    trails = {name: TrailMessage(2) for name in ('leader', 'follower_1')}
     poses = {'leader': np.array([1.0, 0.0, 0.0])}
-    trails['leader'].add(poses['leader'])
+    for x in (0.5, 0.8, 1.0):
+        trails['leader'].add(np.array([x, 0.0, 0.0]))
     message = markers_message(Time(sec=3), poses, None, trails, ['leader', 'follower_1'])
     assert [(m.ns, m.id) for m in message.markers] == [
         ('footprint', 0), ('heading', 0), ('name', 0), ('trail', 0)]
     assert message.markers[0].header.stamp.sec == 3
     assert message.markers[0].points[0].x == pytest.approx(1.25)
+    assert [p.x for p in message.markers[3].points] == [0.8, 1.0]  # the trail, bounded
+    assert message.markers[3].points[1] is trails['leader'].messages[1]  # made once
 
 
 def test_foxglove_layout_draws_the_markers_in_world_and_plots_published_topics():

@@ -34,6 +34,7 @@ from std_msgs.msg import Float64MultiArray
 
 from gakf_tuner.adapter import GainAdapter
 from gakf_tuner.artifact import load_artifact
+from omni_robot.broadcast_hub import broadcast_hub
 from omni_robot.controller import acceleration_between_references
 from omni_robot.diagnostics import OK, WARN, DiagnosticsReporter, Health, rejected_values
 from omni_robot.kinematics import OmniGeometry, predict_pose, wheel_speeds_from_velocity
@@ -43,7 +44,7 @@ from omni_robot.messages import (WORLD_FRAME, MessageRejected, make_gains_messag
 from omni_robot.node_runner import run_node
 from omni_robot.plausibility import GATE_PARAMETERS, PlausibilityGate, \
     gate_settings_from_parameters
-from omni_robot.robot_node import BROADCAST_TOPIC, broadcast_qos
+from omni_robot.robot_node import BROADCAST_TOPIC
 from omni_robot.ros_params import ParamSpec, declare_all
 from omni_robot.sim_time import ClockJumpDetector, clock_started
 
@@ -216,8 +217,7 @@ class TunerNode(Node):
         self.period = 1.0 / self.params['rate_hz']
         self.publishers_ = {r: self.create_publisher(Float64MultiArray, f'{r}/gains',
                                                      RELIABLE_QOS) for r in self.robots}
-        self.create_subscription(Odometry, BROADCAST_TOPIC, self._on_broadcast,
-                                 broadcast_qos(len(self.robots)))
+        broadcast_hub(self, self, len(self.robots))  # shared in a container
         for robot in self.robots:
             self.create_subscription(TwistStamped, f'{robot}/cmd',
                                      lambda msg, r=robot: self._on_command(r, msg),
@@ -261,7 +261,16 @@ class TunerNode(Node):
             return None
         return pose, velocity
 
-    def _on_broadcast(self, msg):
+    def wants_broadcast(self, name):
+        """Every broadcast (the hub's question): an unknown robot's is counted as such."""
+        return True
+
+    def on_broadcast_rejected(self, reason):
+        """Broadcast bytes that are no Odometry (counted, never applied)."""
+        self.rejected[reason] += 1
+
+    def on_broadcast(self, msg):
+        """A deserialized broadcast: the estimate waits for its command (same stamp)."""
         tuning = self.tuning.get(msg.child_frame_id)
         if tuning is None:
             self.rejected['unknown_robot'] += 1

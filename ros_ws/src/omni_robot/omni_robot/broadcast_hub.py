@@ -1,0 +1,108 @@
+"""The broadcast subscription of a process, shared by the nodes of a container that read it.
+
+Every robot publishes on the one broadcast topic. A process of K follower nodes with a
+subscription each takes every broadcast K times, and every publisher delivers each message to
+K readers of that process: at 10 robots in two containers the broadcast's ``publish`` took
+~0.3 ms and the skipped broadcasts 30 us each (py-spy, 2026-12-17), both growing with N^2.
+A :class:`BroadcastHub` takes each broadcast once, reads its sender's name from the bytes
+(:func:`~omni_robot.messages.child_frame_id_from_cdr`), deserializes it once if a node wants
+that sender, and hands the same message to each such node, as its own subscription would.
+
+In a container (:func:`share_subscriptions`) the nodes on one context and one resolved topic
+share one hub, whose subscription lives on the first node that asked; a node in a process of
+its own gets a hub of its own, so both layouts run the same code.
+"""
+
+from rclpy.serialization import deserialize_message
+from nav_msgs.msg import Odometry
+
+from omni_robot.messages import MessageRejected, child_frame_id_from_cdr
+from omni_robot.robot_node import BROADCAST_TOPIC, broadcast_qos
+
+#: ``(id(context), resolved topic) -> BroadcastHub`` of this process, while sharing is on.
+_SHARED_HUBS = {}
+_sharing = {'on': False}
+
+
+def share_subscriptions(enabled=True):
+    """Make the nodes created from now on in this process share one hub per context and topic
+    (the container does this before it builds its nodes)."""
+    _sharing['on'] = enabled
+    if not enabled:
+        _SHARED_HUBS.clear()
+
+
+class BroadcastHub:
+    """One raw subscription of the broadcast, dispatching to registered consumers.
+
+    A consumer has ``wants_broadcast(name) -> bool`` (counting what it skips),
+    ``on_broadcast(msg)`` (a deserialized ``nav_msgs/Odometry``) and
+    ``on_broadcast_rejected(reason)`` (bytes that are no such message: ``malformed``).
+
+    Parameters
+    ----------
+    node : rclpy.node.Node
+        Owner of the subscription.
+    topic : str
+        The resolved broadcast topic.
+    robot_count : int
+        Robots of the formation: sizes the queue (:func:`~omni_robot.robot_node.broadcast_qos`).
+    """
+
+    def __init__(self, node, topic, robot_count):
+        self.topic = topic
+        self.consumers = []
+        self.taken = 0
+        self.subscription = node.create_subscription(
+            Odometry, topic, self._on_bytes, broadcast_qos(robot_count), raw=True)
+
+    def add(self, consumer):
+        """Deliver the broadcasts ``consumer`` wants to it from now on."""
+        self.consumers.append(consumer)
+
+    def _on_bytes(self, data):
+        self.taken += 1
+        try:
+            name = child_frame_id_from_cdr(data)
+        except MessageRejected as error:
+            self._deliver(self.consumers, 'on_broadcast_rejected', error.reason)
+            return
+        users = [c for c in self.consumers if c.wants_broadcast(name)]
+        if not users:
+            return
+        try:
+            msg = deserialize_message(data, Odometry)
+        except Exception:  # noqa: BLE001 - any malformed CDR; rclpy raises several types
+            self._deliver(users, 'on_broadcast_rejected', 'malformed')
+            return
+        self._deliver(users, 'on_broadcast', msg)
+
+    @staticmethod
+    def _deliver(consumers, method, argument):
+        """Call ``method(argument)`` on every consumer; one that raises does not keep the
+        message from the others (its exception is raised after them, for the executor)."""
+        failure = None
+        for consumer in consumers:
+            try:
+                getattr(consumer, method)(argument)
+            except Exception as error:  # noqa: BLE001 - re-raised below
+                failure = failure or error
+        if failure is not None:
+            raise failure
+
+
+def broadcast_hub(node, consumer, robot_count, topic=BROADCAST_TOPIC):
+    """Register ``consumer`` (see :class:`BroadcastHub`) for ``node``'s broadcast topic.
+
+    Returns the process's shared hub for the node's context and resolved topic while sharing is
+    on (creating it on ``node`` if it is the first), else a new hub on ``node``.
+    """
+    resolved = node.resolve_topic_name(topic)
+    key = (id(node.context), resolved)
+    hub = _SHARED_HUBS.get(key) if _sharing['on'] else None
+    if hub is None:
+        hub = BroadcastHub(node, resolved, robot_count)
+        if _sharing['on']:
+            _SHARED_HUBS[key] = hub
+    hub.add(consumer)
+    return hub

@@ -1,0 +1,119 @@
+"""The shared broadcast subscription: one per context and topic in a container, the messages
+each consumer wants decoded once, garbage counted by every consumer."""
+
+import pytest
+from nav_msgs.msg import Odometry
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import qos_profile_sensor_data
+from rclpy.serialization import serialize_message
+
+from omni_robot.broadcast_hub import broadcast_hub, share_subscriptions
+from omni_robot.messages import make_odometry
+
+pytestmark = pytest.mark.ros
+
+
+class Consumer:
+    """Wants the robots in ``names``; keeps what it gets."""
+
+    def __init__(self, names, fail=False):
+        self.names, self.fail = names, fail
+        self.messages, self.rejected, self.skipped = [], [], 0
+
+    def wants_broadcast(self, name):
+        self.skipped += name not in self.names
+        return name in self.names
+
+    def on_broadcast(self, msg):
+        self.messages.append(msg)
+        if self.fail:
+            raise RuntimeError('a consumer bug')
+
+    def on_broadcast_rejected(self, reason):
+        self.rejected.append(reason)
+
+
+@pytest.fixture
+def sharing():
+    share_subscriptions()
+    try:
+        yield
+    finally:
+        share_subscriptions(False)
+
+
+def publish_three_and_garbage(context, nodes, consumers, spin):
+    """Broadcasts of robots a, b, c and one malformed message, spun until delivered."""
+    peer = Node('peer', context=context)
+    publisher = peer.create_publisher(Odometry, '/formation/odom', qos_profile_sensor_data)
+    executor = SingleThreadedExecutor(context=context)
+    try:
+        for node in (*nodes, peer):
+            executor.add_node(node)
+        assert spin(executor, lambda: publisher.get_subscription_count() > 0, 5.0)
+        for name in ('a', 'b', 'c'):
+            publisher.publish(make_odometry(peer.get_clock().now().to_msg(), name,
+                                            (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)))
+        publisher.publish(b'\x00\x01\x00\x00 not an odometry')
+        spin(executor, lambda: all(c.rejected for c in consumers), 3.0)
+        return publisher.get_subscription_count()
+    finally:
+        executor.shutdown()
+        peer.destroy_node()
+
+
+def test_a_container_shares_one_subscription_and_decodes_once(ros_context, spin, sharing):
+    nodes = [Node(f'n{k}', context=ros_context) for k in range(2)]
+    only_a, a_and_b = Consumer({'a'}), Consumer({'a', 'b'})
+    try:
+        hubs = [broadcast_hub(nodes[0], only_a, 3), broadcast_hub(nodes[1], a_and_b, 3)]
+        subscribers = publish_three_and_garbage(ros_context, nodes, [only_a, a_and_b], spin)
+    finally:
+        for node in nodes:
+            node.destroy_node()
+    assert hubs[0] is hubs[1] and subscribers == 1 and hubs[0].taken == 4
+    assert [m.child_frame_id for m in only_a.messages] == ['a']
+    assert [m.child_frame_id for m in a_and_b.messages] == ['a', 'b']
+    assert only_a.messages[0] is a_and_b.messages[0]  # deserialized once for both
+    assert (only_a.skipped, a_and_b.skipped) == (2, 1)
+    assert only_a.rejected == a_and_b.rejected == ['malformed']
+
+
+def test_without_sharing_each_node_has_its_own_subscription(ros_context, spin):
+    nodes = [Node(f'n{k}', context=ros_context) for k in range(2)]
+    consumers = [Consumer({'a'}), Consumer({'a'})]
+    try:
+        hubs = [broadcast_hub(node, c, 3) for node, c in zip(nodes, consumers)]
+        subscribers = publish_three_and_garbage(ros_context, nodes, consumers, spin)
+    finally:
+        for node in nodes:
+            node.destroy_node()
+    assert hubs[0] is not hubs[1] and subscribers == 2
+    assert consumers[0].messages[0] is not consumers[1].messages[0]
+    assert all(c.rejected == ['malformed'] for c in consumers)
+
+
+def test_a_raising_consumer_does_not_keep_the_message_from_the_others(ros_context, sharing):
+    node = Node('n', context=ros_context)
+    failing, other = Consumer({'a'}, fail=True), Consumer({'a'})
+    try:
+        hub = broadcast_hub(node, failing, 3)
+        broadcast_hub(node, other, 3)
+        data = serialize_message(make_odometry(node.get_clock().now().to_msg(), 'a',
+                                               (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)))
+        with pytest.raises(RuntimeError, match='a consumer bug'):
+            hub._on_bytes(data)
+    finally:
+        node.destroy_node()
+    assert len(failing.messages) == len(other.messages) == 1
+
+
+def test_namespaces_get_hubs_of_their_own(ros_context, sharing):
+    nodes = [Node('n', namespace=ns, context=ros_context) for ns in ('/team_a', '/team_b')]
+    try:
+        hubs = [broadcast_hub(node, Consumer(set()), 3) for node in nodes]
+    finally:
+        for node in nodes:
+            node.destroy_node()
+    assert [h.topic for h in hubs] == ['/team_a/formation/odom', '/team_b/formation/odom']
