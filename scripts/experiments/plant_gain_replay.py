@@ -6,7 +6,7 @@
 
 From each run's bag: the robot's broadcast estimates, its ``/<robot>/cmd`` commands (paired by
 stamp, as the tuner pairs them) and its references. Every pair is stepped, in stamp order,
-through a fresh :class:`~gakf_tuner.tuner_node.RobotTuning` of the artifact (default: the
+through a fresh :class:`~gakf_tuner.tuner_node.FormationTuning` of the artifact (default: the
 shipped one), the tuner's own pair step, with the references stamped at or before the pair's.
 Printed per run, from ``--from`` seconds on: the standard deviation of the replayed plant
 gain and of the one on ``/<robot>/gains``, the tuner's step count (its last diagnostics)
@@ -27,7 +27,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 
 from formation_broadcast.bag import read_messages
 from gakf_tuner.artifact import load_artifact
-from gakf_tuner.tuner_node import RobotTuning, default_artifact
+from gakf_tuner.tuner_node import FormationTuning, default_artifact
 from omni_robot.messages import pose_velocity_from_odometry
 from omni_robot.results import emit_json
 
@@ -71,18 +71,21 @@ def read_run(run, robot):
 def replay(parameters, estimates, commands, references, reference_timeout=0.5,
            max_wheel_speed=30.0):
     """``(stamp_ns, plant gain x)`` of every pair stepped through a fresh
-    :class:`~gakf_tuner.tuner_node.RobotTuning` (the tuner's own pair step), each reference
-    added once the pairs reach its stamp."""
-    tuning = RobotTuning(parameters, adapt=True)
+    :class:`~gakf_tuner.tuner_node.FormationTuning` of one robot (the tuner's own pair step),
+    each reference added once the pairs reach its stamp."""
+    formation = FormationTuning(parameters, ['robot'])
+    tuning = formation.tuning['robot']
     added, out = 0, []
     for stamp, pose in estimates:
         while added < len(references) and references[added][2] <= stamp:
             tuning.add_reference(*references[added], reference_timeout)
             added += 1
-        if stamp not in commands or not tuning.references:
+        if stamp not in commands:
             continue
-        tuning.step(stamp, pose, commands[stamp], reference_timeout, max_wheel_speed)
-        out.append((stamp, tuning.adapter.plant_gain[0]))
+        tuning.estimates.append((stamp, pose))
+        tuning.commands[stamp] = commands[stamp]
+        formation.adapt(reference_timeout, max_wheel_speed)
+        out.append((stamp, formation.plant_gain('robot')[0]))
     return np.array(out, dtype=float)
 
 

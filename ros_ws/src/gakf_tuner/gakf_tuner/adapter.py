@@ -79,7 +79,7 @@ That is the paper's law (:class:`AdaptationSettings` at its defaults). The robus
   nothing.
 """
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -111,6 +111,10 @@ NOISE_TRACKING_LIMIT = 0.05
 #: (no acceleration to speak of) moves the lead by less than ``gamma dt |eps| / z_min``.
 MIN_LEAD_EXCITATION = 1e-3
 LEAD_STEPS = ('gradient', 'normalised')
+#: Adapter arrays a step never changes (left out of a masked step's snapshot).
+_CONSTANT_STATE = ('gain_low', 'gain_high', 'initial_gains')
+#: The network's arrays a step changes (besides its eq. 9 momentum, ``_previous``).
+_NETWORK_STATE = ('centres', 'widths', 'weights', 'weight_covariance')
 #: Noise estimate (m^2) below which the bandwidth floor treats the estimate as noise-free.
 MIN_NOISE = 1e-18
 #: The adaptation coefficients that may differ per element of a batch (GA genes); all >= 0.
@@ -343,6 +347,29 @@ class AdapterParameters:
         return self
 
 
+#: The per-element arrays of :class:`AdapterParameters`.
+_PARAMETER_ARRAYS = ('centres', 'widths', 'weights', 'kp', 'ki', 'kd', 'eta_gains')
+
+
+def batched_parameters(parameters, count):
+    """``count`` copies of one adapter's ``parameters`` as one batch (leading axis), for a
+    tuner adapting ``count`` robots with one :class:`GainAdapter`.
+
+    Raises
+    ------
+    AdapterError
+        If ``parameters`` is a batch already (its network or an adaptation coefficient has
+        one value per element).
+    """
+    settings = parameters.adaptation
+    if np.ndim(parameters.weights) != 2 or any(
+            np.ndim(getattr(settings, name)) for name in COEFFICIENTS):
+        raise AdapterError('batched_parameters needs the parameters of one adapter')
+    return replace(parameters, **{
+        name: np.repeat(np.asarray(getattr(parameters, name), dtype=float)[None], count, 0)
+        for name in _PARAMETER_ARRAYS})
+
+
 class GainAdapter:
     """Online KF-RBFNN tuning of eq. 17's diagonal gains (batched over leading dimensions).
 
@@ -364,7 +391,7 @@ class GainAdapter:
         lows = np.array([parameters.bounds[g][0] for g in GAIN_NAMES])
         highs = np.array([parameters.bounds[g][1] for g in GAIN_NAMES])
         self.gain_low, self.gain_high = lows[:, None], highs[:, None]
-        self.resets = 0
+        self.reset_counts = np.zeros(self.batch_shape, dtype=int)
         self.reset()
 
     def reset(self, mask=None):
@@ -382,7 +409,8 @@ class GainAdapter:
             self.lead_sensitivity = np.zeros(shape)
             self.lead_sensitivity_integral = np.zeros(shape)
             self.lead_excitation = np.zeros(self.batch_shape)
-            self.previous_pose = None
+            self.fresh = np.ones(self.batch_shape, dtype=bool)
+            self.previous_pose = np.zeros(shape)
             self.previous_command = np.zeros(shape)
             self.previous_velocity = np.zeros(shape)
             self.previous_error = np.zeros(shape)
@@ -391,7 +419,7 @@ class GainAdapter:
             self.noise_variance = np.zeros(self.batch_shape)
             self.previous_correction = np.zeros(self.batch_shape + (2,))
             self.correction_valid = np.zeros(self.batch_shape, dtype=bool)
-            self.previous_dt = None
+            self.previous_dt = np.full(self.batch_shape, np.nan)
             self.instrument_moments = np.zeros(self.batch_shape + (2,))
             self.reference_noise = np.zeros(self.batch_shape)
             self.reference_history = np.zeros(self.batch_shape + (2, 2))
@@ -418,15 +446,44 @@ class GainAdapter:
                                                   self.lead_sensitivity_integral)
         self.lead_excitation = np.where(mask, 0.0, self.lead_excitation)
 
-    def interrupt(self):
-        """Forget the previous sample (the samples have a gap): the next :meth:`step` only
-        starts the differences again, and no noise sample spans the gap. What was learned
-        (gains, network, plant gain, lead, noise estimates) stays."""
-        self.previous_pose = None
-        self.previous_dt = None
-        self.previous_derivative = np.zeros_like(self.previous_derivative)
-        self.correction_valid = np.zeros_like(self.correction_valid)
-        self.reference_history_length = np.zeros_like(self.reference_history_length)
+    def interrupt(self, mask=None):
+        """Forget the previous sample (the samples have a gap), of every element or where
+        ``mask`` is True: the next :meth:`step` of those only starts the differences again,
+        and no noise sample spans the gap. What was learned (gains, network, plant gain,
+        lead, noise estimates) stays."""
+        mask = np.ones(self.batch_shape, dtype=bool) if mask is None \
+            else np.broadcast_to(np.asarray(mask, dtype=bool), self.batch_shape)
+        self.fresh = self.fresh | mask
+        self.previous_dt = np.where(mask, np.nan, self.previous_dt)
+        self.previous_derivative = np.where(mask[..., None], 0.0, self.previous_derivative)
+        self.correction_valid = self.correction_valid & ~mask
+        self.reference_history_length = np.where(mask, 0, self.reference_history_length)
+
+    @property
+    def resets(self):
+        """Divergence-guard resets so far, all elements together."""
+        return int(np.sum(self.reset_counts))
+
+    def _state(self):
+        """Every array the steps change (the adapter's and its network's), by name."""
+        net = self.network
+        state = {name: value for name, value in vars(self).items()
+                 if isinstance(value, np.ndarray) and name not in _CONSTANT_STATE}
+        state.update({f'network.{name}': getattr(net, name) for name in _NETWORK_STATE})
+        state['network._previous'] = net._previous
+        return state
+
+    def _restore(self, state, where):
+        """Put ``state`` (from :meth:`_state`) back where ``where`` (batch shape) is True."""
+        def merged(old, new):
+            keep = where.reshape(where.shape + (1,) * (np.ndim(new) - where.ndim))
+            return np.where(keep, old, new)
+        for name, old in state.items():
+            owner, attribute = (self.network, name[8:]) if name.startswith('network.') \
+                else (self, name)
+            new = getattr(owner, attribute)
+            setattr(owner, attribute, tuple(merged(o, n) for o, n in zip(old, new))
+                    if isinstance(old, tuple) else merged(old, new))
 
     def _initial_lead(self):
         initial = np.asarray(self.parameters.adaptation.initial_lead, dtype=float)[..., None]
@@ -474,8 +531,12 @@ class GainAdapter:
         return self.applied_gains[..., 2, :]
 
     def step(self, pose, command, reference_pose, dt, saturated=False,
-             reference_acceleration=None, reference_velocity=None):
+             reference_acceleration=None, reference_velocity=None, mask=None):
         """Identify the plant on the newest sample and take one gain step.
+
+        An element's first sample (or its first after :meth:`interrupt`) only starts the
+        differences. With ``mask``, the elements where it is False keep their whole state
+        (one tuner steps the robots that have a new sample as one batch).
 
         Parameters
         ----------
@@ -485,8 +546,8 @@ class GainAdapter:
             World-frame command ``u(k)`` applied during the step ending at ``k``.
         reference_pose : array_like, shape (..., 3)
             ``s_r(k)``.
-        dt : float
-            Step in s.
+        dt : float or array_like, shape (...)
+            Step in s (one per element, or one for all).
         saturated : bool or array_like of bool, shape (...)
             Whether the wheel limit scaled ``u(k)`` down: the controller then held its
             integral (conditional integration), and so does the adapter's copy of it.
@@ -496,6 +557,8 @@ class GainAdapter:
         reference_velocity : array_like, shape (..., 3), optional
             The feedforward ``s_r_dot`` of ``u(k)``: the instrument of
             ``plant_gain_estimate='instrument'`` (without it that estimate holds).
+        mask : array_like of bool, shape (...), optional
+            The elements that take this sample (default: all).
 
         Returns
         -------
@@ -504,23 +567,42 @@ class GainAdapter:
             schedule applied, :attr:`applied_gains`; the plant gain for the controller is
             :attr:`plant_gain`).
         """
-        check_time_step(dt)
-        pose = np.asarray(pose, dtype=float)
-        command = np.asarray(command, dtype=float)
+        dt = np.asarray(dt, dtype=float)
+        for value in np.ravel(dt):
+            check_time_step(float(value))
+        pose = np.broadcast_to(np.asarray(pose, dtype=float), self.batch_shape + (3,))
+        command = np.broadcast_to(np.asarray(command, dtype=float), self.batch_shape + (3,))
         error = np.asarray(reference_pose, dtype=float) - pose
         error[..., 2] = wrap_angle(error[..., 2])
-        if self.previous_pose is None:
-            self.previous_pose = pose
-            self.previous_command = command
-            self.previous_error = error
-            return self.applied_gains
+        mask = np.ones(self.batch_shape, dtype=bool) if mask is None \
+            else np.broadcast_to(np.asarray(mask, dtype=bool), self.batch_shape)
+        starting, stepping = mask & self.fresh, mask & ~self.fresh
+        if np.any(stepping):
+            before = None if np.all(stepping) else self._state()
+            self._advance(pose, command, error, dt, saturated, reference_acceleration,
+                          reference_velocity)
+            if before is not None:
+                self._restore(before, ~stepping)
+            self._guard()
+        if np.any(starting):
+            column = starting[..., None]
+            self.previous_pose = np.where(column, pose, self.previous_pose)
+            self.previous_command = np.where(column, command, self.previous_command)
+            self.previous_error = np.where(column, error, self.previous_error)
+        self.fresh = self.fresh & ~mask
+        return self.applied_gains
+
+    def _advance(self, pose, command, error, dt, saturated, reference_acceleration,
+                 reference_velocity):
+        """One step of every element (:meth:`step` keeps it where it is masked out)."""
+        column = dt[..., None]  # dt is a scalar or one per element
         # The integral u(k) used: eq. 17's, held where the command saturated.
         held = np.asarray(saturated, dtype=bool)[..., None]
         self.previous_integral = np.where(held, self.previous_integral,
-                                          self.previous_integral + self.previous_error * dt)
+                                          self.previous_integral + self.previous_error * column)
         velocity = pose - self.previous_pose
         velocity[..., 2] = wrap_angle(velocity[..., 2])
-        velocity /= dt
+        velocity /= column
         settings = self.parameters.adaptation
         regular = self._regular_step(dt)
         scale = self.parameters.input_scale
@@ -541,9 +623,9 @@ class GainAdapter:
                 # a held command delivers, free of the one-step (lag) dynamics it also fits.
                 identified = self.network.gain(np.stack([command] * 3, axis=-1) / scale)
                 self.plant_gain = np.clip(identified, *settings.plant_gain_bounds)
-            elif settings.feedforward_correction and regular and reference_velocity is not None:
+            elif settings.feedforward_correction and reference_velocity is not None:
                 self._instrument_step(velocity, command, np.asarray(reference_velocity, float),
-                                      dt)
+                                      dt, regular)
             if settings.schedules_gains:
                 transient = np.asarray(saturated, dtype=bool) | (
                     np.hypot(error[..., 0], error[..., 1]) > NOISE_TRACKING_LIMIT)
@@ -551,32 +633,34 @@ class GainAdapter:
                 if settings.bandwidth_floor and reference_velocity is not None:
                     self._reference_noise_step(np.asarray(reference_velocity, dtype=float), dt,
                                                regular, transient)
-        self._guard()
-        self.previous_derivative = (error - self.previous_error) / dt
-        self.previous_derivative[..., 2] = wrap_angle(error[..., 2] - self.previous_error[..., 2]) / dt
-        self.previous_pose, self.previous_command = pose, command
+        difference = error - self.previous_error
+        difference[..., 2] = wrap_angle(difference[..., 2])
+        self.previous_derivative = difference / column
+        self.previous_pose, self.previous_command = pose.copy(), command.copy()
         self.previous_velocity, self.previous_error = velocity, error
-        return self.applied_gains
 
     def _regular_step(self, dt):
-        """Whether this step and the previous one have the same period (within
-        :data:`REGULAR_STEP`), i.e. follow each other without a gap."""
-        regular = self.previous_dt is not None \
-            and abs(dt - self.previous_dt) <= REGULAR_STEP * self.previous_dt
-        self.previous_dt = dt
+        """Per element, whether this step and the previous one have the same period (within
+        :data:`REGULAR_STEP`), i.e. follow each other without a gap (never after a start)."""
+        with np.errstate(invalid='ignore'):
+            regular = np.abs(dt - self.previous_dt) <= REGULAR_STEP * self.previous_dt
+        self.previous_dt = np.broadcast_to(dt, self.batch_shape).astype(float)
         return regular
 
-    def _instrument_step(self, velocity, command, reference_velocity, dt):
+    def _instrument_step(self, velocity, command, reference_velocity, dt, regular):
         """``g = <z . v> / <z . u>`` over x and y (moving averages over
         ``plant_gain_time_constant``), clipped, for all three axes; held while ``<z . u>`` is
-        below :data:`MIN_EXCITATION`."""
+        below :data:`MIN_EXCITATION`. Only ``regular`` steps (:meth:`_regular_step`) make a
+        sample."""
+        dt = np.asarray(dt, dtype=float)
         settings = self.parameters.adaptation
         z = reference_velocity[..., :2]
         samples = np.stack([np.sum(z * velocity[..., :2], axis=-1),
                             np.sum(z * command[..., :2], axis=-1)], axis=-1)
-        blend = min(dt / settings.plant_gain_time_constant, 1.0)
-        self.instrument_moments = self.instrument_moments + blend * (
-            samples - self.instrument_moments)
+        blend = np.minimum(dt / settings.plant_gain_time_constant, 1.0)[..., None]
+        self.instrument_moments = np.where(
+            np.asarray(regular)[..., None], self.instrument_moments + blend * (
+                samples - self.instrument_moments), self.instrument_moments)
         numerator, denominator = self.instrument_moments[..., 0], self.instrument_moments[..., 1]
         excited = denominator > MIN_EXCITATION
         ratio = numerator / np.where(excited, denominator, 1.0)
@@ -595,14 +679,14 @@ class GainAdapter:
         (saturated wheels, or a tracking error above :data:`NOISE_TRACKING_LIMIT`: recovering,
         not tracking), nor the step after one.
         """
-        correction = dt * (velocity[..., :2] - predicted_gain[..., :2] * command[..., :2])
-        if regular:
-            sample = 0.25 * np.sum((correction - self.previous_correction) ** 2, axis=-1)
-            blend = min(dt / self.parameters.adaptation.noise_time_constant, 1.0)
-            self.noise_variance = np.where(
-                self.correction_valid & ~transient,
-                self.noise_variance + blend * (sample - self.noise_variance),
-                self.noise_variance)
+        dt = np.asarray(dt, dtype=float)
+        correction = dt[..., None] * (velocity[..., :2]
+                                      - predicted_gain[..., :2] * command[..., :2])
+        sample = 0.25 * np.sum((correction - self.previous_correction) ** 2, axis=-1)
+        blend = np.minimum(dt / self.parameters.adaptation.noise_time_constant, 1.0)
+        self.noise_variance = np.where(
+            regular & self.correction_valid & ~transient,
+            self.noise_variance + blend * (sample - self.noise_variance), self.noise_variance)
         self.previous_correction = correction
         self.correction_valid = ~transient
 
@@ -611,19 +695,17 @@ class GainAdapter:
         and y, ``z`` the reference velocity (white noise of variance ``m`` per axis gives
         ``m``: the second difference has variance ``6 m``; a smooth reference gives ~0).
         Three consecutive ticks make a sample, none of them a transient (as for ``n``)."""
+        dt = np.asarray(dt, dtype=float)
         previous, before = self.reference_history[..., 0, :], self.reference_history[..., 1, :]
         z = np.broadcast_to(reference_velocity[..., :2], previous.shape)
         length = self.reference_history_length
-        if regular:
-            sample = np.sum((z - 2.0 * previous + before) ** 2, axis=-1) / 12.0
-            blend = min(dt / self.parameters.adaptation.noise_time_constant, 1.0)
-            self.reference_noise = np.where((length >= 2) & ~transient,
-                                            self.reference_noise + blend * (
-                                                sample - self.reference_noise),
-                                            self.reference_noise)
-            length = np.minimum(length + 1, 2)
-        else:
-            length = np.ones_like(length)
+        sample = np.sum((z - 2.0 * previous + before) ** 2, axis=-1) / 12.0
+        blend = np.minimum(dt / self.parameters.adaptation.noise_time_constant, 1.0)
+        self.reference_noise = np.where(regular & (length >= 2) & ~transient,
+                                        self.reference_noise + blend * (
+                                            sample - self.reference_noise),
+                                        self.reference_noise)
+        length = np.where(regular, np.minimum(length + 1, 2), 1)
         self.reference_history_length = np.where(transient, 0, length)
         self.reference_history = np.stack([z, previous], axis=-2)
 
@@ -631,6 +713,7 @@ class GainAdapter:
         """``dk = eta (dz(eps) J - lambda du) x(k-1) - sigma dt (k - k_0)``, clipped; with the
         noise schedule the step on ``k_P``, ``k_I`` and ``k_D`` carries ``rho``, ``rho^2`` and
         ``rho`` (the chain rule through the gains the controller used)."""
+        dt = np.asarray(dt, dtype=float)
         settings = self.parameters.adaptation
         # Each coefficient is a scalar or one value per element of the batch (GA genes).
         zone, penalty, leakage = (np.asarray(getattr(settings, name), dtype=float)[..., None]
@@ -641,7 +724,7 @@ class GainAdapter:
         eta = np.asarray(self.parameters.eta_gains, dtype=float)[..., :, None]
         if settings.schedules_gains:
             step = step * self._schedule()
-        leak = leakage[..., None] * dt * (self.gains - self.initial_gains)
+        leak = leakage[..., None] * dt[..., None, None] * (self.gains - self.initial_gains)
         self.gains = np.clip(self.gains + eta * step - leak, self.gain_low, self.gain_high)
 
     def _lead_step(self, error, acceleration, dt):
@@ -652,16 +735,18 @@ class GainAdapter:
         ``z`` (:attr:`lead_sensitivity`) is advanced first by one semi-implicit Euler step of
         ``z' = s_r_ddot - k_P z - k_I w``, ``w' = z`` with the gains ``u(k)`` used.
         """
+        dt = np.asarray(dt, dtype=float)
         settings = self.parameters.adaptation
         kp, ki = self.kp, self.ki
-        z = self.lead_sensitivity + dt * (acceleration - kp * self.lead_sensitivity
-                                          - ki * self.lead_sensitivity_integral)
+        column = dt[..., None]
+        z = self.lead_sensitivity + column * (acceleration - kp * self.lead_sensitivity
+                                              - ki * self.lead_sensitivity_integral)
         self.lead_sensitivity = z
-        self.lead_sensitivity_integral = self.lead_sensitivity_integral + dt * z
+        self.lead_sensitivity_integral = self.lead_sensitivity_integral + column * z
         zone, rate = (np.asarray(getattr(settings, name), dtype=float)[..., None]
                       for name in ('dead_zone', 'lead_rate'))
         if settings.lead_step == 'normalised':
-            blend = min(dt / settings.lead_time_constant, 1.0)
+            blend = np.minimum(dt / settings.lead_time_constant, 1.0)
             power = np.sum(z[..., :2] ** 2, axis=-1)
             self.lead_excitation = self.lead_excitation + blend * (power - self.lead_excitation)
             normalised = np.sum(error[..., :2] * z[..., :2], axis=-1) / (
@@ -669,7 +754,7 @@ class GainAdapter:
             drive = np.repeat(normalised[..., None], 3, axis=-1)
         else:
             drive = dead_zone(error, zone) * z
-        self.lead = np.clip(self.lead + rate * dt * drive, *settings.lead_bounds)
+        self.lead = np.clip(self.lead + rate * column * drive, *settings.lead_bounds)
 
     def _guard(self):
         net = self.network
@@ -681,5 +766,5 @@ class GainAdapter:
                          <= self.parameters.max_abs_weight, axis=(-1, -2))
         diverged = ~(finite & bounded)
         if np.any(diverged):
-            self.resets += int(np.sum(diverged))
+            self.reset_counts = self.reset_counts + diverged
             self.reset(mask=diverged)

@@ -1,4 +1,4 @@
-"""ROS 2 node running one KF-RBFNN gain adapter per robot.
+"""ROS 2 node running the KF-RBFNN gain adaptation of every robot (one batched adapter).
 
 ``ros2 run gakf_tuner tuner --ros-args -p robots:="[leader, follower_1, follower_2]"``
 
@@ -15,11 +15,14 @@ half a tick (the zero-order hold), as in the offline study
 come from the same robot tick; each such pair is one adapter step, and a tick steps through
 every pair that completed since the last one, oldest first (taking only the newest would drop
 a sample whenever two ticks of a robot land between two of the tuner's: a quarter of them in
-one measured run, and its plant-gain estimate 2.8 times as noisy). With
+one measured run, and its plant-gain estimate 2.8 times as noisy). All robots are one batch of
+:class:`~gakf_tuner.adapter.GainAdapter` (:class:`FormationTuning`): a round of new pairs is
+one masked step of the batch, so the tuner's CPU hardly grows with the number of robots. With
 ``adapt:=false`` the artifact's initial gains are published unchanged (plant gain 1).
 """
 
 from collections import Counter, deque
+from dataclasses import dataclass
 import os
 import sys
 
@@ -32,7 +35,7 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from std_msgs.msg import Float64MultiArray
 
-from gakf_tuner.adapter import GainAdapter
+from gakf_tuner.adapter import GainAdapter, batched_parameters
 from gakf_tuner.artifact import load_artifact
 from omni_robot.broadcast_hub import broadcast_hub
 from omni_robot.controller import acceleration_between_references
@@ -96,11 +99,30 @@ def stamp_ns(stamp):
     return stamp.sec * 1_000_000_000 + stamp.nanosec
 
 
-class RobotTuning:
-    """Per-robot state: its adapter and the samples waiting to be paired."""
+@dataclass(frozen=True)
+class PairStep:
+    """What one (estimate, command) pair gives the adapter (:meth:`GainAdapter.step`), and
+    whether the adapter's differences start again at it (:meth:`GainAdapter.interrupt`)."""
 
-    def __init__(self, parameters, adapt):
-        self.adapter = GainAdapter(parameters, adapt=adapt)
+    pose: np.ndarray
+    command: np.ndarray
+    reference: np.ndarray
+    dt: float
+    saturated: bool
+    reference_velocity: np.ndarray
+    reference_acceleration: np.ndarray
+    restart: bool
+
+
+#: What a robot without a pair in a batched step is given (its state is kept: masked out).
+_NO_STEP = PairStep(np.zeros(3), np.zeros(3), np.zeros(3), MAX_PAIR_GAP_S, False, np.zeros(3),
+                    np.zeros(3), False)
+
+
+class RobotTuning:
+    """One robot's samples waiting to be paired, and its step count."""
+
+    def __init__(self):
         self.estimates = deque(maxlen=PAIRING_DEPTH)
         self.commands = {}
         self.references = deque(maxlen=REFERENCE_DEPTH)
@@ -146,9 +168,9 @@ class RobotTuning:
                 if (self.last_stamp is None or stamp > self.last_stamp)
                 and stamp in self.commands]
 
-    def step(self, stamp, pose, command, reference_timeout, max_wheel_speed):
-        """Step the adapter on one (estimate, command) pair, with the reference of its stamp
-        moved to it.
+    def pair_step(self, stamp, pose, command, reference_timeout, max_wheel_speed):
+        """The adapter's inputs from one (estimate, command) pair, with the reference of its
+        stamp moved to it; None to skip it.
 
         A pair whose reference is further than ``reference_timeout`` from it is skipped, and
         the adapter's differences (velocity, the filter's correction, the noise samples)
@@ -169,32 +191,97 @@ class RobotTuning:
 
         Returns
         -------
-        bool
-            Whether the adapter took a gain step (False: skipped, or the first sample of a
-            new run of differences).
+        PairStep or None
         """
         self.last_stamp = stamp
         ref_pose, ref_velocity, ref_stamp, acceleration = self.reference_at(stamp)
         age = (stamp - ref_stamp) * 1e-9
         if abs(age) > reference_timeout:
             self.sample_stamp = None
-            return False
+            return None
         gap = None if self.sample_stamp is None else (stamp - self.sample_stamp) * 1e-9
         self.sample_stamp = stamp
         continuous = gap is not None and gap <= MAX_PAIR_GAP_S
-        if not continuous:
-            self.adapter.interrupt()
         peak = np.max(np.abs(wheel_speeds_from_velocity(pose[2], command, NOMINAL_GEOMETRY)))
-        self.adapter.step(pose, command, predict_pose(ref_pose, ref_velocity, age),
-                          gap if continuous else MAX_PAIR_GAP_S,
-                          saturated=peak >= max_wheel_speed * (1.0 - 1e-9),
-                          reference_velocity=ref_velocity, reference_acceleration=acceleration)
-        self.steps += int(continuous)
-        return continuous
+        return PairStep(pose, command, predict_pose(ref_pose, ref_velocity, age),
+                        gap if continuous else MAX_PAIR_GAP_S,
+                        bool(peak >= max_wheel_speed * (1.0 - 1e-9)), ref_velocity,
+                        acceleration, not continuous)
+
+
+class FormationTuning:
+    """Every robot's pairing (:class:`RobotTuning`) and one :class:`GainAdapter` for all of
+    them, element ``i`` robot ``i``: one batched step per round of new pairs costs about what
+    one robot's step does (the tuner's CPU no longer grows with N at 50 Hz).
+
+    Parameters
+    ----------
+    parameters : AdapterParameters
+        One adapter's (the artifact's); every robot starts from them.
+    robots : list of str
+    adapt : bool
+        As for :class:`GainAdapter`.
+    """
+
+    def __init__(self, parameters, robots, adapt=True):
+        self.robots = list(robots)
+        self.index = {robot: i for i, robot in enumerate(self.robots)}
+        self.tuning = {robot: RobotTuning() for robot in self.robots}
+        self.adapter = GainAdapter(batched_parameters(parameters, len(self.robots)),
+                                   adapt=adapt)
+
+    def adapt(self, reference_timeout, max_wheel_speed):
+        """Step every robot through its new pairs (:meth:`RobotTuning.new_pairs`), oldest
+        first: round ``k`` takes the ``k``-th new pair of every robot that has one, in one
+        masked batch step. Returns the robots that took a gain step."""
+        queues = []
+        for robot in self.robots:
+            tuning = self.tuning[robot]
+            steps = [tuning.pair_step(stamp, pose, command, reference_timeout, max_wheel_speed)
+                     for stamp, pose, command in tuning.new_pairs()] if tuning.references else []
+            queues.append([step for step in steps if step is not None])
+        stepped = set()
+        for k in range(max(map(len, queues), default=0)):
+            steps = [queue[k] if k < len(queue) else None for queue in queues]
+            self._step(steps)
+            for robot, step in zip(self.robots, steps):
+                if step is not None and not step.restart:
+                    self.tuning[robot].steps += 1
+                    stepped.add(robot)
+        return stepped
+
+    def _step(self, steps):
+        """One batched adapter step of the robots whose ``steps`` entry is not None."""
+        mask = np.array([step is not None for step in steps])
+        filled = [_NO_STEP if step is None else step for step in steps]
+        stack = {name: np.array([getattr(step, name) for step in filled])
+                 for name in ('pose', 'command', 'reference', 'dt', 'saturated',
+                              'reference_velocity', 'reference_acceleration', 'restart')}
+        self.adapter.interrupt(stack['restart'] & mask)
+        self.adapter.step(stack['pose'], stack['command'], stack['reference'], stack['dt'],
+                          saturated=stack['saturated'],
+                          reference_acceleration=stack['reference_acceleration'],
+                          reference_velocity=stack['reference_velocity'], mask=mask)
+
+    def gains(self, robot):
+        """``(kp, ki, kd)`` the controller of ``robot`` uses (the noise schedule applied)."""
+        return tuple(self.adapter.applied_gains[self.index[robot]])
+
+    def plant_gain(self, robot):
+        """The plant gain identified for ``robot`` (3 axes)."""
+        return self.adapter.plant_gain[self.index[robot]]
+
+    def lead(self, robot):
+        """The adapter's feedforward lead for ``robot`` (s, 3 axes)."""
+        return self.adapter.lead[self.index[robot]]
+
+    def resets(self, robot):
+        """Divergence-guard resets of ``robot``'s element so far."""
+        return int(self.adapter.reset_counts[self.index[robot]])
 
 
 class TunerNode(Node):
-    """One :class:`GainAdapter` per robot; publishes ``/<robot>/gains``."""
+    """The robots' gain adaptation (:class:`FormationTuning`); publishes ``/<robot>/gains``."""
 
     def __init__(self, node_name='tuner', **kwargs):
         super().__init__(node_name, **kwargs)
@@ -208,7 +295,8 @@ class TunerNode(Node):
         unknown = sorted(set(self.leaders) - set(self.robots))
         if unknown:
             raise ValueError(f'leaders {unknown} are not among robots {self.robots}')
-        self.tuning = {r: RobotTuning(parameters, self.params['adapt']) for r in self.robots}
+        self.formation = FormationTuning(parameters, self.robots, self.params['adapt'])
+        self.tuning = self.formation.tuning
         # The artifact's law leads the feedforward: 15-value gains messages.
         self.uses_lead = parameters.adaptation.uses_lead
         self.rejected = Counter()
@@ -236,8 +324,7 @@ class TunerNode(Node):
     def _on_set_parameters(self, parameters):
         for p in parameters:
             if p.name == 'adapt':
-                for tuning in self.tuning.values():
-                    tuning.adapter.adapt = bool(p.value)
+                self.formation.adapter.adapt = bool(p.value)
                 self.get_logger().info(f'adaptation {"on" if p.value else "off"}')
             self.params[p.name] = p.value
         return SetParametersResult(successful=True)
@@ -299,15 +386,6 @@ class TunerNode(Node):
             self.tuning[robot].add_reference(*parsed, stamp_ns(msg.header.stamp),
                                              self.params['reference_timeout'])
 
-    def _adapt(self, tuning):
-        """Step the adapter through the robot's new pairs (:meth:`RobotTuning.new_pairs`)."""
-        if not tuning.references:
-            return
-        for stamp, pose, command in tuning.new_pairs():
-            if tuning.step(stamp, pose, command, self.params['reference_timeout'],
-                           self.params['max_wheel_speed']):
-                tuning.last_step_ns = self.get_clock().now().nanoseconds
-
     def _on_tick(self):
         now_ns = self.get_clock().now().nanoseconds
         if not clock_started(now_ns):
@@ -315,12 +393,14 @@ class TunerNode(Node):
         jump = self.clock_jump.jumped_back(now_ns * 1e-9)
         if jump:
             self._forget_pairs(jump)
+        for robot in self.formation.adapt(self.params['reference_timeout'],
+                                          self.params['max_wheel_speed']):
+            self.tuning[robot].last_step_ns = now_ns
+        feedforward = self.formation.adapter.parameters.adaptation.feedforward_correction
         for robot, tuning in self.tuning.items():
-            self._adapt(tuning)
-            a = tuning.adapter
-            gains = tuple(a.applied_gains)  # (kp, ki, kd): the schedule evaluated once
-            if a.parameters.adaptation.feedforward_correction or self.uses_lead:
-                gains += (a.plant_gain,)
+            gains = self.formation.gains(robot)  # (kp, ki, kd): the schedule evaluated once
+            if feedforward or self.uses_lead:
+                gains += (self.formation.plant_gain(robot),)
             if self.uses_lead:
                 gains += (self.lead(robot),)
             if not all(np.all(np.isfinite(g)) for g in gains):
@@ -337,7 +417,7 @@ class TunerNode(Node):
         """The feedforward lead (s, 3 axes) for ``robot``: the adapter's for a leader, half a
         tick for a follower."""
         if robot in self.leaders:
-            return self.tuning[robot].adapter.lead
+            return self.formation.lead(robot)
         return np.full(3, 0.5 * self.period)
 
     def _forget_pairs(self, jump_s):
@@ -352,28 +432,29 @@ class TunerNode(Node):
         """Per robot: adapting or stale (no step for a second), steps, resets, gains."""
         now_ns = self.get_clock().now().nanoseconds
         report = []
+        adapting = self.formation.adapter.adapt
         for robot, tuning in self.tuning.items():
-            a = tuning.adapter
+            kp, ki, kd = self.formation.gains(robot)
             age = None if tuning.last_step_ns is None else (now_ns - tuning.last_step_ns) * 1e-9
-            values = {'adapt': a.adapt, 'steps': tuning.steps, 'resets': a.resets,
+            values = {'adapt': adapting, 'steps': tuning.steps,
+                      'resets': self.formation.resets(robot),
                       'last_step_age_s': age, **rejected_values(self.rejected),
                       **rejected_values(self.gate.rejected, 'gated'),
-                      'kp': np.round(a.kp, 4).tolist(), 'ki': np.round(a.ki, 4).tolist(),
-                      'kd': np.round(a.kd, 4).tolist(),
-                      'plant_gain': np.round(a.plant_gain, 4).tolist(),
+                      'kp': np.round(kp, 4).tolist(), 'ki': np.round(ki, 4).tolist(),
+                      'kd': np.round(kd, 4).tolist(),
+                      'plant_gain': np.round(self.formation.plant_gain(robot), 4).tolist(),
                       'lead_s': np.round(self.lead(robot), 4).tolist() if self.uses_lead
                       else [0.0] * 3}
-            if a.adapt and (age is None or age > 1.0):
+            if adapting and (age is None or age > 1.0):
                 health = Health(WARN, 'no estimate/command pair to adapt on', values)
             else:
-                health = Health(OK, 'adapting' if a.adapt else 'fixed gains', values)
+                health = Health(OK, 'adapting' if adapting else 'fixed gains', values)
             report.append((f'tuner {robot}', robot, health))
         return report
 
     def gains(self, robot):
         """Current ``(kp, ki, kd)`` of ``robot``."""
-        a = self.tuning[robot].adapter
-        return a.kp.copy(), a.ki.copy(), a.kd.copy()
+        return tuple(g.copy() for g in self.formation.gains(robot))
 
 
 def main(args=None):

@@ -108,3 +108,49 @@ def test_a_reset_in_a_batch_leaves_the_others_as_if_they_ran_alone():
     np.testing.assert_array_equal(batch.network.centres[1], alone.network.centres)
     np.testing.assert_array_equal(batch.network.widths[1], alone.network.widths)
     np.testing.assert_array_equal(batch.gains[1], alone.gains)
+
+
+def test_a_masked_batch_steps_like_one_adapter_per_element():
+    """Three robots as one batch (the tuner's), with per-element steps, masks and
+    interrupts, against three adapters stepped alone: the same gains, plant gain, lead and
+    noise estimates to rounding."""
+    from gakf_tuner.adapter import batched_parameters
+    from gakf_tuner.artifact import load_artifact
+    from gakf_tuner.tuner_node import default_artifact
+    p = load_artifact(default_artifact())[0]
+    batch, singles = GainAdapter(batched_parameters(p, 3)), [GainAdapter(p) for _ in range(3)]
+    rng = np.random.default_rng(4)
+    poses, velocity = np.zeros((3, 3)), np.array([[0.4, 0.1, 0.0], [0.0, -0.3, 0.1],
+                                                   [0.2, 0.2, 0.0]])
+    for k in range(120):
+        mask = rng.random(3) < 0.8
+        restart = (rng.random(3) < 0.05) & mask
+        dt = np.where(rng.random(3) < 0.2, 0.04, 0.02)
+        poses = poses + dt[:, None] * velocity + rng.normal(0.0, 1e-3, (3, 3))
+        command = velocity + rng.normal(0.0, 0.05, (3, 3))
+        reference = poses + rng.normal(0.0, 0.01, (3, 3))
+        acceleration = rng.normal(0.0, 0.1, (3, 3))
+        saturated = rng.random(3) < 0.05
+        batch.interrupt(restart)
+        batch.step(poses, command, reference, dt, saturated, acceleration, velocity, mask=mask)
+        for i in np.flatnonzero(mask):
+            if restart[i]:
+                singles[i].interrupt()
+            singles[i].step(poses[i], command[i], reference[i], dt[i], saturated[i],
+                            acceleration[i], velocity[i])
+    for i, single in enumerate(singles):
+        for name in ('applied_gains', 'plant_gain', 'lead', 'noise_variance',
+                     'reference_noise'):
+            np.testing.assert_allclose(getattr(batch, name)[i], getattr(single, name),
+                                       rtol=1e-12, atol=1e-15, err_msg=name)
+        np.testing.assert_allclose(batch.network.weights[i], single.network.weights,
+                                   rtol=1e-12, atol=1e-15)
+    assert not np.allclose(batch.applied_gains[0], batch.applied_gains[1])  # it adapted
+
+
+def test_batched_parameters_refuses_a_batch():
+    from gakf_tuner.adapter import batched_parameters
+    p = parameters()
+    assert batched_parameters(p, 4).centres.shape == (4,) + np.shape(p.centres)
+    with pytest.raises(AdapterError, match='needs the parameters of one adapter'):
+        batched_parameters(batched_parameters(p, 2), 3)

@@ -17,7 +17,7 @@ from std_msgs.msg import Float64MultiArray
 from gakf_tuner.adapter import AdaptationSettings
 from gakf_tuner.artifact import load_artifact, save_artifact
 from gakf_tuner.training import Encoding
-from gakf_tuner.tuner_node import RobotTuning, TunerNode, default_artifact
+from gakf_tuner.tuner_node import FormationTuning, RobotTuning, TunerNode, default_artifact
 from formation_broadcast.trajectories import Circle
 from omni_robot.messages import make_odometry
 from omni_robot.robot_node import RobotNode
@@ -100,7 +100,7 @@ def test_adaptation_off_publishes_the_initial_gains_once_a_second(ros_context, t
             executor.spin_once(timeout_sec=0.01)
         kp, ki, kd = tuner.gains('r1')
         np.testing.assert_array_equal(kp, params.kp)
-        assert not tuner.tuning['r1'].adapter.adapt
+        assert not tuner.formation.adapter.adapt
     finally:
         executor.shutdown()
         tuner.destroy_node()
@@ -192,8 +192,7 @@ def test_leaders_outside_the_robots_are_refused(ros_context, tmp_path):
 
 
 def test_a_late_estimate_is_compared_with_the_reference_of_its_own_stamp(tmp_path):
-    params = write_artifact(tmp_path / 'a.yaml')
-    tuning = RobotTuning(params, adapt=True)
+    tuning = RobotTuning()
     assert tuning.reference_at(100) is None
     for stamp in (100, 120, 140, 160):
         tuning.add_reference(np.full(3, stamp), np.zeros(3), stamp, max_gap_s=1.0)
@@ -203,7 +202,7 @@ def test_a_late_estimate_is_compared_with_the_reference_of_its_own_stamp(tmp_pat
 
 
 def test_a_reference_carries_the_acceleration_from_the_previous_one(tmp_path):
-    tuning = RobotTuning(write_artifact(tmp_path / 'a.yaml'), adapt=True)
+    tuning = RobotTuning()
     tuning.add_reference(np.zeros(3), np.array([1.0, 0.0, 0.0]), 0, max_gap_s=0.5)
     tuning.add_reference(np.zeros(3), np.array([1.1, -0.2, 0.0]), 20_000_000, max_gap_s=0.5)
     tuning.add_reference(np.zeros(3), np.array([1.0, 0.0, 0.0]), 620_000_000, max_gap_s=0.5)
@@ -213,7 +212,7 @@ def test_a_reference_carries_the_acceleration_from_the_previous_one(tmp_path):
 
 
 def test_every_new_pair_is_returned_oldest_first_once(tmp_path):
-    tuning = RobotTuning(write_artifact(tmp_path / 'a.yaml'), adapt=True)
+    tuning = RobotTuning()
     for stamp in (100, 120, 140):
         tuning.estimates.append((stamp, np.full(3, stamp / 1000)))
     tuning.commands.update({100: np.zeros(3), 140: np.ones(3)})  # 120's command not here yet
@@ -238,26 +237,29 @@ def test_one_tick_steps_the_adapter_through_every_new_pair(ros_context, tmp_path
             stamp = k * 20_000_000
             tuning.estimates.append((stamp, np.array([0.002 * k, 0.0, 0.0])))
             tuning.commands[stamp] = np.array([0.1, 0.0, 0.0])
-        tuner._adapt(tuning)
+        tuner.formation.adapt(0.5, 30.0)
         # The first pair only starts the differences; the two after it are both steps.
         assert tuning.steps == 2 and tuning.last_stamp == 40_000_000
-        tuner._adapt(tuning)
+        tuner.formation.adapt(0.5, 30.0)
         assert tuning.steps == 2  # nothing new
     finally:
         tuner.destroy_node()
 
 
-def straight_run(tuning, stamps_ms, with_reference):
+def straight_run(formation, stamps_ms, with_reference):
     """The robot at 0.5 m/s along x on a nominal plant: pose = reference = 0.5 t, command 0.5;
-    references only where ``with_reference(ms)``. Returns the adapter's steps taken."""
+    references only where ``with_reference(ms)``; one pair per tick. Returns per pair whether
+    the adapter took a gain step."""
     command = np.array([0.5, 0.0, 0.0])
+    tuning = formation.tuning['r']
     stepped = []
     for ms in stamps_ms:
         stamp, pose = ms * 1_000_000, np.array([0.5e-3 * ms, 0.0, 0.0])
         if with_reference(ms):
             tuning.add_reference(pose, command, stamp, max_gap_s=0.5)
-        stepped.append(tuning.step(stamp, pose, command, reference_timeout=0.5,
-                                   max_wheel_speed=30.0))
+        tuning.estimates.append((stamp, pose))
+        tuning.commands[stamp] = command
+        stepped.append('r' in formation.adapt(reference_timeout=0.5, max_wheel_speed=30.0))
     return stepped
 
 
@@ -266,25 +268,47 @@ def test_pairs_skipped_for_a_stale_reference_do_not_count_as_one_tick():
     the pairs of 0.7 s without a fresh reference were skipped, and the first pair after them
     was divided by one tick (the last pair visited) while its pose had moved 0.35 m since the
     adapter's previous sample: a 17 m/s velocity and a noise sample of ~(0.35 m)^2."""
-    tuning = RobotTuning(load_artifact(default_artifact())[0], adapt=True)
+    formation = FormationTuning(load_artifact(default_artifact())[0], ['r'])
     stamps = range(0, 3000, 20)
-    stepped = straight_run(tuning, stamps, lambda ms: not 1000 < ms < 1700)
-    adapter = tuning.adapter
-    assert adapter.noise_variance < 1e-12 and adapter.bandwidth_factor == pytest.approx(1.0)
-    np.testing.assert_allclose(adapter.plant_gain, 1.0, atol=0.02)
+    stepped = straight_run(formation, stamps, lambda ms: not 1000 < ms < 1700)
+    adapter = formation.adapter
+    assert adapter.noise_variance[0] < 1e-12
+    assert adapter.bandwidth_factor[0] == pytest.approx(1.0)
+    np.testing.assert_allclose(formation.plant_gain('r'), 1.0, atol=0.02)
     stale = [ms for ms, s in zip(stamps, stepped) if not s]
     # The first pair; the skipped ones (reference older than 0.5 s from 1.5 s on); the one
     # that restarts the differences.
     assert stale == [0, *range(1520, 1720, 20)]
-    assert tuning.steps == len(stamps) - len(stale)
+    assert formation.tuning['r'].steps == len(stamps) - len(stale)
 
 
 def test_a_gap_in_the_estimates_restarts_the_differences():
     """Estimates lost for 0.4 s (> MAX_PAIR_GAP_S) with fresh references: the pair after the
     gap only starts the differences again; a gap of 0.1 s is stepped over its true length."""
-    tuning = RobotTuning(load_artifact(default_artifact())[0], adapt=True)
+    formation = FormationTuning(load_artifact(default_artifact())[0], ['r'])
     stamps = [*range(0, 1000, 20), *range(1400, 1600, 20), *range(1700, 2000, 20)]
-    stepped = straight_run(tuning, stamps, lambda ms: True)
+    stepped = straight_run(formation, stamps, lambda ms: True)
     assert [ms for ms, s in zip(stamps, stepped) if not s] == [0, 1400]
-    assert tuning.adapter.noise_variance < 1e-12
-    np.testing.assert_allclose(tuning.adapter.plant_gain, 1.0, atol=0.02)
+    assert formation.adapter.noise_variance[0] < 1e-12
+    np.testing.assert_allclose(formation.plant_gain('r'), 1.0, atol=0.02)
+
+
+def test_robots_with_more_new_pairs_take_more_rounds_and_the_others_keep_still():
+    """One tick: r1 has two new pairs, r2 one, r3 none. r1 is stepped twice, r2 once
+    (round 1), r3's element is left exactly as it was (masked out)."""
+    formation = FormationTuning(load_artifact(default_artifact())[0], ['r1', 'r2', 'r3'])
+    command = np.array([0.5, 0.0, 0.0])
+    for robot in formation.robots:
+        formation.tuning[robot].add_reference(np.zeros(3), command, 0, max_gap_s=0.5)
+    def pair(robot, ms):
+        formation.tuning[robot].estimates.append((ms * 1_000_000, np.array([5e-4 * ms, 0, 0])))
+        formation.tuning[robot].commands[ms * 1_000_000] = command
+    for robot in formation.robots:
+        pair(robot, 0)
+    formation.adapt(0.5, 30.0)  # the first pair of each only starts the differences
+    before = formation.adapter.gains[2].copy(), formation.adapter.network.weights[2].copy()
+    pair('r1', 20), pair('r1', 40), pair('r2', 20)
+    assert formation.adapt(0.5, 30.0) == {'r1', 'r2'}
+    assert [formation.tuning[r].steps for r in formation.robots] == [2, 1, 0]
+    np.testing.assert_array_equal(formation.adapter.gains[2], before[0])
+    np.testing.assert_array_equal(formation.adapter.network.weights[2], before[1])
