@@ -7,6 +7,7 @@ nodes only see time the loop has let pass, so the machine's load cannot move the
 multi-process runs in ``test_run_script.py`` keep the wall clock.
 """
 
+import numpy as np
 import pytest
 from rclpy.executors import SingleThreadedExecutor, TimeoutException
 from rclpy.parameter import Parameter
@@ -91,13 +92,19 @@ def test_triangle_formation_on_the_circle(ros_context, tmp_path):
 
 
 def check_markers(received):
-    """10 Hz of MarkerArrays in ``world``: per robot footprint, heading, name, trail; the
-    formation polygon and the leader's reference."""
+    """10 Hz of MarkerArrays in ``world``: per robot footprint, heading, name; the formation
+    polygon and the leader's reference; the trails in every tenth (1 Hz)."""
     assert 80 <= len(received) <= 101
-    last = {(m.ns, m.id): m for m in received[-1].markers}
-    assert set(last) == {(ns, i) for ns in ('footprint', 'heading', 'name', 'trail')
-                         for i in range(3)} | {('formation', 0), ('reference', 0)}
-    assert {m.header.frame_id for m in received[-1].markers} == {'world'}
+    assert {(m.ns, m.id) for m in received[-1].markers} == {
+        (ns, i) for ns in ('footprint', 'heading', 'name') for i in range(3)} | {
+        ('formation', 0), ('reference', 0)}
+    with_trails = [k for k, array in enumerate(received)
+                   if any(m.ns == 'trail' for m in array.markers)]
+    assert with_trails[0] == 0 and set(np.diff(with_trails)) == {10}
+    last = {}  # what a viewer shows: each marker as last received
+    for array in received:
+        last.update({(m.ns, m.id): m for m in array.markers})
+    assert {m.header.frame_id for m in last.values()} == {'world'}
     assert [last[('name', i)].text for i in range(3)] == list(START)
     assert last[('heading', 0)].type == Marker.ARROW and len(last[('heading', 0)].points) == 2
     polygon = last[('formation', 0)].points

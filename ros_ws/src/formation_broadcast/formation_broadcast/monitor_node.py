@@ -5,8 +5,9 @@
 Subscribes ``/<robot>/ground_truth`` of every robot and ``/leader/reference``;
 never used for control. Publishes ``/formation/markers`` (``visualization_msgs/MarkerArray``
 in ``world``, ``markers_rate_hz``): each robot's footprint, heading and name, the formation
-polygon, the leader's reference and a bounded trail per robot, for Foxglove's 3D panel
-(docs/foxglove/formation.json).
+polygon, the leader's reference and, in every message of ``trail_rate_hz``, a bounded trail per
+robot, for Foxglove's 3D panel (docs/foxglove/formation.json), which keeps a marker until the
+next one of the same namespace and id.
 """
 
 from collections import Counter, deque
@@ -61,6 +62,9 @@ PARAMETERS = [
               (0.0, 100.0), read_only=True),
     ParamSpec('trail_length', 300, 'Points kept in each robot\'s trail marker', (2, 100000),
               read_only=True),
+    ParamSpec('trail_rate_hz', 1.0, 'Rate of the markers messages that carry the trails '
+              '(at most markers_rate_hz; 25 trails of 300 points cost 19 ms a message)',
+              (0.01, 100.0), read_only=True),
     ParamSpec('timeseries_output', '', 'Where to write the ground-truth series (.npz); '
               "'' = not written", read_only=True),
     *GATE_PARAMETERS,
@@ -111,6 +115,9 @@ class MonitorNode(Node):
         if self.params['markers_rate_hz'] > 0.0:
             self.markers_pub = self.create_publisher(MarkerArray, MARKERS_TOPIC, 10)
             self.create_timer(1.0 / self.params['markers_rate_hz'], self.publish_markers)
+        self.trail_every = max(1, round(self.params['markers_rate_hz']
+                                        / self.params['trail_rate_hz']))
+        self.markers_published = 0
         self.get_logger().info(f'monitoring {[LEADER] + list(offsets)}; metrics go to '
                                f'{self.params["output"]}; ready')
 
@@ -181,9 +188,11 @@ class MonitorNode(Node):
             return
         for robot, pose in self.latest.items():
             self.trails[robot].add(pose)
+        with_trails = self.markers_published % self.trail_every == 0
         self.markers_pub.publish(markers_message(
-            self.get_clock().now().to_msg(), self.latest, self.latest_reference, self.trails,
-            [LEADER] + list(self.offsets)))
+            self.get_clock().now().to_msg(), self.latest, self.latest_reference,
+            self.trails if with_trails else None, [LEADER] + list(self.offsets)))
+        self.markers_published += 1
 
     def compute(self):
         """The metrics dictionary of what was received so far."""
@@ -237,7 +246,8 @@ def _marker(stamp, namespace, index, kind, colour, scale, points=()):
 
 def markers_message(stamp, poses, reference, trails, order, radius=None):
     """``MarkerArray`` of the robots' ``poses`` (``{name: pose}``), the leader's ``reference``
-    pose (or None), their ``trails`` (``{name: TrailMessage}``); ``order`` is the leader then the
+    pose (or None), their ``trails`` (``{name: TrailMessage}``, or None: no trail markers);
+    ``order`` is the leader then the
     followers (the polygon's order, and each robot's marker id)."""
     radius = OmniGeometry().half_length if radius is None else radius
     markers = []
@@ -255,8 +265,9 @@ def markers_message(stamp, poses, reference, trails, order, radius=None):
         name.pose.position.z = 0.35
         name.text = robot
         markers.append(name)
-        markers.append(_marker(stamp, 'trail', index, Marker.LINE_STRIP, colour,
-                               (0.01, 0.0, 0.0), trails[robot].messages))
+        if trails is not None:
+            markers.append(_marker(stamp, 'trail', index, Marker.LINE_STRIP, colour,
+                                   (0.01, 0.0, 0.0), trails[robot].messages))
     present = [poses[robot] for robot in order if robot in poses]
     if len(present) >= 2:
         markers.append(_marker(stamp, 'formation', 0, Marker.LINE_STRIP, POLYGON_COLOUR,

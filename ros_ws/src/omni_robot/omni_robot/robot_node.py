@@ -39,9 +39,10 @@ from omni_robot.controller import acceleration_between_references, validate_gain
 from omni_robot.diagnostics import OK, WARN, DiagnosticsReporter, Health, rejected_values
 from omni_robot.kinematics import OmniGeometry
 from omni_robot.kinematics import compose_pose, predict_pose, world_to_body
-from omni_robot.messages import (MessageRejected, gains_from_message, make_body_twist_stamped,
-                                 make_odometry, make_twist_stamped, make_wheel_state,
-                                 pose_velocity_from_odometry, stamp_to_seconds)
+from omni_robot.messages import (MessageRejected, fill_odometry, gains_from_message,
+                                 make_body_twist_stamped, make_odometry, make_twist_stamped,
+                                 make_wheel_state, pose_velocity_from_odometry,
+                                 stamp_to_seconds)
 from omni_robot.naming import robot_names
 from omni_robot.node_runner import run_node
 from omni_robot.plant import PLANT_CHANGE_FIELDS, PlantConfig, changed_plant
@@ -237,6 +238,8 @@ class RobotNode(Node):
         self.last_tick_time = None
         self.wheel_angles = np.zeros(4)
         self.gain_updates = 0
+        # Filled and published every tick (rclpy converts at publish): no new message each.
+        self.broadcast_msg, self.truth_msg = Odometry(), Odometry()
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
         own, shared = self.names.own, self.names.shared
@@ -497,11 +500,12 @@ class RobotNode(Node):
     def _publish(self, stamp, result, dt):
         # The broadcast velocity is what the filter predicted with: the command times the
         # identified plant gain (the command itself on a nominal robot).
-        self.odom_pub.publish(make_odometry(stamp, self.robot_name, result.estimate,
-                                            result.expected_velocity, result.covariance))
+        self.odom_pub.publish(fill_odometry(self.broadcast_msg, stamp, self.robot_name,
+                                            result.estimate, result.expected_velocity,
+                                            result.covariance))
         self.cmd_pub.publish(make_twist_stamped(stamp, result.velocity_command))
-        self.truth_pub.publish(make_odometry(stamp, self.robot_name, result.true_pose,
-                                             result.true_velocity))
+        self.truth_pub.publish(fill_odometry(self.truth_msg, stamp, self.robot_name,
+                                             result.true_pose, result.true_velocity))
         self.wheel_angles += dt * result.applied_wheel_speeds
         self.wheel_pub.publish(make_wheel_state(stamp, self.wheel_angles,
                                                 result.applied_wheel_speeds))

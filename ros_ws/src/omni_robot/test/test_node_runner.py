@@ -104,7 +104,10 @@ def test_sigusr1_makes_a_stuck_node_say_where_it_is():
         process.kill()
         process.communicate(timeout=30)
     err = ''.join(lines)
-    assert 'Current thread' in err and 'callback_that_never_returns' in err
+    # The kernel hands a process-directed signal to any thread that does not block it (a DDS
+    # thread too): the stuck one is then "Thread 0x..." rather than "Current thread 0x...".
+    assert 'thread 0x' in err.lower() and '(most recent call first)' in err
+    assert 'in callback_that_never_returns' in err
 
 
 def test_executor_defaults_to_events_and_a_node_may_insist_on_single(monkeypatch):
