@@ -226,7 +226,7 @@ class FollowerNode(Node):
         self.rejected[reason] += 1
 
     def on_broadcast(self, msg):
-        """A deserialized broadcast the hub delivers: validated, gated, kept per robot."""
+        """A broadcast the hub decoded: validated, gated, kept per robot."""
         name = msg.child_frame_id
         if not self._allowed(name):
             self.rejected['unknown_robot'] += 1

@@ -357,7 +357,7 @@ class TunerNode(Node):
         self.rejected[reason] += 1
 
     def on_broadcast(self, msg):
-        """A deserialized broadcast: the estimate waits for its command (same stamp)."""
+        """A broadcast the hub decoded: the estimate waits for its command (same stamp)."""
         tuning = self.tuning.get(msg.child_frame_id)
         if tuning is None:
             self.rejected['unknown_robot'] += 1

@@ -5,18 +5,19 @@ subscription each takes every broadcast K times, and every publisher delivers ea
 K readers of that process: at 10 robots in two containers the broadcast's ``publish`` took
 ~0.3 ms and the skipped broadcasts 30 us each (py-spy, 2026-12-17), both growing with N^2.
 A :class:`BroadcastHub` takes each broadcast once, reads its sender's name from the bytes
-(:func:`~omni_robot.messages.child_frame_id_from_cdr`), deserializes it once if a node wants
-that sender, and hands the same message to each such node, as its own subscription would.
+(:func:`~omni_robot.messages.child_frame_id_from_cdr`), decodes it once if a node wants that
+sender (:func:`~omni_robot.messages.odometry_from_cdr`, the message's fields read with one
+``struct`` call: 5 us against 38 for ``deserialize_message``), and hands the same message to
+each such node, as its own subscription would.
 
 In a container (:func:`share_subscriptions`) the nodes on one context and one resolved topic
 share one hub, whose subscription lives on the first node that asked; a node in a process of
 its own gets a hub of its own, so both layouts run the same code.
 """
 
-from rclpy.serialization import deserialize_message
 from nav_msgs.msg import Odometry
 
-from omni_robot.messages import MessageRejected, child_frame_id_from_cdr
+from omni_robot.messages import MessageRejected, child_frame_id_from_cdr, odometry_from_cdr
 from omni_robot.robot_node import BROADCAST_TOPIC, broadcast_qos
 
 #: ``(id(context), resolved topic) -> BroadcastHub`` of this process, while sharing is on.
@@ -36,7 +37,7 @@ class BroadcastHub:
     """One raw subscription of the broadcast, dispatching to registered consumers.
 
     A consumer has ``wants_broadcast(name) -> bool`` (counting what it skips),
-    ``on_broadcast(msg)`` (a deserialized ``nav_msgs/Odometry``) and
+    ``on_broadcast(msg)`` (the fields of a ``nav_msgs/Odometry`` by their names) and
     ``on_broadcast_rejected(reason)`` (bytes that are no such message: ``malformed``).
 
     Parameters
@@ -71,9 +72,9 @@ class BroadcastHub:
         if not users:
             return
         try:
-            msg = deserialize_message(data, Odometry)
-        except Exception:  # noqa: BLE001 - any malformed CDR; rclpy raises several types
-            self._deliver(users, 'on_broadcast_rejected', 'malformed')
+            msg = odometry_from_cdr(data)
+        except MessageRejected as error:
+            self._deliver(users, 'on_broadcast_rejected', error.reason)
             return
         self._deliver(users, 'on_broadcast', msg)
 

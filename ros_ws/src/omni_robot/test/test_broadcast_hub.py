@@ -75,7 +75,7 @@ def test_a_container_shares_one_subscription_and_decodes_once(ros_context, spin,
     assert hubs[0] is hubs[1] and subscribers == 1 and hubs[0].taken == 4
     assert [m.child_frame_id for m in only_a.messages] == ['a']
     assert [m.child_frame_id for m in a_and_b.messages] == ['a', 'b']
-    assert only_a.messages[0] is a_and_b.messages[0]  # deserialized once for both
+    assert only_a.messages[0] is a_and_b.messages[0]  # decoded once for both
     assert (only_a.skipped, a_and_b.skipped) == (2, 1)
     assert only_a.rejected == a_and_b.rejected == ['malformed']
 

@@ -119,6 +119,35 @@ def test_child_frame_id_from_cdr_matches_rclpy(name, frame):
     assert child_frame_id_from_cdr(serialize_message(msg)) == name
 
 
+def fields(msg):
+    """Every field of an Odometry (or of odometry_from_cdr's view) as a flat tuple."""
+    p, t = msg.pose, msg.twist
+    return (msg.header.stamp.sec, msg.header.stamp.nanosec, msg.header.frame_id,
+            msg.child_frame_id, p.pose.position.x, p.pose.position.y, p.pose.position.z,
+            p.pose.orientation.x, p.pose.orientation.y, p.pose.orientation.z,
+            p.pose.orientation.w, *p.covariance, t.twist.linear.x, t.twist.linear.y,
+            t.twist.linear.z, t.twist.angular.x, t.twist.angular.y, t.twist.angular.z,
+            *t.covariance)
+
+
+@pytest.mark.parametrize('name', ['r', 'leader', 'follower_12', 'abcdefg'])
+@pytest.mark.parametrize('frame', ['world', 'map', 'w', 'odom_abc'])
+def test_odometry_from_cdr_equals_rclpy_field_by_field(name, frame):
+    from rclpy.serialization import deserialize_message, serialize_message
+    from omni_robot.messages import odometry_from_cdr
+    rng = np.random.default_rng(len(name) * 7 + len(frame))
+    msg = make_odometry(Odometry().header.stamp, name, rng.normal(size=3), rng.normal(size=3),
+                        covariance=np.diag(rng.random(3)))
+    msg.header.stamp.sec, msg.header.stamp.nanosec = 1797466649, 123456789
+    msg.header.frame_id = frame  # moves the doubles' alignment
+    msg.twist.covariance = rng.normal(size=36).tolist()
+    msg.pose.pose.position.z = 0.25
+    data = serialize_message(msg)
+    assert fields(odometry_from_cdr(data)) == fields(deserialize_message(data, Odometry))
+    with pytest.raises(MessageRejected, match='malformed: truncated in the pose or the twist'):
+        odometry_from_cdr(data[:-9])
+
+
 @pytest.mark.parametrize('data, why', [
     (b'', 'not a CDR message'),
     (b'\x00\x07\x00\x00' + bytes(40), 'not a CDR message'),
