@@ -17,7 +17,7 @@ every pair that completed since the last one, oldest first (taking only the newe
 a sample whenever two ticks of a robot land between two of the tuner's: a quarter of them in
 one measured run, and its plant-gain estimate 2.8 times as noisy). All robots are one batch of
 :class:`~gakf_tuner.adapter.GainAdapter` (:class:`FormationTuning`): a round of new pairs is
-one masked step of the batch, so the tuner's CPU hardly grows with the number of robots. With
+one masked step of the batch, so the adaptation's CPU hardly grows with the number of robots. With
 ``adapt:=false`` the artifact's initial gains are published unchanged (plant gain 1).
 """
 
@@ -212,7 +212,7 @@ class RobotTuning:
 class FormationTuning:
     """Every robot's pairing (:class:`RobotTuning`) and one :class:`GainAdapter` for all of
     them, element ``i`` robot ``i``: one batched step per round of new pairs costs about what
-    one robot's step does (the tuner's CPU no longer grows with N at 50 Hz).
+    one robot's step does (what still grows with N is taking the robots' messages).
 
     Parameters
     ----------
