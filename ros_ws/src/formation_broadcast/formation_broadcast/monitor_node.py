@@ -217,8 +217,8 @@ class MonitorNode(Node):
 
 class TrailMessage(Trail):
     """A :class:`~formation_broadcast.markers.Trail` that also keeps its points as
-    ``geometry_msgs/Point``, each made once when kept: rebuilding every trail's 300 points at
-    10 Hz was a quarter of a 25-robot container's CPU (py-spy, 2026-12-17)."""
+    ``geometry_msgs/Point``, each made once when kept (the markers took 28 % of a 25-robot
+    container's samples, py-spy 2026-12-17, most of their build these points)."""
 
     def __init__(self, length, min_step=0.01):
         super().__init__(length, min_step)
@@ -247,8 +247,8 @@ def _marker(stamp, namespace, index, kind, colour, scale, points=()):
 def markers_message(stamp, poses, reference, trails, order, radius=None):
     """``MarkerArray`` of the robots' ``poses`` (``{name: pose}``), the leader's ``reference``
     pose (or None), their ``trails`` (``{name: TrailMessage}``, or None: no trail markers);
-    ``order`` is the leader then the
-    followers (the polygon's order, and each robot's marker id)."""
+    ``order`` is the leader then the followers (the polygon's order, and each robot's marker
+    id)."""
     radius = OmniGeometry().half_length if radius is None else radius
     markers = []
     for index, robot in enumerate(order):
