@@ -4,7 +4,7 @@
 #
 #   scripts/chaos.sh [--scenario circle] [--duration 60] [--seed 1] [--kills 4]
 #                    [--kill-leader on|off] [--loss P] [--delay S] [--jitter S]
-#                    [--bound M] [--out DIR]        (--help for all)
+#                    [--bound M] [--containers K] [--out DIR]        (--help for all)
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 if [[ ! -f "$ROOT/ros_ws/install/setup.bash" ]]; then "$ROOT/scripts/setup.sh"; fi

@@ -13,7 +13,9 @@
 # this host (UDP whitelisted to 127.0.0.1; with shm, ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST)
 # unless --network on.
 # --respawn on restarts a follower, tuner, trajectory or relay process that dies (the robots
-# and the observers are never restarted); DIR/exits.tsv lists how every process ended.
+# and the observers are never restarted; with --containers they are packed apart from the
+# others, and a container restarts only without them); DIR/exits.tsv lists how every
+# process ended.
 # --transport udp (default): Fast DDS over UDP only, on the loopback unless --network on;
 # shm: its shared memory (faster, but a killed process can leave a port locked for seconds).
 # --namespace NAME runs every node in /NAME (its topics /NAME/formation/odom, /NAME/leader/...,
@@ -93,7 +95,8 @@ plan_args=(plan --scenario "$scenario" --out "$out" --seed "$seed" --tuner "$tun
 [[ -n "$duration" ]] && plan_args+=(--duration "$duration")
 [[ -n "$noise" ]] && plan_args+=(--noise "$noise")
 run_seconds="$(python -m formation_broadcast.run_tools "${plan_args[@]}")"
-python -m formation_broadcast.run_tools pack --out "$out" --containers "${containers:-0}"
+python -m formation_broadcast.run_tools pack --out "$out" --containers "${containers:-0}" \
+    --respawn "$respawn"
 
 # `ros2 run PKG EXE` where ros2 exists; otherwise the same installed executable it would run.
 # Nodes named in OMNI_NETNS_NODES run in network namespace OMNI_NETNS (scripts/netns_formation.sh).
@@ -170,10 +173,21 @@ reap() {
     printf '%s\t%s\t%s\n' "$2" "$1" "$reaped_status" >> "$out/exits.tsv"
 }
 
-# A respawned trajectory generator keeps the original clock (its log says when it started).
+# Whether table $1 (a container's) holds a node of an executable matching regex $2.
+table_has() { awk -F'\t' -v e="^($2)\$" '$3 ~ e {found = 1} END {exit !found}' "$1"; }
+
+# Whether process $1 (executable $2, parameter file or table $3) is restarted when it dies: a
+# container only if no node in it is one that is never restarted (run_tools.NEVER_RESPAWNED).
+restartable() {
+    [[ "$respawnable" == *" $2 "* ]] || return 1
+    [[ "$2" != container ]] || ! table_has "$3" 'robot|base_sim|formation_monitor|recorder'
+}
+
+# A respawned trajectory generator keeps the original clock (its log says when it started),
+# in a container too (only that node declares time_origin).
 respawn_args() {
     local origin
-    if [[ "$1" == leader_trajectory ]]; then
+    if [[ "$1" == leader_trajectory ]] || { [[ "$1" == container ]] && table_has "$3" leader_trajectory; }; then
         origin="$(grep -o 'trajectory clock started at [0-9.]*' "$out/logs/$2.log" | head -1 | awk '{print $5}')"
         [[ -n "$origin" ]] && echo "-p time_origin:=$origin"
     fi
@@ -210,12 +224,12 @@ respawnable=" formation_follower tuner leader_trajectory fault_relay container "
 while [[ $interrupted -eq 0 && $(date +%s%N) -lt $deadline ]]; do
     for i in "${!pids[@]}"; do
         if [[ -z "${reported[$i]:-}" ]] && ! kill -0 "${pids[$i]}" 2>/dev/null; then
-            if [[ "$respawn" == on && "$respawnable" == *" ${executables[$i]} "* ]]; then
+            if [[ "$respawn" == on ]] && restartable "${names[$i]}" "${executables[$i]}" "${param_files[$i]}"; then
                 reap "${pids[$i]}" "${names[$i]}"
                 echo "[run] node ${names[$i]} exited (status $reaped_status): restarting" >&2
                 # shellcheck disable=SC2046
                 launch "${names[$i]}" "${packages[$i]}" "${executables[$i]}" "${param_files[$i]}" \
-                    $(respawn_args "${executables[$i]}" "${names[$i]}")
+                    $(respawn_args "${executables[$i]}" "${names[$i]}" "${param_files[$i]}")
                 pids[$i]=$!
             else
                 echo "[run] node ${names[$i]} exited early" >&2; reported[$i]=1

@@ -14,6 +14,11 @@ robot faster than its wheels allow, each restarted node publishing again within
 limit, the bag complete, every process that was not killed exited cleanly, and (judged with
 ``--transport udp``, reported on shared memory) no robot's loop stalled over 0.5 s. Writes
 ``DIR/chaos.json``; exits 0 only if every check passed.
+
+With ``--containers K`` the run packs its nodes into K containers (the robots and the monitor
+apart from the restartable nodes, as ``--respawn on`` packs them) and a kill takes a whole
+restartable container: every victim node in it must publish again within the rejoin limit
+(``--kill-leader on`` needs the leader robot in a process of its own and is refused).
 """
 
 import argparse
@@ -30,6 +35,7 @@ import yaml
 
 from formation_broadcast import bag_checks
 from formation_broadcast.bag_checks import Check
+from formation_broadcast.run_tools import NEVER_RESPAWNED, container_count
 from formation_broadcast.scenario import LEADER
 from formation_broadcast.transport import TRANSPORTS
 
@@ -96,6 +102,28 @@ def kill_node(out, node):
     return time.time(), pid
 
 
+def members(out):
+    """``{process: [(node, executable)]}`` of a run (``members.tsv`` and ``nodes.tsv``)."""
+    executables = {row[0]: row[2] for row in read_table(os.path.join(out, 'nodes.tsv'))}
+    grouped = {}
+    for node, process in read_table(os.path.join(out, 'members.tsv')):
+        grouped.setdefault(process, []).append((node, executables[node]))
+    return grouped
+
+
+def victim_processes(out):
+    """``{process: [victim nodes in it]}``: one process per victim node, or (containers) each
+    container without a node that is never restarted, with the victim nodes inside it."""
+    victims = {}
+    for process, inside in members(out).items():
+        if any(exe in NEVER_RESPAWNED for _, exe in inside):
+            continue
+        nodes = [node for node, exe in inside if exe in VICTIM_EXECUTABLES]
+        if nodes:
+            victims[process] = nodes
+    return victims
+
+
 def root():
     """The repository: ``OMNI_FORMATION_ROOT`` (set by the scripts), else the current folder."""
     return os.environ.get(ROOT_ENV) or os.getcwd()
@@ -107,6 +135,8 @@ def start_run(args):
                '--duration', str(args.duration), '--seed', str(args.seed), '--out', args.out,
                '--respawn', 'on', '--loss', str(args.loss), '--delay', str(args.delay),
                '--jitter', str(args.jitter), '--transport', args.transport]
+    if args.containers:
+        command += ['--containers', str(args.containers)]
     log = open(os.path.join(args.out, 'run.log'), 'w', encoding='utf-8')
     return subprocess.Popen(command, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
 
@@ -122,8 +152,8 @@ def inject(args, process, rng):
     if not wait_for(lambda: clock_started(args.out), 90.0, process):
         raise RuntimeError(f'the run did not start (see {args.out}/run.log)')
     start = time.monotonic()
-    victims = [row[0] for row in read_table(os.path.join(args.out, 'nodes.tsv'))
-               if row[2] in VICTIM_EXECUTABLES]
+    processes = victim_processes(args.out)
+    victims = list(processes)  # in start order, as the seeded schedule always drew them
     # Each fault gets its full recovery time (plus the hold) before the next one.
     jitter = args.spacing - args.recovery_limit - HOLD_S
     plan = schedule(rng, victims, args.kills, args.warmup, args.spacing, jitter)
@@ -136,8 +166,10 @@ def inject(args, process, rng):
         wait_for(lambda: time.monotonic() - start >= at_s, at_s + 5.0, process)
         if process.poll() is not None:
             break
-        clock_s, pid = kill_node(args.out, node)
-        print(f'[chaos] t = {at_s:5.1f} s: killed {node} (pid {pid})', flush=True)
+        clock_s, pid = kill_node(args.out, processes.get(node, [node])[0])
+        inside = '' if processes.get(node, [node]) == [node] else \
+            f" ({', '.join(processes[node])})"
+        print(f'[chaos] t = {at_s:5.1f} s: killed {node}{inside} (pid {pid})', flush=True)
         faults.append((clock_s, node, pid))
     return faults
 
@@ -172,12 +204,14 @@ def judge(args, faults):
     checks = [bag_checks.check_finite(data.non_finite),
               bag_checks.check_speed(data.truth, data.wheels, robot_limits(args.out, robots))]
     rejoins, ok = [], True
-    for clock_s, node, _ in faults:
-        if node == LEADER:
+    killed_nodes = victim_processes(args.out)
+    for clock_s, process, _ in faults:
+        if process == LEADER:
             continue
-        after = rejoin_time(rejoin_times(node, data), clock_s)
-        ok &= after is not None and after <= args.rejoin_limit
-        rejoins.append({'node': node, 'rejoined_after_s': after})
+        for node in killed_nodes.get(process, [process]):
+            after = rejoin_time(rejoin_times(node, data), clock_s)
+            ok &= after is not None and after <= args.rejoin_limit
+            rejoins.append({'node': node, 'rejoined_after_s': after})
     checks.append(Check('rejoin', ok, {'limit_s': args.rejoin_limit, 'faults': rejoins}))
     start = data.references[LEADER].times[0] + args.warmup
     end = min(s.times[-1] for r, s in data.truth.items() if r != LEADER)
@@ -221,8 +255,14 @@ def parse_args(argv):
                         help='back within the bound after the leader died within (s)')
     parser.add_argument('--transport', choices=TRANSPORTS, default='udp',
                         help="the run script's --transport (shm: shared memory)")
+    parser.add_argument('--containers', type=container_count, default=0,
+                        help="the run script's --containers K (0: a process per node); a kill "
+                             'takes a whole restartable container')
     parser.add_argument('--out', required=True, help='run folder')
     args = parser.parse_args(argv)
+    if args.containers and args.kill_leader == 'on':
+        parser.error('--kill-leader on needs the leader robot in a process of its own: '
+                     'use --kill-leader off with --containers')
     if not args.warmup + args.kills * args.spacing <= args.duration - args.tail:
         parser.error(f'{args.kills} kills every {args.spacing:g} s after {args.warmup:g} s do '
                      f'not fit a {args.duration:g} s run with a {args.tail:g} s tail')

@@ -53,14 +53,24 @@ def pack(args):
     ``DIR/members.tsv`` (node, the process that runs it)."""
     with open(os.path.join(args.out, 'nodes.tsv'), encoding='utf-8') as stream:
         rows = [line.rstrip('\n').split('\t') for line in stream if line.strip()]
-    processes, members = pack_rows(rows, args.containers, os.path.join(args.out, 'containers'))
+    processes, members = pack_rows(rows, args.containers, os.path.join(args.out, 'containers'),
+                                   apart=args.respawn == 'on')
     for name, lines in (('processes.tsv', processes), ('members.tsv', members)):
         with open(os.path.join(args.out, name), 'w', encoding='utf-8') as stream:
             stream.write(''.join('\t'.join(line) + '\n' for line in lines))
 
 
-def pack_rows(rows, containers, folder):
-    """``(processes, members)`` rows of :func:`pack`; writes the container tables."""
+#: Executables never restarted (``--respawn on`` restarts the others): a simulated robot
+#: would start again at its initial pose, an observer without what it had measured.
+NEVER_RESPAWNED = ('robot', 'base_sim', 'formation_monitor', 'recorder')
+
+
+def pack_rows(rows, containers, folder, apart=False):
+    """``(processes, members)`` rows of :func:`pack`; writes the container tables.
+
+    With ``apart`` (``--respawn on``) and two or more containers, the nodes that are never
+    restarted (:data:`NEVER_RESPAWNED`) fill the first ``ceil(K / 2)`` containers and the
+    restartable ones the others, so that restarting a container restarts no robot."""
     if containers == 0:
         return rows, [(row[0], row[0]) for row in rows]
     alone = [row for row in rows if row[2] == 'recorder']
@@ -68,17 +78,31 @@ def pack_rows(rows, containers, folder):
     if containers > len(packed):
         raise ValueError(f'--containers {containers} is more than the {len(packed)} nodes to '
                          'pack')
+    groups = [packed]
+    if apart and containers >= 2:
+        kept = [row for row in packed if row[2] in NEVER_RESPAWNED]
+        groups = [kept, [row for row in packed if row[2] not in NEVER_RESPAWNED]]
+    counts = [containers] if len(groups) == 1 else [(containers + 1) // 2, containers // 2]
     os.makedirs(folder, exist_ok=True)
     processes, members = list(alone), [(row[0], row[0]) for row in alone]
-    for index in range(containers):
+    index = 0
+    for group, count in zip(groups, counts):
+        for k in range(count):
+            index = _write_container(folder, index, group[k::count], processes, members)
+    return processes, members
+
+
+def _write_container(folder, index, inside, processes, members):
+    """Write ``container_<index>``'s table of the rows ``inside``; returns the next index."""
+    if inside:
         name = f'container_{index}'
         table = os.path.join(folder, f'{name}.tsv')
-        inside = packed[index::containers]
         with open(table, 'w', encoding='utf-8') as stream:
             stream.write(''.join('\t'.join(row) + '\n' for row in inside))
         processes.append([name, 'omni_robot', 'container', table])
-        members += [(row[0], name) for row in inside]
-    return processes, members
+        members.extend((row[0], name) for row in inside)
+        index += 1
+    return index
 
 
 def container_count(text):
@@ -160,6 +184,8 @@ def main(argv=None):
     k.add_argument('--out', required=True, help='run folder (with nodes.tsv)')
     k.add_argument('--containers', type=container_count, default=0,
                    help='K containers for every node but the recorder (0: a process each)')
+    k.add_argument('--respawn', choices=['on', 'off'], default='off',
+                   help='on: the robots and observers apart from the restartable nodes')
     k.set_defaults(handler=pack)
     s = sub.add_parser('summary', help='print a metrics.json as a table')
     s.add_argument('metrics')

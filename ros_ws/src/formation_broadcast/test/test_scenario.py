@@ -166,3 +166,21 @@ def test_packing_spreads_the_nodes_over_containers_and_keeps_the_recorder_alone(
     assert pack_rows(rows, 0, str(tmp_path)) == (rows, [(r[0], r[0]) for r in rows])
     with pytest.raises(ValueError, match='--containers 6 is more than the 5 nodes to pack'):
         pack_rows(rows, 6, str(tmp_path))
+
+
+def test_with_respawn_no_container_holds_a_robot_and_a_restartable_node(tmp_path):
+    """--respawn on: a restarted container must not restart a robot (it would start again
+    at its initial pose) nor the monitor (it would lose what it measured)."""
+    from formation_broadcast.run_tools import pack_rows
+    rows = [[name, 'pkg', exe, f'{name}.yaml'] for name, exe in (
+        ('recorder', 'recorder'), ('formation_monitor', 'formation_monitor'),
+        ('leader', 'robot'), ('follower_1', 'robot'), ('leader_trajectory', 'leader_trajectory'),
+        ('follower_1_formation', 'formation_follower'), ('tuner', 'tuner'))]
+    processes, members = pack_rows(rows, 3, str(tmp_path), apart=True)
+    assert [p[0] for p in processes] == ['recorder', 'container_0', 'container_1', 'container_2']
+    assert dict(members) == {
+        'recorder': 'recorder', 'formation_monitor': 'container_0', 'leader': 'container_1',
+        'follower_1': 'container_0', 'leader_trajectory': 'container_2',
+        'follower_1_formation': 'container_2', 'tuner': 'container_2'}
+    assert pack_rows(rows, 1, str(tmp_path), apart=True)[1][1:] == [
+        (r[0], 'container_0') for r in rows[1:]]  # one container: nothing to keep apart
