@@ -168,8 +168,8 @@ MAX_NAME_BYTES = 256
 
 
 def _cdr_strings(data, count):
-    """``(strings, offset, byte order)``: ``header.stamp`` and the first ``count`` strings of
-    a serialized message, and the offset after them (see :func:`child_frame_id_from_cdr`)."""
+    """``(strings, offset, byte order)`` of a serialized message: its first ``count`` strings
+    after ``header.stamp``, the offset after them (see :func:`child_frame_id_from_cdr`)."""
     order = _CDR_BYTE_ORDER.get(data[:2])
     if order is None:
         raise MessageRejected('malformed', 'not a CDR message')
@@ -219,8 +219,8 @@ _ODOMETRY_STRUCTS = {order: struct.Struct(('<' if order == 'little' else '>')
 
 def odometry_from_cdr(data):
     """A serialized ``nav_msgs/Odometry`` read with one ``struct`` call: every field, as a
-    read-only tree of namespaces with the message's attribute names (``msg.pose.pose.position.x``,
-    ``msg.header.stamp.sec``, ``msg.pose.covariance`` a tuple of 36), about ten times cheaper
+    tree of namespaces with the message's attribute names (``msg.pose.pose.position.x``,
+    ``msg.header.stamp.sec``, ``msg.pose.covariance`` a tuple of 36), about seven times cheaper
     than ``rclpy.serialization.deserialize_message`` (what the broadcast hub hands its nodes;
     equal to it field by field, ``test_messages.py``).
 
