@@ -300,6 +300,7 @@ def test_robots_with_more_new_pairs_take_more_rounds_and_the_others_keep_still()
     command = np.array([0.5, 0.0, 0.0])
     for robot in formation.robots:
         formation.tuning[robot].add_reference(np.zeros(3), command, 0, max_gap_s=0.5)
+
     def pair(robot, ms):
         formation.tuning[robot].estimates.append((ms * 1_000_000, np.array([5e-4 * ms, 0, 0])))
         formation.tuning[robot].commands[ms * 1_000_000] = command
@@ -307,7 +308,8 @@ def test_robots_with_more_new_pairs_take_more_rounds_and_the_others_keep_still()
         pair(robot, 0)
     formation.adapt(0.5, 30.0)  # the first pair of each only starts the differences
     before = formation.adapter.gains[2].copy(), formation.adapter.network.weights[2].copy()
-    pair('r1', 20), pair('r1', 40), pair('r2', 20)
+    for robot, ms in (('r1', 20), ('r1', 40), ('r2', 20)):
+        pair(robot, ms)
     assert formation.adapt(0.5, 30.0) == {'r1', 'r2'}
     assert [formation.tuning[r].steps for r in formation.robots] == [2, 1, 0]
     np.testing.assert_array_equal(formation.adapter.gains[2], before[0])
