@@ -27,7 +27,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 
 from formation_broadcast.bag import read_messages
 from gakf_tuner.artifact import load_artifact
-from gakf_tuner.tuner_node import FormationTuning, default_artifact
+from gakf_tuner.tuner_node import FormationTuning, default_artifact, stamp_ns
 from omni_robot.messages import pose_velocity_from_odometry
 from omni_robot.results import emit_json
 
@@ -35,13 +35,9 @@ from omni_robot.results import emit_json
 MEAN_WINDOW_S = 0.5
 
 
-def stamp_ns(header):
-    return header.stamp.sec * 1_000_000_000 + header.stamp.nanosec
-
-
 def read_run(run, robot):
-    """Estimates, commands by stamp, references ``(pose, velocity, stamp)``, the sent gains (receive
-    time, plant gain x, K_P x) and the tuner's last step count, from one run's bag."""
+    """Estimates, commands by stamp, references ``(pose, velocity, stamp)``, the sent gains
+    (receive time, plant gain x, K_P x) and the tuner's last step count, from one run's bag."""
     estimates, commands, references, gains, steps = [], {}, [], [], None
     topics = ['/formation/odom', f'/{robot}/cmd', f'/{robot}/reference', f'/{robot}/gains',
               '/diagnostics']
@@ -49,14 +45,15 @@ def read_run(run, robot):
         if topic == '/formation/odom':
             msg = deserialize_message(data, Odometry)
             if msg.child_frame_id == robot:
-                estimates.append((stamp_ns(msg.header), pose_velocity_from_odometry(msg)[0]))
+                estimates.append((stamp_ns(msg.header.stamp),
+                                  pose_velocity_from_odometry(msg)[0]))
         elif topic.endswith('/cmd'):
             msg = deserialize_message(data, TwistStamped)
-            commands[stamp_ns(msg.header)] = np.array(
+            commands[stamp_ns(msg.header.stamp)] = np.array(
                 [msg.twist.linear.x, msg.twist.linear.y, msg.twist.angular.z])
         elif topic.endswith('/reference'):
             msg = deserialize_message(data, Odometry)
-            references.append((*pose_velocity_from_odometry(msg), stamp_ns(msg.header)))
+            references.append((*pose_velocity_from_odometry(msg), stamp_ns(msg.header.stamp)))
         elif topic.endswith('/gains'):
             msg = deserialize_message(data, Float64MultiArray)
             gains.append((log_time, msg.data[9] if len(msg.data) > 9 else 1.0, msg.data[0]))

@@ -13,16 +13,16 @@ rules:
   it and before anything is published; 1 with a traceback for anything raised while
   running (a runtime bug is not a bad parameter) or by ``on_shutdown``; teardown always
   runs.
-* Teardown is bounded and does not destroy the nodes: rclpy's ``destroy_node`` hung in
-  about 1 of 40 formation runs on two cores (2 of about 35 on 2026-12-16, nine processes
-  each), after ``on_shutdown`` had saved the node's outputs, in ``destroy_when_not_in_use``
-  holding the GIL (tracebacks from SIGUSR1 and faulthandler: a robot and a recorder, with
-  either executor, the second after its node had left the executor). So after ``on_shutdown``, the executor's shutdown and
-  ``rclpy.try_shutdown()``, the process ends with ``os._exit`` (the interpreter's
-  finalisation would destroy the nodes); the middleware participant ends with it. Two
-  watchdogs bound what is left: a Python thread after ``TEARDOWN_LIMIT_S`` (where it hangs,
-  the node's exit code) and faulthandler's C thread, which needs no GIL, ``BACKSTOP_S``
-  later (tracebacks, exit 1).
+* Teardown is bounded and does not destroy the nodes: rclpy's ``destroy_node`` hung in about
+  1 of 40 formation runs on two cores (2 of about 35 on 2026-12-16, nine processes each),
+  after ``on_shutdown`` had saved the node's outputs, in ``destroy_when_not_in_use`` holding
+  the GIL (tracebacks from SIGUSR1 and faulthandler: a robot and a recorder, with either
+  executor, the second after its node had left the executor). So after ``on_shutdown``, the
+  executor's shutdown and ``rclpy.try_shutdown()``, the process ends with ``os._exit`` (the
+  interpreter's finalisation would destroy the nodes); the middleware participant ends with
+  it. Two watchdogs bound what is left: a Python thread after ``TEARDOWN_LIMIT_S`` (where it
+  hangs, the node's exit code) and faulthandler's C thread, which needs no GIL,
+  ``BACKSTOP_S`` later (tracebacks, exit 1).
 """
 
 import faulthandler
@@ -42,7 +42,8 @@ from omni_robot.ros_params import parameter_help
 
 #: Callback failures of a container printed with their traceback (then counted per hundred).
 FULL_FAILURE_REPORTS = 5
-#: Seconds the teardown (executor and node destruction) may take before the watchdog exits.
+#: Seconds the teardown (the executor's shutdown and rclpy's) may take before the watchdog
+#: exits.
 TEARDOWN_LIMIT_S = 5.0
 #: Seconds after that at which faulthandler's watchdog, which needs no GIL, ends the process.
 BACKSTOP_S = 2.0
