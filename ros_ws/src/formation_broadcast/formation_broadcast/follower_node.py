@@ -42,8 +42,9 @@ from formation_broadcast.scenario import HANDOVER_TOPIC, TRAJECTORY_CLOCK_TOPIC
 from formation_broadcast.trajectories import trajectory_from_config
 from omni_robot.broadcast_hub import broadcast_hub
 from omni_robot.diagnostics import OK, WARN, DiagnosticsReporter, Health, rejected_values
-from omni_robot.messages import (MessageRejected, fill_odometry, pose_velocity_from_odometry,
-                                 position_sigma_from_odometry, stamp_to_seconds)
+from omni_robot.messages import (MessageRejected, float64_array_to_cdr, odometry_to_cdr,
+                                 pose_velocity_from_odometry, position_sigma_from_odometry,
+                                 stamp_to_seconds)
 from omni_robot.plausibility import GATE_PARAMETERS, PlausibilityGate, \
     gate_settings_from_parameters
 from omni_robot.node_runner import run_node
@@ -118,7 +119,6 @@ class FollowerNode(Node):
         self.unused_broadcasts = 0
         broadcast_hub(self, self, max(len(self._robot_list()), 3))
         self.leader_gaps = 0
-        self.reference_msg = Odometry()
         self.timer = self.create_timer(1.0 / self.params['rate_hz'], self._on_timer)
         self.diagnostics = DiagnosticsReporter(self, 'follower', self.robot_name, self.health)
         successors = self.succession.successors
@@ -361,8 +361,8 @@ class FollowerNode(Node):
         if self.robot_name in self.latest:
             own_pose, _ = self._predicted(self.robot_name, now_s)
             error = formation_error(own_pose, pose)
-            self.error_pub.publish(Float64MultiArray(
-                data=[*error.tolist(), math.hypot(error[0], error[1])]))
+            self.error_pub.publish(float64_array_to_cdr(
+                [*error.tolist(), math.hypot(error[0], error[1])]))
 
     def _hold(self, now, age, reason=None):
         if self.robot_name not in self.latest:
@@ -397,8 +397,8 @@ class FollowerNode(Node):
 
     def _publish_reference(self, now, pose, velocity):
         self.last_published_s = now.nanoseconds * 1e-9
-        fill_odometry(self.reference_msg, now.to_msg(), self.robot_name, pose, velocity)
-        self.reference_pub.publish(self.reference_msg)
+        self.reference_pub.publish(odometry_to_cdr(now.to_msg(), self.robot_name, pose,
+                                                   velocity))
 
 
 def main(args=None):

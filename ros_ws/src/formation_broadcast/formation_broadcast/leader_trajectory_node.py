@@ -26,7 +26,7 @@ from std_msgs.msg import Header
 from formation_broadcast.scenario import TRAJECTORY_CLOCK_TOPIC
 from formation_broadcast.trajectories import TrajectoryConfigError, trajectory_from_config
 from omni_robot.diagnostics import OK, WARN, DiagnosticsReporter, Health
-from omni_robot.messages import fill_odometry
+from omni_robot.messages import odometry_to_cdr
 from omni_robot.node_runner import run_node
 from omni_robot.ros_params import ParamSpec, declare_all
 from omni_robot.sim_time import clock_started
@@ -88,7 +88,6 @@ class LeaderTrajectoryNode(Node):
         self.trajectory_type = config.get('type')
         self.origin = self.params['time_origin'] or None
         self.wait_started = None
-        self.message = Odometry()
         topic = f'{self.params["robot"]}/reference'
         self.publisher = self.create_publisher(Odometry, topic, qos_profile_sensor_data)
         self.clock_pub = self.create_publisher(Header, TRAJECTORY_CLOCK_TOPIC, LATCHED_QOS)
@@ -155,8 +154,8 @@ class LeaderTrajectoryNode(Node):
         if not clock_started(now.nanoseconds) or self._waiting(now.nanoseconds * 1e-9):
             return
         pose, velocity = self.trajectory.sample(self.trajectory_time(now.nanoseconds * 1e-9))
-        fill_odometry(self.message, now.to_msg(), self.params['robot'], pose, velocity)
-        self.publisher.publish(self.message)
+        self.publisher.publish(odometry_to_cdr(now.to_msg(), self.params['robot'], pose,
+                                               velocity))
         self.ticks += 1
 
 

@@ -29,8 +29,8 @@ from formation_broadcast.run_metrics import RunMetrics
 from formation_broadcast.scenario import LEADER, RUN_INFO_TOPIC
 from omni_robot.diagnostics import OK, DiagnosticsReporter, Health, rejected_values
 from omni_robot.kinematics import OmniGeometry
-from omni_robot.messages import (WORLD_FRAME, MessageRejected, pose_velocity_from_odometry,
-                                 stamp_to_seconds)
+from omni_robot.messages import (WORLD_FRAME, MessageRejected, odometry_from_cdr,
+                                 pose_velocity_from_odometry, raw_callback, stamp_to_seconds)
 from omni_robot.node_runner import run_node
 from omni_robot.plausibility import GATE_PARAMETERS, PlausibilityGate, \
     gate_settings_from_parameters
@@ -98,12 +98,17 @@ class MonitorNode(Node):
         self.start_s = None
         self.last_reference_s = None
         self.truth_topics = {}
+        # Every robot's ground truth each tick: bytes read without rclpy's conversion.
         for robot in [LEADER] + list(offsets):
             self.truth_topics[robot] = self.create_subscription(
-                Odometry, f'{robot}/ground_truth', lambda msg, r=robot: self._on_truth(r, msg),
-                qos_profile_sensor_data).topic_name
-        self.create_subscription(Odometry, f'{LEADER}/reference', self._on_reference,
-                                 qos_profile_sensor_data)
+                Odometry, f'{robot}/ground_truth',
+                raw_callback(odometry_from_cdr, lambda msg, r=robot: self._on_truth(r, msg),
+                             self._on_malformed),
+                qos_profile_sensor_data, raw=True).topic_name
+        self.create_subscription(
+            Odometry, f'{LEADER}/reference',
+            raw_callback(odometry_from_cdr, self._on_reference, self._on_malformed),
+            qos_profile_sensor_data, raw=True)
         self.run_info_pub = self.create_publisher(String, RUN_INFO_TOPIC, LATCHED_QOS)
         self.run_info_pub.publish(String(data=yaml.safe_dump(self.run_info(), sort_keys=False)))
         self.diagnostics = DiagnosticsReporter(self, 'monitor', 'formation', self.health)
@@ -166,6 +171,10 @@ class MonitorNode(Node):
         if not verdict.accepted:
             return []
         return [*verdict.earlier, (stamp_s, pose, velocity)]
+
+    def _on_malformed(self, error):
+        """Bytes that are no Odometry (counted, never applied)."""
+        self.rejected[error.reason] += 1
 
     def _on_truth(self, robot, msg):
         for sample in self._samples(msg, f'{robot}/ground_truth'):

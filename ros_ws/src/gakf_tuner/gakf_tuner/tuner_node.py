@@ -41,9 +41,10 @@ from omni_robot.broadcast_hub import broadcast_hub
 from omni_robot.controller import acceleration_between_references
 from omni_robot.diagnostics import OK, WARN, DiagnosticsReporter, Health, rejected_values
 from omni_robot.kinematics import OmniGeometry, predict_pose, wheel_speeds_from_velocity
-from omni_robot.messages import (WORLD_FRAME, MessageRejected, make_gains_message,
-                                 pose_velocity_from_odometry, position_sigma_from_odometry,
-                                 stamp_to_seconds)
+from omni_robot.messages import (WORLD_FRAME, MessageRejected, gains_to_cdr,
+                                 odometry_from_cdr, pose_velocity_from_odometry,
+                                 position_sigma_from_odometry, raw_callback, stamp_to_seconds,
+                                 twist_stamped_from_cdr)
 from omni_robot.node_runner import run_node
 from omni_robot.plausibility import GATE_PARAMETERS, PlausibilityGate, \
     gate_settings_from_parameters
@@ -306,13 +307,19 @@ class TunerNode(Node):
         self.publishers_ = {r: self.create_publisher(Float64MultiArray, f'{r}/gains',
                                                      RELIABLE_QOS) for r in self.robots}
         broadcast_hub(self, self, len(self.robots))  # shared in a container
+        # Every robot's command and reference each tick: bytes read without rclpy's
+        # conversion (omni_robot.cdr).
         for robot in self.robots:
-            self.create_subscription(TwistStamped, f'{robot}/cmd',
-                                     lambda msg, r=robot: self._on_command(r, msg),
-                                     qos_profile_sensor_data)
-            self.create_subscription(Odometry, f'{robot}/reference',
-                                     lambda msg, r=robot: self._on_reference(r, msg),
-                                     qos_profile_sensor_data)
+            self.create_subscription(
+                TwistStamped, f'{robot}/cmd',
+                raw_callback(twist_stamped_from_cdr, lambda msg, r=robot: self._on_command(r, msg),
+                             self._on_malformed),
+                qos_profile_sensor_data, raw=True)
+            self.create_subscription(
+                Odometry, f'{robot}/reference',
+                raw_callback(odometry_from_cdr, lambda msg, r=robot: self._on_reference(r, msg),
+                             self._on_malformed),
+                qos_profile_sensor_data, raw=True)
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.timer = self.create_timer(self.period, self._on_tick)
         self.diagnostics = DiagnosticsReporter(self, 'tuner', 'formation', self.health)
@@ -347,6 +354,10 @@ class TunerNode(Node):
                                       f'{verdict.reason}', throttle_duration_sec=2.0)
             return None
         return pose, velocity
+
+    def _on_malformed(self, error):
+        """Bytes on a command or reference topic that are no such message (counted)."""
+        self.rejected[error.reason] += 1
 
     def wants_broadcast(self, name):
         """Every broadcast (the hub's question): an unknown robot's is counted as such."""
@@ -396,22 +407,32 @@ class TunerNode(Node):
         for robot in self.formation.adapt(self.params['reference_timeout'],
                                           self.params['max_wheel_speed']):
             self.tuning[robot].last_step_ns = now_ns
-        feedforward = self.formation.adapter.parameters.adaptation.feedforward_correction
-        for robot, tuning in self.tuning.items():
-            gains = self.formation.gains(robot)  # (kp, ki, kd): the schedule evaluated once
-            if feedforward or self.uses_lead:
-                gains += (self.formation.plant_gain(robot),)
-            if self.uses_lead:
-                gains += (self.lead(robot),)
-            if not all(np.all(np.isfinite(g)) for g in gains):
+        rows = self.gains_messages()
+        finite = np.all(np.isfinite(rows), axis=1)
+        for robot, values, publishable in zip(self.robots, rows, finite):
+            tuning = self.tuning[robot]
+            if not publishable:
                 continue
-            values = np.concatenate(gains)
             unchanged = tuning.published is not None and np.array_equal(values, tuning.published)
             if unchanged and tuning.published_ns is not None \
                     and now_ns - tuning.published_ns < UNCHANGED_REPUBLISH_S * 1e9:
                 continue
-            self.publishers_[robot].publish(make_gains_message(*gains))
+            self.publishers_[robot].publish(gains_to_cdr(values))
             tuning.published, tuning.published_ns = values, now_ns
+
+    def gains_messages(self):
+        """Every robot's gains message values, row ``i`` robot ``i`` (9, 12 or 15 values as
+        :func:`~omni_robot.messages.make_gains_message` orders them: the gains with the noise
+        schedule applied, the identified plant gain, the lead), the schedule evaluated once
+        for all."""
+        adapter = self.formation.adapter
+        blocks = [adapter.applied_gains.reshape(len(self.robots), 9)]
+        if adapter.parameters.adaptation.feedforward_correction or self.uses_lead:
+            blocks.append(adapter.plant_gain)
+        if self.uses_lead:
+            leads = np.array([robot in self.leaders for robot in self.robots])
+            blocks.append(np.where(leads[:, None], adapter.lead, 0.5 * self.period))
+        return np.concatenate(blocks, axis=1)
 
     def lead(self, robot):
         """The feedforward lead (s, 3 axes) for ``robot``: the adapter's for a leader, half a

@@ -6,6 +6,7 @@ tested without ``rclpy.init``. Every incoming message goes through a
 instead of returning a value that could reach a robot.
 """
 
+import functools
 import math
 import struct
 from types import SimpleNamespace
@@ -16,6 +17,7 @@ from nav_msgs.msg import Odometry
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
+from omni_robot.cdr import LITTLE_ENDIAN_HEADER, CdrError, CdrReader, CdrWriter
 from omni_robot.controller import GainError, validate_gains, validate_lead
 from omni_robot.kinematics import body_to_world, world_to_body, wrap_angle
 
@@ -90,11 +92,54 @@ def fill_odometry(msg, stamp, child_frame_id, pose, velocity, covariance=None,
     msg.twist.twist.linear.z = 0.0
     msg.twist.twist.angular.z = float(body[2])
     if covariance is not None:
-        full = np.zeros((6, 6))
-        index = [0, 1, 5]
-        full[np.ix_(index, index)] = covariance
-        msg.pose.covariance = full.ravel().tolist()
+        msg.pose.covariance = pose_covariance_6x6(covariance)
     return msg
+
+
+#: The (x, y, yaw) rows and columns of a 6x6 pose covariance (x, y, z, roll, pitch, yaw).
+_PLANAR_INDEX = (0, 1, 5)
+_ZERO_COVARIANCE = (0.0,) * 36
+
+
+def pose_covariance_6x6(covariance):
+    """The 36 row-major entries of a 6x6 pose covariance holding the 3x3 covariance of
+    ``(x, y, theta)`` in its (x, y, yaw) entries, zeros elsewhere."""
+    full = [0.0] * 36
+    for row, i in zip(np.asarray(covariance, dtype=float).tolist(), _PLANAR_INDEX):
+        for value, j in zip(row, _PLANAR_INDEX):
+            full[6 * i + j] = value
+    return full
+
+
+def odometry_to_cdr(stamp, child_frame_id, pose, velocity, covariance=None,
+                    frame_id=WORLD_FRAME):
+    """The serialized :func:`make_odometry` message, written without building it: what a node
+    publishes every tick (rclpy's conversion of the message costs twice the publish itself,
+    :mod:`omni_robot.cdr`)."""
+    theta = float(pose[2])
+    _, _, qz, qw = yaw_to_quaternion(theta)
+    body = world_to_body(theta, velocity)
+    pose_covariance = _ZERO_COVARIANCE if covariance is None else \
+        pose_covariance_6x6(covariance)
+    return b''.join((
+        LITTLE_ENDIAN_HEADER, _STAMP.pack(stamp.sec, stamp.nanosec),
+        _odometry_frames(frame_id, child_frame_id),
+        _ODOMETRY_VALUES.pack(float(pose[0]), float(pose[1]), 0.0, 0.0, 0.0, qz, qw,
+                              *pose_covariance, float(body[0]), float(body[1]), 0.0, 0.0, 0.0,
+                              float(body[2]), *_ZERO_COVARIANCE)))
+
+
+_STAMP = struct.Struct('<iI')
+_ODOMETRY_VALUES = struct.Struct('<85d')
+
+
+@functools.lru_cache(maxsize=256)
+def _odometry_frames(frame_id, child_frame_id):
+    """The bytes of an Odometry between its stamp and its doubles: both frames and the
+    padding after them (the same for every message of a publisher)."""
+    stamp = _View(sec=0, nanosec=0)
+    return CdrWriter().stamp(stamp).string(frame_id).string(child_frame_id).doubles([0.0]) \
+        .to_bytes()[4 + 8:-8]
 
 
 def make_odometry(stamp, child_frame_id, pose, velocity, covariance=None,
@@ -161,60 +206,44 @@ def pose_velocity_from_odometry(msg, position_limit=1e3, speed_limit=1e2, rate_l
     return pose, velocity
 
 
-#: CDR encapsulation identifiers (first two bytes of a serialized message) and byte orders.
-_CDR_BYTE_ORDER = {b'\x00\x00': 'big', b'\x00\x01': 'little'}
 #: An Odometry's ``child_frame_id`` this long or longer is refused (a robot name is short).
 MAX_NAME_BYTES = 256
 
 
-def _cdr_strings(data, count):
-    """``(strings, offset, byte order)`` of a serialized message: its first ``count`` strings
-    after ``header.stamp``, the offset after them (see :func:`child_frame_id_from_cdr`)."""
-    order = _CDR_BYTE_ORDER.get(data[:2])
-    if order is None:
-        raise MessageRejected('malformed', 'not a CDR message')
-    offset = 4 + 8  # encapsulation header, header.stamp
-    strings = []
-    for _ in range(count):
-        offset += (-(offset - 4)) % 4
-        if offset + 4 > len(data):
-            raise MessageRejected('malformed', 'truncated before a string length')
-        length = int.from_bytes(data[offset:offset + 4], order)
-        offset += 4
-        if not 1 <= length <= MAX_NAME_BYTES or offset + length > len(data) \
-                or data[offset + length - 1] != 0:
-            raise MessageRejected('malformed', f'bad string of length {length}')
-        try:
-            strings.append(data[offset:offset + length - 1].decode('utf-8'))
-        except UnicodeDecodeError:
-            raise MessageRejected('malformed', 'a name that is not UTF-8') from None
-        offset += length
-    return strings, offset, order
+def _reader(data):
+    """A :class:`~omni_robot.cdr.CdrReader` of ``data`` after its header's stamp and frame,
+    and that frame; bytes that are no stamped message raise ``malformed``."""
+    try:
+        reader = CdrReader(data)
+        stamp = reader.stamp()
+        return reader, stamp, reader.string(MAX_NAME_BYTES)
+    except CdrError as error:
+        raise MessageRejected('malformed', str(error)) from None
 
 
 def child_frame_id_from_cdr(data):
     """``child_frame_id`` of a serialized ``nav_msgs/Odometry`` without deserializing it.
 
-    The CDR layout: a 4-byte encapsulation header, then ``header.stamp`` (two 4-byte integers),
-    ``header.frame_id`` and ``child_frame_id`` as strings (a 4-byte length, 4-aligned from the
-    end of the encapsulation header, counting the terminating NUL, then the bytes). A
-    subscriber of the shared broadcast reads the sender's name this way and converts only the
-    messages it uses (converting all of them costs N^2 per second in a formation).
+    The CDR layout (:mod:`omni_robot.cdr`): ``header.stamp`` (two 4-byte integers), then
+    ``header.frame_id`` and ``child_frame_id`` as strings. A subscriber of the shared broadcast
+    reads the sender's name this way and converts only the messages it uses (converting all of
+    them costs N^2 per second in a formation).
 
     Raises
     ------
     MessageRejected
         ``malformed`` for bytes that are not such a message.
     """
-    return _cdr_strings(bytes(data), 2)[0][1]
+    reader, _, _ = _reader(data)
+    try:
+        return reader.string(MAX_NAME_BYTES)
+    except CdrError as error:
+        raise MessageRejected('malformed', str(error)) from None
 
 
 #: The doubles after ``child_frame_id``: pose (3 + 4), its covariance (36), twist (3 + 3),
 #: its covariance (36).
 _ODOMETRY_DOUBLES = 85
-_ODOMETRY_STRUCTS = {order: struct.Struct(('<' if order == 'little' else '>')
-                                          + f'{_ODOMETRY_DOUBLES}d')
-                     for order in _CDR_BYTE_ORDER.values()}
 
 
 def odometry_from_cdr(data):
@@ -227,17 +256,14 @@ def odometry_from_cdr(data):
     Raises
     ------
     MessageRejected
-        ``malformed`` for bytes that are not such a message (the doubles 8-aligned from the
-        end of the encapsulation header, none missing).
+        ``malformed`` for bytes that are not such a message.
     """
-    data = bytes(data)
-    (frame_id, child_frame_id), offset, order = _cdr_strings(data, 2)
-    offset += (-(offset - 4)) % 8
-    layout = _ODOMETRY_STRUCTS[order]
-    if offset + layout.size > len(data):
-        raise MessageRejected('malformed', 'truncated in the pose or the twist')
-    v = layout.unpack_from(data, offset)
-    sec, nanosec = struct.unpack_from('<iI' if order == 'little' else '>iI', data, 4)
+    reader, (sec, nanosec), frame_id = _reader(data)
+    try:
+        child_frame_id = reader.string(MAX_NAME_BYTES)
+        v = reader.doubles(_ODOMETRY_DOUBLES)
+    except CdrError as error:
+        raise MessageRejected('malformed', str(error)) from None
     return _View(
         header=_View(stamp=_View(sec=sec, nanosec=nanosec), frame_id=frame_id),
         child_frame_id=child_frame_id,
@@ -247,6 +273,75 @@ def odometry_from_cdr(data):
         twist=_View(twist=_View(linear=_View(x=v[43], y=v[44], z=v[45]),
                                 angular=_View(x=v[46], y=v[47], z=v[48])),
                     covariance=v[49:85]))
+
+
+def twist_stamped_from_cdr(data):
+    """A serialized ``geometry_msgs/TwistStamped`` as a tree of namespaces with the message's
+    attribute names (see :func:`odometry_from_cdr`).
+
+    Raises
+    ------
+    MessageRejected
+        ``malformed`` for bytes that are not such a message.
+    """
+    reader, (sec, nanosec), frame_id = _reader(data)
+    try:
+        v = reader.doubles(6)
+    except CdrError as error:
+        raise MessageRejected('malformed', str(error)) from None
+    return _View(header=_View(stamp=_View(sec=sec, nanosec=nanosec), frame_id=frame_id),
+                 twist=_View(linear=_View(x=v[0], y=v[1], z=v[2]),
+                             angular=_View(x=v[3], y=v[4], z=v[5])))
+
+
+#: Largest ``std_msgs/Float64MultiArray`` read from bytes (a gains message has 15 values in
+#: two dimensions).
+MAX_ARRAY_VALUES = 1024
+MAX_ARRAY_DIMENSIONS = 8
+
+
+def float64_array_from_cdr(data):
+    """The ``data`` of a serialized ``std_msgs/Float64MultiArray`` (its layout skipped), as a
+    namespace with ``data`` a tuple, what :func:`gains_from_message` reads.
+
+    Raises
+    ------
+    MessageRejected
+        ``malformed`` for bytes that are not such a message, or more than
+        :data:`MAX_ARRAY_VALUES` values.
+    """
+    try:
+        reader = CdrReader(data)
+        dimensions = reader.uint32()
+        if dimensions > MAX_ARRAY_DIMENSIONS:
+            raise CdrError(f'{dimensions} layout dimensions (at most {MAX_ARRAY_DIMENSIONS})')
+        for _ in range(dimensions):
+            reader.string(MAX_NAME_BYTES)  # label
+            reader.unpack('II', 4)  # size, stride
+        reader.uint32()  # data_offset
+        values = reader.double_sequence(MAX_ARRAY_VALUES)
+    except CdrError as error:
+        raise MessageRejected('malformed', str(error)) from None
+    return _View(data=values)
+
+
+def raw_callback(decode, callback, reject):
+    """The callback of a ``raw=True`` subscription: ``callback(decode(data))``, or
+    ``reject(error)`` for bytes that ``decode`` refuses (a :class:`MessageRejected`).
+
+    With :func:`odometry_from_cdr`, :func:`twist_stamped_from_cdr` or
+    :func:`float64_array_from_cdr` a node reads what it takes every tick without rclpy's
+    conversion to a message object, which costs several times the decoding
+    (:mod:`omni_robot.cdr`); ``callback`` gets the same attributes.
+    """
+    def on_bytes(data):
+        try:
+            msg = decode(data)
+        except MessageRejected as error:
+            reject(error)
+            return
+        callback(msg)
+    return on_bytes
 
 
 class _View(SimpleNamespace):
@@ -279,10 +374,31 @@ def make_gains_message(kp, ki, kd, plant_gain=None, lead=None):
     if lead is not None:
         blocks.append(lead)
     msg = Float64MultiArray()
-    msg.layout.dim = [MultiArrayDimension(label='gain', size=len(blocks), stride=3 * len(blocks)),
-                      MultiArrayDimension(label='axis', size=3, stride=3)]
     msg.data = [float(v) for v in np.concatenate(blocks)]
+    msg.layout.dim = [MultiArrayDimension(label=label, size=size, stride=stride)
+                      for label, size, stride in _gains_dimensions(len(msg.data))]
     return msg
+
+
+def _gains_dimensions(count):
+    """The layout of a gains message of ``count`` values: blocks of the three axes."""
+    return ('gain', count // 3, count), ('axis', 3, 3)
+
+
+def gains_to_cdr(values):
+    """The serialized gains message of ``values`` (9, 12 or 15, in the order of
+    :func:`make_gains_message`), written directly."""
+    values = [float(v) for v in values]
+    return float64_array_to_cdr(values, _gains_dimensions(len(values)))
+
+
+def float64_array_to_cdr(values, dimensions=()):
+    """A serialized ``std_msgs/Float64MultiArray`` of ``values`` with the layout's
+    ``(label, size, stride)`` dimensions (``data_offset`` 0)."""
+    writer = CdrWriter().uint32(len(dimensions))
+    for label, size, stride in dimensions:
+        writer.string(label).uint32(size).uint32(stride)
+    return writer.uint32(0).double_sequence(values).to_bytes()
 
 
 #: Range of an identified plant gain accepted on a gains message.
@@ -334,6 +450,15 @@ def make_twist_stamped(stamp, velocity):
     return msg
 
 
+def twist_stamped_to_cdr(stamp, velocity, frame_id=WORLD_FRAME):
+    """The serialized :func:`make_twist_stamped` message (``frame_id`` as in
+    :func:`make_body_twist_stamped`), written directly."""
+    return (CdrWriter().stamp(stamp).string(frame_id)
+            .doubles((float(velocity[0]), float(velocity[1]), 0.0, 0.0, 0.0,
+                      float(velocity[2])))
+            .to_bytes())
+
+
 def make_body_twist_stamped(stamp, frame_id, body_velocity):
     """TwistStamped in a robot's body frame (``frame_id``, e.g. ``leader/base_link``) from
     ``(v_x, v_y, omega)``: what an omni base's ``cmd_vel`` takes."""
@@ -372,3 +497,11 @@ def make_wheel_state(stamp, angles, speeds):
                      velocity=np.asarray(speeds, dtype=float).tolist())
     msg.header.stamp = stamp
     return msg
+
+
+def wheel_state_to_cdr(stamp, angles, speeds):
+    """The serialized :func:`make_wheel_state` message, written directly."""
+    return (CdrWriter().stamp(stamp).string('').string_sequence(WHEEL_NAMES)
+            .double_sequence([float(v) for v in angles])
+            .double_sequence([float(v) for v in speeds]).double_sequence(())
+            .to_bytes())

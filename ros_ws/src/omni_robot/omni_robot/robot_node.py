@@ -39,10 +39,10 @@ from omni_robot.controller import acceleration_between_references, validate_gain
 from omni_robot.diagnostics import OK, WARN, DiagnosticsReporter, Health, rejected_values
 from omni_robot.kinematics import OmniGeometry
 from omni_robot.kinematics import compose_pose, predict_pose, world_to_body
-from omni_robot.messages import (MessageRejected, fill_odometry, gains_from_message,
-                                 make_body_twist_stamped, make_odometry, make_twist_stamped,
-                                 make_wheel_state, pose_velocity_from_odometry,
-                                 stamp_to_seconds)
+from omni_robot.messages import (MessageRejected, float64_array_from_cdr, gains_from_message,
+                                 odometry_from_cdr, odometry_to_cdr,
+                                 pose_velocity_from_odometry, raw_callback, stamp_to_seconds,
+                                 twist_stamped_to_cdr, wheel_state_to_cdr)
 from omni_robot.naming import robot_names
 from omni_robot.node_runner import run_node
 from omni_robot.plant import PLANT_CHANGE_FIELDS, PlantConfig, changed_plant
@@ -238,8 +238,6 @@ class RobotNode(Node):
         self.last_tick_time = None
         self.wheel_angles = np.zeros(4)
         self.gain_updates = 0
-        # Filled and published every tick (rclpy converts at publish): no new message each.
-        self.broadcast_msg, self.truth_msg = Odometry(), Odometry()
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
         own, shared = self.names.own, self.names.shared
@@ -251,17 +249,28 @@ class RobotNode(Node):
             self.cmd_vel_pub = self.create_publisher(
                 TwistStamped, own('cmd_vel'),
                 QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE))
-            self.create_subscription(Odometry, own('odom'), self._on_odom,
-                                     qos_profile_sensor_data)
+            self.create_subscription(
+                Odometry, own('odom'),
+                raw_callback(odometry_from_cdr, self._on_odom,
+                             lambda error: self._reject('odom', error)),
+                qos_profile_sensor_data, raw=True)
         else:
             self.wheel_pub = self.create_publisher(JointState, own('wheel_speeds'),
                                                    qos_profile_sensor_data)
             self.truth_pub = self.create_publisher(Odometry, own('ground_truth'),
                                                    qos_profile_sensor_data)
-        reference = self.create_subscription(Odometry, own('reference'), self._on_reference,
-                                             qos_profile_sensor_data)
-        self.create_subscription(Float64MultiArray, own('gains'), self._on_gains,
-                                 RELIABLE_QOS)
+        # Taken and published as bytes, read and written without rclpy's conversions
+        # (omni_robot.cdr): these are a robot's messages of every tick.
+        reference = self.create_subscription(
+            Odometry, own('reference'),
+            raw_callback(odometry_from_cdr, self._on_reference,
+                         lambda error: self._reject('reference', error)),
+            qos_profile_sensor_data, raw=True)
+        self.create_subscription(
+            Float64MultiArray, own('gains'),
+            raw_callback(float64_array_from_cdr, self._on_gains,
+                         lambda error: self._reject('gains', error)),
+            RELIABLE_QOS, raw=True)
         self.plant_changes = plant_changes_from_parameters(self.params)
         if self.plant_changes and self.external:
             raise ValueError('plant_change_times: an external base has no simulated plant to '
@@ -463,11 +472,12 @@ class RobotNode(Node):
         # stamp with the command that moved the robot there (u(k-1)) and its expected velocity,
         # the pairs the tuner identifies the plant from; the base gets the new command u(k).
         applied, expected = self.previous_command
-        self.odom_pub.publish(make_odometry(msg.header.stamp, self.robot_name, estimate,
-                                            expected, self.core.filter.covariance))
-        self.cmd_pub.publish(make_twist_stamped(msg.header.stamp, applied))
-        self.cmd_vel_pub.publish(make_body_twist_stamped(
-            msg.header.stamp, self.base_frame, world_to_body(estimate[2], command.velocity)))
+        stamp = msg.header.stamp
+        self.odom_pub.publish(odometry_to_cdr(stamp, self.robot_name, estimate, expected,
+                                              self.core.filter.covariance))
+        self.cmd_pub.publish(twist_stamped_to_cdr(stamp, applied))
+        self.cmd_vel_pub.publish(twist_stamped_to_cdr(
+            stamp, world_to_body(estimate[2], command.velocity), self.base_frame))
         self.previous_command = (command.velocity, command.expected)
         self.published += 1
 
@@ -500,15 +510,14 @@ class RobotNode(Node):
     def _publish(self, stamp, result, dt):
         # The broadcast velocity is what the filter predicted with: the command times the
         # identified plant gain (the command itself on a nominal robot).
-        self.odom_pub.publish(fill_odometry(self.broadcast_msg, stamp, self.robot_name,
-                                            result.estimate, result.expected_velocity,
-                                            result.covariance))
-        self.cmd_pub.publish(make_twist_stamped(stamp, result.velocity_command))
-        self.truth_pub.publish(fill_odometry(self.truth_msg, stamp, self.robot_name,
-                                             result.true_pose, result.true_velocity))
+        self.odom_pub.publish(odometry_to_cdr(stamp, self.robot_name, result.estimate,
+                                              result.expected_velocity, result.covariance))
+        self.cmd_pub.publish(twist_stamped_to_cdr(stamp, result.velocity_command))
+        self.truth_pub.publish(odometry_to_cdr(stamp, self.robot_name, result.true_pose,
+                                               result.true_velocity))
         self.wheel_angles += dt * result.applied_wheel_speeds
-        self.wheel_pub.publish(make_wheel_state(stamp, self.wheel_angles,
-                                                result.applied_wheel_speeds))
+        self.wheel_pub.publish(wheel_state_to_cdr(stamp, self.wheel_angles,
+                                                  result.applied_wheel_speeds))
         self.published += 1
 
 

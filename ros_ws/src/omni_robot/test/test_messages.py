@@ -144,14 +144,14 @@ def test_odometry_from_cdr_equals_rclpy_field_by_field(name, frame):
     msg.pose.pose.position.z = 0.25
     data = serialize_message(msg)
     assert fields(odometry_from_cdr(data)) == fields(deserialize_message(data, Odometry))
-    with pytest.raises(MessageRejected, match='malformed: truncated in the pose or the twist'):
+    with pytest.raises(MessageRejected, match=r'malformed: truncated at byte \d+$'):
         odometry_from_cdr(data[:-9])
 
 
 @pytest.mark.parametrize('data, why', [
     (b'', 'not a CDR message'),
     (b'\x00\x07\x00\x00' + bytes(40), 'not a CDR message'),
-    (b'\x00\x01\x00\x00' + bytes(8), 'truncated before a string length'),
+    (b'\x00\x01\x00\x00' + bytes(8), 'truncated at byte 12'),  # before a string's length
     (b'\x00\x01\x00\x00' + bytes(8) + (1000).to_bytes(4, 'little') + bytes(20),
      'bad string of length 1000'),
     (b'\x00\x01\x00\x00' + bytes(8) + (2).to_bytes(4, 'little') + b'ab' + bytes(8),
