@@ -20,6 +20,7 @@ simulates a population with one controller of batch shape ``(n,)``).
 
 from dataclasses import dataclass
 import math
+import sys
 
 import numpy as np
 
@@ -84,14 +85,21 @@ def validate_gains(kp, ki, kd, max_gain=math.inf, max_kd=math.inf):
     GainError
         If a gain is non-finite, out of sign or above its limit, or not of trailing length 3.
     """
-    arrays = []
-    for name, value in (('kp', kp), ('ki', ki), ('kd', kd)):
-        array = np.array(value, dtype=float)
+    arrays = [np.array(value, dtype=float) for value in (kp, ki, kd)]
+    shapes = {array.shape for array in arrays}
+    if len(shapes) == 1 and arrays[0].shape[-1:] == (3,):
+        # Every check in one pass (a robot validates its gains every tick); a NaN or an
+        # infinity fails it too, and the checks below say which rule a gain broke.
+        limit = min(max_gain, sys.float_info.max)
+        kp_, ki_, kd_ = (array.ravel().tolist() for array in arrays)
+        if all(0.0 < v <= limit for v in kp_) and all(0.0 <= v <= limit for v in ki_) \
+                and all(0.0 <= v <= min(limit, max_kd) for v in kd_):
+            return tuple(arrays)
+    for name, array in zip(('kp', 'ki', 'kd'), arrays):
         if array.shape[-1:] != (3,):
             raise GainError(f'{name} must have 3 values (x, y, theta), got shape {array.shape}')
         if not np.all(np.isfinite(array)):
             raise GainError(f'{name} must be finite, got {array.tolist()!r}')
-        arrays.append(array)
     if not np.all(arrays[0] > 0.0):
         raise GainError(f'kp must be > 0, got {arrays[0].tolist()!r}')
     for name, array in (('ki', arrays[1]), ('kd', arrays[2])):

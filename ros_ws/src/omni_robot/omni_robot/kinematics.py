@@ -58,6 +58,8 @@ def wrap_angle(angle):
     numpy.ndarray or float
         The same angle(s) wrapped to (-pi, pi].
     """
+    if isinstance(angle, (float, int)):  # the per-message path: math, not numpy
+        return math.pi - (math.pi - angle) % (2.0 * math.pi)
     wrapped = np.pi - np.mod(np.pi - np.asarray(angle, dtype=float), 2.0 * np.pi)
     return wrapped if wrapped.ndim else float(wrapped)
 
@@ -177,6 +179,10 @@ def predict_pose(pose, velocity, horizon):
 def world_to_body(theta, velocity):
     """World-frame ``(x_dot, y_dot, theta_dot)`` expressed in the body frame at heading
     ``theta`` (``R(theta)^T`` on the linear part; the turn rate is the same in both)."""
+    if isinstance(theta, (float, int)) and len(velocity) == 3 and np.ndim(velocity) == 1:
+        c, s = math.cos(theta), math.sin(theta)  # one vector: math, not numpy
+        vx, vy, rate = (float(v) for v in velocity)
+        return np.array([c * vx + s * vy, -s * vx + c * vy, rate])
     velocity = np.asarray(velocity, dtype=float)
     c, s = np.cos(theta), np.sin(theta)
     body = velocity.copy()
@@ -187,7 +193,7 @@ def world_to_body(theta, velocity):
 
 def body_to_world(theta, velocity):
     """Body-frame ``(v_x, v_y, omega)`` at heading ``theta`` in the world frame (``R(theta)``)."""
-    return world_to_body(-np.asarray(theta, dtype=float), velocity)
+    return world_to_body(np.negative(theta), velocity)
 
 
 def compose_pose(origin, pose):
