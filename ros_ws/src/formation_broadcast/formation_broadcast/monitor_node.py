@@ -123,6 +123,7 @@ class MonitorNode(Node):
         self.trail_every = max(1, round(self.params['markers_rate_hz']
                                         / self.params['trail_rate_hz']))
         self.markers_published = 0
+        self.trails_due = True
         self.get_logger().info(f'monitoring {[LEADER] + list(offsets)}; metrics go to '
                                f'{self.params["output"]}; ready')
 
@@ -192,12 +193,20 @@ class MonitorNode(Node):
             self.last_reference_s = sample[0]
 
     def publish_markers(self):
-        """One MarkerArray of the robots' latest ground truth (nothing before the first)."""
+        """One MarkerArray of the robots' latest ground truth (nothing before the first, and
+        nothing while no one subscribes: the trails grow all the same)."""
         if not self.latest:
             return
         for robot, pose in self.latest.items():
             self.trails[robot].add(pose)
-        with_trails = self.markers_published % self.trail_every == 0
+        if self.markers_pub.get_subscription_count() == 0:
+            # Building and converting 76 markers of 25 robots took 6.5 % of a container's
+            # samples (py-spy, 2026-12-17); a viewer or the recorder subscribes when it wants
+            # them, and the first message it gets carries the trails.
+            self.trails_due = True
+            return
+        with_trails = self.trails_due or self.markers_published % self.trail_every == 0
+        self.trails_due = False
         self.markers_pub.publish(markers_message(
             self.get_clock().now().to_msg(), self.latest, self.latest_reference,
             self.trails if with_trails else None, [LEADER] + list(self.offsets)))
