@@ -23,9 +23,9 @@
 # each other.
 # --base external runs each robot as a base_sim node (plant and sensor behind body-frame
 # cmd_vel and odom, as a ros2_control omni base) plus its robot node with base:=external.
-# --containers K packs every node but the recorder into K container processes (round robin in
-# start order; each node keeps its name, parameters and topics; DIR/logs/<node>.log links to
-# its container's log). Without it every node is its own process.
+# --containers K packs every node but the recorder into K container processes (balanced by
+# each node kind's measured CPU, run_tools.NODE_COST; each node keeps its name, parameters
+# and topics; DIR/logs/<node>.log links to its container's log). Without it every node is its own process.
 # Writes DIR/logs/<node>.log, DIR/params/, DIR/pids.tsv, DIR/metrics.json,
 # DIR/ground_truth.npz, the bag DIR/bag/ and its report DIR/report/, and prints a summary.
 # Stops every child with SIGINT at the end, on Ctrl-C or on SIGTERM and waits for it; exits

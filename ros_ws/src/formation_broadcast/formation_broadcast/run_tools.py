@@ -49,7 +49,7 @@ def plan(args):
 def pack(args):
     """Write ``DIR/processes.tsv``, the processes the run script starts: the node table as is,
     or (``--containers K``) the recorder alone and the other nodes spread over K containers
-    (``DIR/containers/container_<i>.tsv``, round robin in start order), plus
+    (``DIR/containers/container_<i>.tsv``, balanced by cost: :func:`balanced`), plus
     ``DIR/members.tsv`` (node, the process that runs it)."""
     with open(os.path.join(args.out, 'nodes.tsv'), encoding='utf-8') as stream:
         rows = [line.rstrip('\n').split('\t') for line in stream if line.strip()]
@@ -83,13 +83,39 @@ def pack_rows(rows, containers, folder, apart=False):
         kept = [row for row in packed if row[2] in NEVER_RESPAWNED]
         groups = [kept, [row for row in packed if row[2] not in NEVER_RESPAWNED]]
     counts = [containers] if len(groups) == 1 else [(containers + 1) // 2, containers // 2]
+    robots = sum(row[2] in ('robot', 'base_sim') for row in rows) or 1
     os.makedirs(folder, exist_ok=True)
     processes, members = list(alone), [(row[0], row[0]) for row in alone]
     index = 0
     for group, count in zip(groups, counts):
-        for k in range(count):
-            index = _write_container(folder, index, group[k::count], processes, members)
+        for inside in balanced(group, count, robots):
+            index = _write_container(folder, index, inside, processes, members)
     return processes, members
+
+
+#: CPU of a node by executable, relative to a robot's, and how it grows with the formation:
+#: ``(fixed, per robot)``. From py-spy samples of 25 robots in two containers (2026-12-17):
+#: a robot 47 samples, a follower's logic 26, the tuner 319 (13 per robot), the monitor ~90
+#: without markers subscribers (4 per robot), the trajectory 12.
+NODE_COST = {'robot': (1.0, 0.0), 'base_sim': (0.7, 0.0), 'formation_follower': (0.55, 0.0),
+             'tuner': (0.0, 0.27), 'formation_monitor': (0.0, 0.08),
+             'leader_trajectory': (0.25, 0.0)}
+
+
+def balanced(rows, count, robots):
+    """``rows`` split into ``count`` lists of about equal cost (:data:`NODE_COST`, in a
+    formation of ``robots``): the costliest node first to the cheapest container so far; each
+    list keeps the start order. Round robin by count put the tuner (a quarter of a robot per
+    robot) on top of half the robots: 24 % missed ticks in its container against 7 %."""
+    def cost(row):
+        fixed, per_robot = NODE_COST.get(row[2], (1.0, 0.0))
+        return fixed + per_robot * robots
+    loads, assigned = [0.0] * count, {}
+    for position in sorted(range(len(rows)), key=lambda i: -cost(rows[i])):
+        target = loads.index(min(loads))
+        loads[target] += cost(rows[position])
+        assigned[position] = target
+    return [[row for i, row in enumerate(rows) if assigned[i] == k] for k in range(count)]
 
 
 def _write_container(folder, index, inside, processes, members):

@@ -158,11 +158,14 @@ def test_packing_spreads_the_nodes_over_containers_and_keeps_the_recorder_alone(
     processes, members = pack_rows(rows, 2, str(tmp_path))
     assert [p[0] for p in processes] == ['recorder', 'container_0', 'container_1']
     assert processes[1][2] == 'container'
-    assert dict(members) == {'recorder': 'recorder', 'formation_monitor': 'container_0',
-                             'leader': 'container_1', 'follower_1': 'container_0',
+    # Costs (NODE_COST, 2 robots): robots 1, tuner 0.54, trajectory 0.25, monitor 0.16; the
+    # costliest first to the cheapest container: leader, follower_1, tuner, trajectory, monitor.
+    assert dict(members) == {'recorder': 'recorder', 'formation_monitor': 'container_1',
+                             'leader': 'container_0', 'follower_1': 'container_1',
                              'leader_trajectory': 'container_1', 'tuner': 'container_0'}
     table = (tmp_path / 'container_1.tsv').read_text().splitlines()
-    assert [line.split('\t')[0] for line in table] == ['leader', 'leader_trajectory']
+    assert [line.split('\t')[0] for line in table] == [  # in start order
+        'formation_monitor', 'follower_1', 'leader_trajectory']
     assert pack_rows(rows, 0, str(tmp_path)) == (rows, [(r[0], r[0]) for r in rows])
     with pytest.raises(ValueError, match='--containers 6 is more than the 5 nodes to pack'):
         pack_rows(rows, 6, str(tmp_path))
@@ -179,8 +182,30 @@ def test_with_respawn_no_container_holds_a_robot_and_a_restartable_node(tmp_path
     processes, members = pack_rows(rows, 3, str(tmp_path), apart=True)
     assert [p[0] for p in processes] == ['recorder', 'container_0', 'container_1', 'container_2']
     assert dict(members) == {
-        'recorder': 'recorder', 'formation_monitor': 'container_0', 'leader': 'container_1',
-        'follower_1': 'container_0', 'leader_trajectory': 'container_2',
+        'recorder': 'recorder', 'formation_monitor': 'container_0', 'leader': 'container_0',
+        'follower_1': 'container_1', 'leader_trajectory': 'container_2',
         'follower_1_formation': 'container_2', 'tuner': 'container_2'}
     assert pack_rows(rows, 1, str(tmp_path), apart=True)[1][1:] == [
         (r[0], 'container_0') for r in rows[1:]]  # one container: nothing to keep apart
+
+
+def test_balanced_packing_evens_the_cost_not_the_count():
+    """25 robots, their 24 followers' logic, the tuner, the monitor and the trajectory in two
+    containers: the tuner (0.27 of a robot per robot, 6.75) takes the place of robots."""
+    from formation_broadcast.run_tools import NODE_COST, balanced
+    rows = [['formation_monitor', 'pkg', 'formation_monitor', 'm.yaml'],
+            *[[f'r{i}', 'pkg', 'robot', 'r.yaml'] for i in range(25)],
+            ['leader_trajectory', 'pkg', 'leader_trajectory', 't.yaml'],
+            *[[f'f{i}', 'pkg', 'formation_follower', 'f.yaml'] for i in range(24)],
+            ['tuner', 'pkg', 'tuner', 'tu.yaml']]
+    parts = balanced(rows, 2, robots=25)
+    assert sorted(row[0] for part in parts for row in part) == sorted(row[0] for row in rows)
+
+    def cost(part):
+        return sum(NODE_COST[row[2]][0] + 25 * NODE_COST[row[2]][1] for row in part)
+    total = 25 * 1.0 + 24 * 0.55 + 25 * 0.27 + 25 * 0.08 + 0.25
+    assert cost(parts[0]) + cost(parts[1]) == pytest.approx(total)
+    assert abs(cost(parts[0]) - cost(parts[1])) <= 1.0  # at most one robot apart
+    with_tuner = next(part for part in parts if any(row[2] == 'tuner' for row in part))
+    assert sum(row[2] == 'robot' for row in with_tuner) < 12
+    assert [row[0] for row in parts[0]] == [row[0] for row in rows if row in parts[0]]
