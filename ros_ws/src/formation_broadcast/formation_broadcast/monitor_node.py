@@ -4,10 +4,11 @@
 
 Subscribes ``/<robot>/ground_truth`` of every robot and ``/leader/reference``;
 never used for control. Publishes ``/formation/markers`` (``visualization_msgs/MarkerArray``
-in ``world``, ``markers_rate_hz``, while anything subscribes): each robot's footprint, heading and name, the formation
-polygon, the leader's reference and, in every message of ``trail_rate_hz``, a bounded trail per
-robot, for Foxglove's 3D panel (docs/foxglove/formation.json), which keeps a marker until the
-next one of the same namespace and id.
+in ``world``, ``markers_rate_hz``, while anything subscribes): each robot's footprint, heading
+and name, the formation polygon, the leader's reference and, in every message of
+``trail_rate_hz``, a bounded trail per robot, for Foxglove's 3D panel
+(docs/foxglove/formation.json), which keeps a marker until the next one of the same namespace
+and id.
 """
 
 from collections import Counter, deque

@@ -1,8 +1,8 @@
 """Reading and writing serialized ROS 2 messages (CDR) field by field, without rclpy.
 
-rclpy converts every message it publishes or takes between Python objects and C structs:
-~15 us for a ``nav_msgs/Odometry`` each way, against ~7 us for the publish itself
-(2-core development machine, 2026-12-17). A node that publishes or reads many small messages
+rclpy converts every message it publishes or takes between Python objects and C structs: a
+``nav_msgs/Odometry`` object costs 20-25 us to publish against 7 us for its bytes, and 38 us to
+deserialize against 5 us read with ``struct`` (2-core development machine, 2026-12-17). A node that publishes or reads many small messages
 per tick writes the bytes itself (``Publisher.publish`` takes ``bytes``; a subscription
 with ``raw=True`` hands them over) with a :class:`CdrWriter` or :class:`CdrReader`.
 
@@ -10,9 +10,10 @@ The layout (XCDR1, what rmw_fastrtps writes): a 4-byte encapsulation header (``0
 little-endian, ``00 00 00 00`` big-endian), then the fields in declaration order, each
 aligned to its own size counted from the end of that header; a string is a 4-byte length
 counting its terminating NUL, then the bytes and the NUL; a sequence is a 4-byte count, then
-its elements. The padding is written as zeros (rmw_fastrtps leaves it uninitialised).
-``omni_robot/test/test_cdr.py`` checks every message this project writes against
-``rclpy.serialization``.
+its elements. The padding is written as zeros (rmw_fastrtps leaves it uninitialised), and
+none follows the count of an empty sequence (as a publish writes it).
+``omni_robot/test/test_cdr.py`` checks every message this project writes against rclpy's
+deserialization and rosbags' serialization.
 """
 
 import struct
