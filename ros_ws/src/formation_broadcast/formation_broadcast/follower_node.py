@@ -91,6 +91,7 @@ class FollowerNode(Node):
     def __init__(self, node_name='formation_follower', **kwargs):
         super().__init__(node_name, **kwargs)
         self.params = declare_all(self, PARAMETERS)
+        self._allowed_from, self._allowed_set = None, set()
         self.robot_name = self.params['name']
         error = self._configuration_error(self.params)
         if error is not None:
@@ -160,8 +161,11 @@ class FollowerNode(Node):
         return offset_from_list(values, frame)
 
     def _allowed(self, name):
-        allowed = [n for n in self.params['robots'] if n]
-        return not allowed or name in allowed
+        # Asked for every broadcast of every robot: the parameter's set is kept, not rebuilt.
+        robots = self.params['robots']
+        if robots is not self._allowed_from:
+            self._allowed_from, self._allowed_set = robots, {n for n in robots if n}
+        return not self._allowed_set or name in self._allowed_set
 
     def _on_set_parameters(self, parameters):
         """Validate a runtime change against the merged values; never raises."""

@@ -19,6 +19,7 @@ gap or a restart leaves too few points for a slope) and is clipped to
 """
 
 from collections import deque
+import math
 
 import numpy as np
 
@@ -61,7 +62,7 @@ class BroadcastPredictor:
         pose = np.asarray(pose, dtype=float)
         velocity = np.asarray(velocity, dtype=float)
         self.latest = (pose, velocity, stamp_s)
-        self.history.append((stamp_s, velocity[:2].copy()))
+        self.history.append((stamp_s, (float(velocity[0]), float(velocity[1]))))
         while self.history and self.history[0][0] < stamp_s - self.window_s:
             self.history.popleft()
         return True
@@ -72,11 +73,19 @@ class BroadcastPredictor:
         if len(self.history) < 3 or \
                 self.history[-1][0] - self.history[0][0] < 0.5 * self.window_s:
             return np.zeros(2)
-        t = np.array([h[0] for h in self.history])
-        v = np.array([h[1] for h in self.history])
-        t = t - t.mean()
-        slope = (t @ (v - v.mean(axis=0))) / float(t @ t)
-        magnitude = float(np.hypot(*slope))
+        # A dozen points a call, for every follower's every tick: Python sums, not numpy.
+        count = len(self.history)
+        t_mean = sum(h[0] for h in self.history) / count
+        vx_mean = sum(h[1][0] for h in self.history) / count
+        vy_mean = sum(h[1][1] for h in self.history) / count
+        spread = slope_x = slope_y = 0.0
+        for stamp, velocity in self.history:
+            dt = stamp - t_mean
+            spread += dt * dt
+            slope_x += dt * (velocity[0] - vx_mean)
+            slope_y += dt * (velocity[1] - vy_mean)
+        slope = np.array([slope_x / spread, slope_y / spread])
+        magnitude = math.hypot(slope[0], slope[1])
         if magnitude > self.max_acceleration:
             slope *= self.max_acceleration / magnitude
         return slope
