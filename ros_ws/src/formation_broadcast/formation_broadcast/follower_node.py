@@ -362,7 +362,8 @@ class FollowerNode(Node):
         leader_pose, leader_velocity = self._predicted(self.leader, now_s)
         pose, velocity = follower_reference(leader_pose, leader_velocity, self.offset)
         self._publish_reference(now, pose, velocity)
-        if self.robot_name in self.latest:
+        # The error is for observers (the recorder, a plot): not computed while none listens.
+        if self.robot_name in self.latest and self.error_pub.get_subscription_count() > 0:
             own_pose, _ = self._predicted(self.robot_name, now_s)
             error = formation_error(own_pose, pose)
             self.error_pub.publish(float64_array_to_cdr(

@@ -516,8 +516,9 @@ class RobotNode(Node):
         self.truth_pub.publish(odometry_to_cdr(stamp, self.robot_name, result.true_pose,
                                                result.true_velocity))
         self.wheel_angles += dt * result.applied_wheel_speeds
-        self.wheel_pub.publish(wheel_state_to_cdr(stamp, self.wheel_angles,
-                                                  result.applied_wheel_speeds))
+        if self.wheel_pub.get_subscription_count() > 0:  # for observers only
+            self.wheel_pub.publish(wheel_state_to_cdr(stamp, self.wheel_angles,
+                                                      result.applied_wheel_speeds))
         self.published += 1
 
 
