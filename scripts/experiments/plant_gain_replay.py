@@ -37,7 +37,8 @@ MEAN_WINDOW_S = 0.5
 
 def read_run(run, robot):
     """Estimates, commands by stamp, references ``(pose, velocity, stamp)``, the sent gains
-    (receive time, plant gain x, K_P x) and the tuner's last step count, from one run's bag."""
+    (receive time, plant gain x, K_P x) and the tuner's last step count of ``robot``, from one
+    run's bag."""
     estimates, commands, references, gains, steps = [], {}, [], [], None
     topics = ['/formation/odom', f'/{robot}/cmd', f'/{robot}/reference', f'/{robot}/gains',
               '/diagnostics']
@@ -60,7 +61,9 @@ def read_run(run, robot):
         else:
             for status in deserialize_message(data, DiagnosticArray).status:
                 values = {kv.key: kv.value for kv in status.values}
-                if 'tuner' in status.name and 'steps' in values:
+                # The tuner reports every robot (hardware_id): this robot's count only.
+                if 'tuner' in status.name and status.hardware_id == robot \
+                        and 'steps' in values:
                     steps = int(values['steps'])
     return sorted(estimates, key=lambda e: e[0]), commands, references, np.array(gains), steps
 
