@@ -24,16 +24,18 @@ from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from sensor_msgs.msg import JointState
+from std_msgs.msg import Header
 
 from omni_robot.diagnostics import OK, WARN, DiagnosticsReporter, Health, rejected_values
 from omni_robot.kinematics import (OmniGeometry, relative_pose, velocity_from_wheel_speeds,
                                    wheel_speeds_from_velocity, body_to_world)
-from omni_robot.messages import (MessageRejected, body_twist_from_message, make_odometry,
-                                 make_wheel_state, stamp_to_seconds)
+from omni_robot.messages import (MessageRejected, body_twist_from_message, clock_origin_ns,
+                                 make_odometry, make_wheel_state, stamp_to_seconds)
 from omni_robot.naming import robot_names
 from omni_robot.node_runner import run_node
 from omni_robot.plant import OmniPlant, PlantConfig
-from omni_robot.robot_node import PLANT_PARAMETERS
+from omni_robot.robot_core import NoiseRestart
+from omni_robot.robot_node import LATCHED_QOS, PLANT_PARAMETERS, TRAJECTORY_CLOCK_TOPIC
 from omni_robot.ros_params import ParamSpec, declare_all
 from omni_robot.sensor import PoseSensor
 
@@ -100,11 +102,21 @@ class BaseSimNode(Node):
                                                qos_profile_sensor_data)
         topic = self.create_subscription(TwistStamped, own('cmd_vel'), self._on_cmd_vel,
                                          qos_profile_sensor_data).topic_name
+        self.noise_restart = NoiseRestart(self.params['seed'])
+        self.create_subscription(Header, self.names.shared(TRAJECTORY_CLOCK_TOPIC),
+                                 self._on_trajectory_clock, LATCHED_QOS)
         self.create_timer(self.period, self._on_tick)
         self.diagnostics = DiagnosticsReporter(self, 'base_sim', name, self.health)
         self.get_logger().info(f'base {name!r} at {self.initial_pose.tolist()}, '
                                f'{self.params["rate_hz"]:g} Hz; braking until a command '
                                f'arrives on {topic}')
+
+    def _on_trajectory_clock(self, msg):
+        origin_ns = clock_origin_ns(msg)
+        if origin_ns is None:
+            self.rejected['bad_clock'] += 1
+            return
+        self.noise_restart.set_origin(origin_ns)
 
     def _now_s(self):
         return self.get_clock().now().nanoseconds * 1e-9
@@ -153,6 +165,11 @@ class BaseSimNode(Node):
         if dt <= 0.0:
             return
         self.ticks += 1
+        rng = self.noise_restart.due(now.nanoseconds)
+        if rng is not None:  # as the robot node's RobotCore does (NoiseRestart)
+            self.rng = self.plant.rng = rng
+            self.get_logger().info(f'noise restarted from seed {self.params["seed"]} at the '
+                                   "trajectory's t = 0")
         applied = self.plant.step(self.wheel_command(now.nanoseconds * 1e-9), dt)
         self._publish(now.to_msg(), applied, dt)
         self.last_odom_s = now.nanoseconds * 1e-9

@@ -52,6 +52,13 @@ def stamp_to_seconds(stamp):
     return stamp.sec + 1e-9 * stamp.nanosec
 
 
+def clock_origin_ns(msg):
+    """The time (ns) a latched clock message (``std_msgs/Header``, the trajectory's t = 0)
+    carries, or None for a stamp that is no time (<= 0)."""
+    origin_ns = msg.stamp.sec * 1_000_000_000 + msg.stamp.nanosec
+    return origin_ns if origin_ns > 0 else None
+
+
 def fill_odometry(msg, stamp, child_frame_id, pose, velocity, covariance=None,
                   frame_id=WORLD_FRAME):
     """Fill an Odometry message with a planar pose and a velocity given in the world frame,

@@ -164,6 +164,11 @@ class RobotCore:
         self.filter = make_filter(config, self.measurement)
         self.controller = make_controller(config, self.plant.pose.shape[:-1])
 
+    def restart_noise(self, rng):
+        """Draw the plant's and the sensor's noise from ``rng`` from now on
+        (:class:`NoiseRestart`)."""
+        self.rng = self.plant.rng = rng
+
     @property
     def feedback_pose(self):
         """Pose the controller acts on: the KF estimate or the raw measurement."""
@@ -199,6 +204,40 @@ class RobotCore:
                           self.measurement.copy(), self.filter.state.copy(),
                           self.filter.covariance.copy(), command.error, command.saturated,
                           command.holding)
+
+
+class NoiseRestart:
+    """A fresh noise generator of a simulated robot's seed at its trajectory's t = 0.
+
+    A robot draws its plant and sensor noise every tick from its node's start, which falls at
+    a different time before the trajectory's t = 0 in every run (DDS matching), so the same
+    seed would not be the same noise along the trajectory, nor in a ``--base sim`` and a
+    ``--base external`` run side by side. Both the robot node and ``base_sim`` draw the
+    wheels' noise, then the sensor's, once a tick; restarting the generator at the first tick
+    at or after t = 0 gives them the same sequence from there (up to the phase of their
+    timers, under a tick).
+
+    Parameters
+    ----------
+    seed : int
+    """
+
+    def __init__(self, seed):
+        self.seed = seed
+        self.origin_ns = None
+        self.restarted = False
+
+    def set_origin(self, origin_ns):
+        """The trajectory's t = 0 (ns on the node's clock); the first one heard is kept."""
+        if self.origin_ns is None:
+            self.origin_ns = origin_ns
+
+    def due(self, now_ns):
+        """A new generator of the seed at the first call at or after t = 0, else None."""
+        if self.restarted or self.origin_ns is None or now_ns < self.origin_ns:
+            return None
+        self.restarted = True
+        return np.random.default_rng(self.seed)
 
 
 class ExternalBaseCore:

@@ -39,7 +39,8 @@ from omni_robot.controller import acceleration_between_references, validate_gain
 from omni_robot.diagnostics import OK, WARN, DiagnosticsReporter, Health, rejected_values
 from omni_robot.kinematics import OmniGeometry
 from omni_robot.kinematics import compose_pose, predict_pose, world_to_body
-from omni_robot.messages import (MessageRejected, float64_array_from_cdr, gains_from_message,
+from omni_robot.messages import (MessageRejected, clock_origin_ns, float64_array_from_cdr,
+                                 gains_from_message,
                                  odometry_from_cdr, odometry_to_cdr,
                                  pose_velocity_from_odometry, raw_callback, stamp_to_seconds,
                                  twist_stamped_to_cdr, wheel_state_to_cdr)
@@ -49,7 +50,7 @@ from omni_robot.plant import PLANT_CHANGE_FIELDS, PlantConfig, changed_plant
 from omni_robot.plausibility import GATE_PARAMETERS, PlausibilityGate, \
     gate_settings_from_parameters
 from omni_robot.robot_core import (DEFAULT_KD, DEFAULT_KI, DEFAULT_KP, ExternalBaseCore,
-                                   RobotConfig, RobotCore)
+                                   NoiseRestart, RobotConfig, RobotCore)
 from omni_robot.ros_params import ParamSpec, declare_all
 from omni_robot.sensor import PoseSensor
 
@@ -276,7 +277,8 @@ class RobotNode(Node):
             raise ValueError('plant_change_times: an external base has no simulated plant to '
                              'change')
         self.trajectory_origin_ns = None
-        if self.plant_changes:
+        self.noise_restart = NoiseRestart(self.params['seed'])
+        if self.plant_changes or not self.external:  # plant changes and the noise restart
             self.create_subscription(Header, shared(self.params['trajectory_clock_topic']),
                                      self._on_trajectory_clock, LATCHED_QOS)
         if not self.external:
@@ -324,11 +326,19 @@ class RobotNode(Node):
             self.params['reference_timeout'])
 
     def _on_trajectory_clock(self, msg):
-        origin_ns = msg.stamp.sec * 1_000_000_000 + msg.stamp.nanosec
-        if origin_ns <= 0:
+        origin_ns = clock_origin_ns(msg)
+        if origin_ns is None:
             self.rejected['bad_clock'] += 1
             return
         self.trajectory_origin_ns = origin_ns
+        self.noise_restart.set_origin(origin_ns)
+
+    def _restart_noise_if_due(self, now):
+        rng = self.noise_restart.due(now.nanoseconds)
+        if rng is not None:
+            self.core.restart_noise(rng)
+            self.get_logger().info(f'noise restarted from seed {self.params["seed"]} at the '
+                                   "trajectory's t = 0")
 
     def _apply_due_plant_changes(self, now):
         """Apply every scheduled plant change whose trajectory time has come (once each)."""
@@ -430,6 +440,7 @@ class RobotNode(Node):
         dt = self._step_length(now)
         self.ticks += 1
         self._apply_due_plant_changes(now)
+        self._restart_noise_if_due(now)
         if dt <= 0.0:
             return
         reference_pose, reference_velocity, acceleration = self._reference_for(now, state_time)
