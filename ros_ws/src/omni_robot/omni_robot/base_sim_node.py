@@ -11,7 +11,9 @@ speeds). Publishes at ``rate_hz``: ``/<name>/odom`` (``nav_msgs/Odometry``, the 
 in ``<name>/odom`` — the frame the base started in — and the body-frame twist of its wheel
 encoders through the nominal kinematics), ``/<name>/ground_truth`` (world frame) and
 ``/<name>/wheel_speeds``. The plant and sensor are the project's (eq. 12-14, lag, slip,
-noise); the parameter names of the geometry follow omni_wheel_drive_controller.
+noise; the noise restarts from ``seed`` at the trajectory's t = 0 on the latched
+``/formation/trajectory_clock``, as a simulated robot's does); the parameter names of the
+geometry follow omni_wheel_drive_controller.
 """
 
 from collections import Counter

@@ -9,7 +9,9 @@ acceleration, the difference of the last two references' velocities; without a l
 topic the feedforward leads by half a period, the delay of the command's zero-order hold).
 Publishes ``/formation/odom`` (its Kalman estimate and covariance; the
 ``broadcast_topic`` parameter moves it for a fault relay),
-``/<name>/cmd``, ``/<name>/wheel_speeds`` and ``/<name>/ground_truth``.
+``/<name>/cmd``, ``/<name>/wheel_speeds`` (while subscribed) and ``/<name>/ground_truth``.
+The latched ``/formation/trajectory_clock`` times the plant changes and restarts the noise
+from ``seed`` at the trajectory's t = 0 (:class:`~omni_robot.robot_core.NoiseRestart`).
 
 With ``base:=external`` it simulates nothing: each ``/<name>/odom`` message (a base's
 odometry or localisation, ``nav_msgs/Odometry`` in ``odom_frame``, whose origin is
@@ -278,7 +280,7 @@ class RobotNode(Node):
                              'change')
         self.trajectory_origin_ns = None
         self.noise_restart = NoiseRestart(self.params['seed'])
-        if self.plant_changes or not self.external:  # plant changes and the noise restart
+        if not self.external:  # for the plant changes and the noise restart
             self.create_subscription(Header, shared(self.params['trajectory_clock_topic']),
                                      self._on_trajectory_clock, LATCHED_QOS)
         if not self.external:
