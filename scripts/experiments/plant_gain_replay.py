@@ -27,8 +27,8 @@ from diagnostic_msgs.msg import DiagnosticArray
 
 from formation_broadcast.bag import read_messages
 from gakf_tuner.artifact import load_artifact
-from gakf_tuner.tuner_node import FormationTuning, default_artifact, stamp_ns
-from omni_robot.messages import pose_velocity_from_odometry
+from gakf_tuner.tuner_node import FormationTuning, default_artifact
+from omni_robot.messages import pose_velocity_from_odometry, stamp_ns
 from omni_robot.results import emit_json
 
 #: Window (s) of the means whose correlation is reported.

@@ -83,7 +83,7 @@ def pack_rows(rows, containers, folder, apart=False):
         kept = [row for row in packed if row[2] in NEVER_RESPAWNED]
         groups = [kept, [row for row in packed if row[2] not in NEVER_RESPAWNED]]
     counts = [containers] if len(groups) == 1 else [(containers + 1) // 2, containers // 2]
-    robots = sum(row[2] in ('robot', 'base_sim') for row in rows) or 1
+    robots = sum(row[2] == 'robot' for row in rows) or 1  # one robot node per robot
     os.makedirs(folder, exist_ok=True)
     processes, members = list(alone), [(row[0], row[0]) for row in alone]
     index = 0

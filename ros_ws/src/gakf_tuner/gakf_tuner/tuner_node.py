@@ -43,8 +43,8 @@ from omni_robot.diagnostics import OK, WARN, DiagnosticsReporter, Health, reject
 from omni_robot.kinematics import OmniGeometry, predict_pose, wheel_speeds_from_velocity
 from omni_robot.messages import (WORLD_FRAME, MessageRejected, gains_to_cdr,
                                  odometry_from_cdr, pose_velocity_from_odometry,
-                                 position_sigma_from_odometry, raw_callback, stamp_to_seconds,
-                                 twist_stamped_from_cdr)
+                                 position_sigma_from_odometry, raw_callback, stamp_ns,
+                                 stamp_to_seconds, twist_stamped_from_cdr)
 from omni_robot.node_runner import run_node
 from omni_robot.plausibility import GATE_PARAMETERS, PlausibilityGate, \
     gate_settings_from_parameters
@@ -93,11 +93,6 @@ PARAMETERS = [
               read_only=True),
     *GATE_PARAMETERS,
 ]
-
-
-def stamp_ns(stamp):
-    """``builtin_interfaces/Time`` as integer nanoseconds."""
-    return stamp.sec * 1_000_000_000 + stamp.nanosec
 
 
 @dataclass(frozen=True)
@@ -272,10 +267,6 @@ class FormationTuning:
         """The plant gain identified for ``robot`` (3 axes)."""
         return self.adapter.plant_gain[self.index[robot]]
 
-    def lead(self, robot):
-        """The adapter's feedforward lead for ``robot`` (s, 3 axes)."""
-        return self.adapter.lead[self.index[robot]]
-
     def resets(self, robot):
         """Divergence-guard resets of ``robot``'s element so far."""
         return int(self.adapter.reset_counts[self.index[robot]])
@@ -296,6 +287,7 @@ class TunerNode(Node):
         unknown = sorted(set(self.leaders) - set(self.robots))
         if unknown:
             raise ValueError(f'leaders {unknown} are not among robots {self.robots}')
+        self.is_leader = np.array([robot in self.leaders for robot in self.robots])
         self.formation = FormationTuning(parameters, self.robots, self.params['adapt'])
         self.tuning = self.formation.tuning
         # The artifact's law leads the feedforward: 15-value gains messages.
@@ -430,16 +422,17 @@ class TunerNode(Node):
         if adapter.parameters.adaptation.feedforward_correction or self.uses_lead:
             blocks.append(adapter.plant_gain)
         if self.uses_lead:
-            leads = np.array([robot in self.leaders for robot in self.robots])
-            blocks.append(np.where(leads[:, None], adapter.lead, 0.5 * self.period))
+            blocks.append(self.leads())
         return np.concatenate(blocks, axis=1)
 
+    def leads(self):
+        """Every robot's feedforward lead (s, 3 axes; row ``i`` robot ``i``): the adapter's
+        for a leader, half a tick for a follower."""
+        return np.where(self.is_leader[:, None], self.formation.adapter.lead, 0.5 * self.period)
+
     def lead(self, robot):
-        """The feedforward lead (s, 3 axes) for ``robot``: the adapter's for a leader, half a
-        tick for a follower."""
-        if robot in self.leaders:
-            return self.formation.lead(robot)
-        return np.full(3, 0.5 * self.period)
+        """The feedforward lead (s, 3 axes) of ``robot`` (see :meth:`leads`)."""
+        return self.leads()[self.formation.index[robot]]
 
     def _forget_pairs(self, jump_s):
         """Clear the stamp-ordered pairing state (a replayed bag looped); the adapters keep

@@ -1,9 +1,10 @@
 """Reading and writing serialized ROS 2 messages (CDR) field by field, without rclpy.
 
 rclpy converts every message it publishes or takes between Python objects and C structs: a
-``nav_msgs/Odometry`` object costs 20-25 us to publish against 7 us for its bytes, and 38 us to
-deserialize against 5 us read with ``struct`` (2-core development machine, 2026-12-17). A node that publishes or reads many small messages
-per tick writes the bytes itself (``Publisher.publish`` takes ``bytes``; a subscription
+``nav_msgs/Odometry`` object costs 18 us to publish against 3 us for its bytes, and 39 us to
+deserialize against 8 us read with ``struct`` (``scripts/bench/messages.py``, 2-core
+development machine, 2026-12-17). A node that publishes or reads many small messages per tick
+writes the bytes itself (``Publisher.publish`` takes ``bytes``; a subscription
 with ``raw=True`` hands them over) with a :class:`CdrWriter` or :class:`CdrReader`.
 
 The layout (XCDR1, what rmw_fastrtps writes): a 4-byte encapsulation header (``00 01 00 00``

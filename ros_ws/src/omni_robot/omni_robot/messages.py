@@ -6,6 +6,7 @@ tested without ``rclpy.init``. Every incoming message goes through a
 instead of returning a value that could reach a robot.
 """
 
+import contextlib
 import functools
 import math
 import struct
@@ -52,10 +53,15 @@ def stamp_to_seconds(stamp):
     return stamp.sec + 1e-9 * stamp.nanosec
 
 
+def stamp_ns(stamp):
+    """``builtin_interfaces/Time`` as integer nanoseconds."""
+    return stamp.sec * 1_000_000_000 + stamp.nanosec
+
+
 def clock_origin_ns(msg):
     """The time (ns) a latched clock message (``std_msgs/Header``, the trajectory's t = 0)
     carries, or None for a stamp that is no time (<= 0)."""
-    origin_ns = msg.stamp.sec * 1_000_000_000 + msg.stamp.nanosec
+    origin_ns = stamp_ns(msg.stamp)
     return origin_ns if origin_ns > 0 else None
 
 
@@ -217,15 +223,19 @@ def pose_velocity_from_odometry(msg, position_limit=1e3, speed_limit=1e2, rate_l
 MAX_NAME_BYTES = 256
 
 
-def _reader(data):
-    """A :class:`~omni_robot.cdr.CdrReader` of ``data`` after its header's stamp and frame,
-    and that frame; bytes that are no stamped message raise ``malformed``."""
+@contextlib.contextmanager
+def _malformed():
+    """Bytes the :class:`~omni_robot.cdr.CdrReader` refuses raise ``malformed``."""
     try:
-        reader = CdrReader(data)
-        stamp = reader.stamp()
-        return reader, stamp, reader.string(MAX_NAME_BYTES)
+        yield
     except CdrError as error:
         raise MessageRejected('malformed', str(error)) from None
+
+
+def _header(reader):
+    """The ``std_msgs/Header`` at the reader's position, as a namespace."""
+    sec, nanosec = reader.stamp()
+    return _View(stamp=_View(sec=sec, nanosec=nanosec), frame_id=reader.string(MAX_NAME_BYTES))
 
 
 def child_frame_id_from_cdr(data):
@@ -241,11 +251,11 @@ def child_frame_id_from_cdr(data):
     MessageRejected
         ``malformed`` for bytes that are not such a message.
     """
-    reader, _, _ = _reader(data)
-    try:
+    with _malformed():
+        reader = CdrReader(data)
+        reader.stamp()
+        reader.string(MAX_NAME_BYTES)  # header.frame_id
         return reader.string(MAX_NAME_BYTES)
-    except CdrError as error:
-        raise MessageRejected('malformed', str(error)) from None
 
 
 #: The doubles after ``child_frame_id``: pose (3 + 4), its covariance (36), twist (3 + 3),
@@ -265,15 +275,13 @@ def odometry_from_cdr(data):
     MessageRejected
         ``malformed`` for bytes that are not such a message.
     """
-    reader, (sec, nanosec), frame_id = _reader(data)
-    try:
+    with _malformed():
+        reader = CdrReader(data)
+        header = _header(reader)
         child_frame_id = reader.string(MAX_NAME_BYTES)
         v = reader.doubles(_ODOMETRY_DOUBLES)
-    except CdrError as error:
-        raise MessageRejected('malformed', str(error)) from None
     return _View(
-        header=_View(stamp=_View(sec=sec, nanosec=nanosec), frame_id=frame_id),
-        child_frame_id=child_frame_id,
+        header=header, child_frame_id=child_frame_id,
         pose=_View(pose=_View(position=_View(x=v[0], y=v[1], z=v[2]),
                               orientation=_View(x=v[3], y=v[4], z=v[5], w=v[6])),
                    covariance=v[7:43]),
@@ -291,14 +299,12 @@ def twist_stamped_from_cdr(data):
     MessageRejected
         ``malformed`` for bytes that are not such a message.
     """
-    reader, (sec, nanosec), frame_id = _reader(data)
-    try:
+    with _malformed():
+        reader = CdrReader(data)
+        header = _header(reader)
         v = reader.doubles(6)
-    except CdrError as error:
-        raise MessageRejected('malformed', str(error)) from None
-    return _View(header=_View(stamp=_View(sec=sec, nanosec=nanosec), frame_id=frame_id),
-                 twist=_View(linear=_View(x=v[0], y=v[1], z=v[2]),
-                             angular=_View(x=v[3], y=v[4], z=v[5])))
+    return _View(header=header, twist=_View(linear=_View(x=v[0], y=v[1], z=v[2]),
+                                            angular=_View(x=v[3], y=v[4], z=v[5])))
 
 
 #: Largest ``std_msgs/Float64MultiArray`` read from bytes (a gains message has 15 values in
@@ -317,7 +323,7 @@ def float64_array_from_cdr(data):
         ``malformed`` for bytes that are not such a message, or more than
         :data:`MAX_ARRAY_VALUES` values.
     """
-    try:
+    with _malformed():
         reader = CdrReader(data)
         dimensions = reader.uint32()
         if dimensions > MAX_ARRAY_DIMENSIONS:
@@ -326,10 +332,7 @@ def float64_array_from_cdr(data):
             reader.string(MAX_NAME_BYTES)  # label
             reader.unpack('II', 4)  # size, stride
         reader.uint32()  # data_offset
-        values = reader.double_sequence(MAX_ARRAY_VALUES)
-    except CdrError as error:
-        raise MessageRejected('malformed', str(error)) from None
-    return _View(data=values)
+        return _View(data=reader.double_sequence(MAX_ARRAY_VALUES))
 
 
 def raw_callback(decode, callback, reject):
