@@ -392,22 +392,30 @@ class RobotNode(Node):
             -self.gate.settings.future_tolerance_s <= age <= self.params['reference_timeout']
 
     def current_reference(self, now):
-        """The latest reference moved to ``now``: its pose along its feedforward velocity,
-        its velocity along the acceleration of the last two references.
+        """The latest reference moved to ``now`` along its velocity and the acceleration of
+        the last two references.
 
         The reference is stamped when it was computed; moving it by its age (clipped to
         ``[-reference_timeout, reference_timeout]``) removes the up-to-one-period offset
         between the reference's tick and this robot's tick, backwards too (a reference
-        stamped after ``now``). The velocity moves too, by at most one period: the
-        stamp's velocity would act up to a tick early or late, by the phase of two timers,
-        which the controller's lead (identified offline, where there is no such phase) cannot
-        know; a reference older than a tick (lost messages) keeps its velocity.
+        stamped after ``now``). The velocity moves by the acceleration over at most one
+        period (``phase``): the stamp's velocity would act up to a tick early or late, by
+        the phase of two timers, which the controller's lead (identified offline, where
+        there is no such phase) cannot know; a reference older than a tick (lost messages)
+        accelerates no further. The pose moves along that velocity, i.e. by
+        ``v age + a phase (age - phase / 2)``, which is ``v age + a age^2 / 2`` within a
+        period: without the second term a turning reference is off by up to
+        ``a T^2 / 2`` by the timers' phase (43 um on the paper's circle at 50 Hz).
         """
         pose, velocity, stamp = self.reference
         limit = self.params['reference_timeout']
         age = min(max(now.nanoseconds * 1e-9 - stamp, -limit), limit)
         phase = min(max(age, -self.period), self.period)
-        return predict_pose(pose, velocity, age), velocity + phase * self.reference_acceleration
+        acceleration = self.reference_acceleration
+        # The mean velocity over the age: v + a phase (1 - phase / (2 age)).
+        mean_velocity = velocity if age == 0.0 else \
+            velocity + (phase - 0.5 * phase * phase / age) * acceleration
+        return predict_pose(pose, mean_velocity, age), velocity + phase * acceleration
 
     def _step_length(self, now):
         """Time since the last tick, clipped to ``MAX_STEP_S``; counts missed ticks."""

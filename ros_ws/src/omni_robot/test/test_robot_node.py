@@ -208,14 +208,20 @@ def test_the_reference_moves_to_the_robots_tick_velocity_by_at_most_a_period(har
     robot = harness.robot
     robot.reference = (np.array([1.0, 2.0, 0.0]), np.array([0.1, 0.0, 0.0]), 10.0)
     robot.reference_acceleration = np.array([1.0, -0.5, 0.0])
-    # Stamped half a period after the robot's tick: moved back along both.
+    # Stamped half a period after the robot's tick: moved back along both, the pose by
+    # v age + a age^2 / 2 (age -0.01 s).
     pose, velocity = robot.current_reference(Time(nanoseconds=9_990_000_000))
-    np.testing.assert_allclose(pose, (1.0 - 0.001, 2.0, 0.0), atol=1e-12)
+    np.testing.assert_allclose(pose, (1.0 - 0.001 + 0.00005, 2.0 - 0.000025, 0.0), atol=1e-12)
     np.testing.assert_allclose(velocity, (0.1 - 0.01, 0.005, 0.0), atol=1e-12)
-    # 0.2 s old (references lost): the pose moves 0.2 s, the velocity one 50 Hz period.
+    # 0.2 s old (references lost): the velocity accelerates one 50 Hz period, then stays:
+    # the pose moves v 0.2 + a 0.02 (0.2 - 0.01) = v 0.2 + a 0.0038.
     pose, velocity = robot.current_reference(Time(nanoseconds=10_200_000_000))
-    np.testing.assert_allclose(pose, (1.02, 2.0, 0.0), atol=1e-12)
+    np.testing.assert_allclose(pose, (1.02 + 0.0038, 2.0 - 0.0019, 0.0), atol=1e-12)
     np.testing.assert_allclose(velocity, (0.1 + 0.02, -0.01, 0.0), atol=1e-12)
+    # A reference of this very tick is used as it is.
+    pose, velocity = robot.current_reference(Time(nanoseconds=10_000_000_000))
+    np.testing.assert_allclose(pose, (1.0, 2.0, 0.0), atol=1e-12)
+    np.testing.assert_allclose(velocity, (0.1, 0.0, 0.0), atol=1e-12)
 
 
 def test_gain_parameters_are_initial_gains_checked_like_the_topic(harness, ros_context):
