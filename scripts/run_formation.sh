@@ -210,15 +210,22 @@ while IFS=$'\t' read -r node pkg exe params; do
     fi
 done < "$out/processes.tsv"
 
-# The run time counts from the trajectory's t = 0 (it waits for its subscribers): wait for
-# that line in its log, bounded, then for the run time or a signal. A node that dies early is
-# reported; the others run on (the formation must survive it) and the run exits non-zero.
+# The run time counts from the trajectory's t = 0 (it waits for its subscribers, and t = 0
+# falls start_delay later: the time its log names): wait for that line, bounded, then for the
+# run time or a signal. A node that dies early is reported; the others run on (the formation
+# must survive it) and the run exits non-zero.
+origin=""
 for _ in $(seq 300); do
-    grep -q 'trajectory clock started' "$out/logs/leader_trajectory.log" 2>/dev/null && break
-    [[ $interrupted -eq 0 ]] || break
+    origin="$(grep -o 'trajectory clock started at [0-9.]*' "$out/logs/leader_trajectory.log" \
+              2>/dev/null | head -1 | awk '{print $5}')" || true
+    [[ -n "$origin" || $interrupted -ne 0 ]] && break
     sleep 0.1
 done
-deadline=$(( $(date +%s%N) + ${run_seconds%.*} * 1000000000 + 500000000 ))
+start_ns=$(date +%s%N)
+if [[ -n "$origin" ]]; then
+    start_ns=$(awk -v o="$origin" -v n="$start_ns" 'BEGIN {o *= 1e9; printf "%.0f", (o > n ? o : n)}')
+fi
+deadline=$(( start_ns + ${run_seconds%.*} * 1000000000 + 500000000 ))
 declare -A reported=()
 respawnable=" formation_follower tuner leader_trajectory fault_relay container "
 while [[ $interrupted -eq 0 && $(date +%s%N) -lt $deadline ]]; do

@@ -65,6 +65,10 @@ PARAMETERS = [
               read_only=True),
     ParamSpec('rate_hz', 50.0, 'Staleness check rate (and reference rate without '
               'publish_on_broadcast)', (0.1, 1000.0), read_only=True),
+    ParamSpec('start_with_trajectory', False, "Publish no reference before the trajectory "
+              "clock's time 0 (latched on /formation/trajectory_clock): the formation starts "
+              'together from its initial poses, however long before the clock this node '
+              'started', read_only=True),
     ParamSpec('publish_on_broadcast', True, "Publish the reference as soon as the leader's "
               'broadcast arrives (one hop of latency) instead of on the timer'),
     ParamSpec('successors', [''], 'Robots that take over a silent leader, in order '
@@ -107,6 +111,7 @@ class FollowerNode(Node):
         self.succession = self._make_succession(self.params['leader_name'])
         self.trajectory = self._successor_trajectory()
         self.trajectory_origin_s = None
+        self.started = False
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.add_post_set_parameters_callback(self._after_set_parameters)
         self.handover_pub = self.create_publisher(String, HANDOVER_TOPIC, HANDOVER_QOS)
@@ -349,11 +354,24 @@ class FollowerNode(Node):
         if not clock_started(now.nanoseconds):
             return
         now_s = now.nanoseconds * 1e-9
+        if self.before_start(now_s):
+            return
         age = self.leader_age(now_s)
         if age is not None and age <= self.params['leader_timeout']:
             self._follow(now, now_s)
         else:
             self._hold(now, age)
+
+    def before_start(self, now_s):
+        """With ``start_with_trajectory``: True until the trajectory clock's time 0."""
+        if not self.params['start_with_trajectory'] or self.started:
+            return False
+        if self.trajectory_origin_s is None or now_s < self.trajectory_origin_s:
+            return True
+        self.started = True
+        self.get_logger().info(f'trajectory time 0 at {self.trajectory_origin_s:.3f} s: '
+                               'starting the formation')
+        return False
 
     def _follow(self, now, now_s):
         if self.holding:
@@ -387,7 +405,9 @@ class FollowerNode(Node):
     def health(self):
         """Following, holding or leading; the leader's age; rejections; handovers."""
         age = self.leader_age(self.get_clock().now().nanoseconds * 1e-9)
-        state = 'leading' if self.leading else 'holding' if self.holding else 'following'
+        state = ('leading' if self.leading else 'holding' if self.holding else
+                 'waiting for the trajectory clock' if self.params['start_with_trajectory']
+                 and not self.started else 'following')
         values = {'state': state, 'leader': self.leader, 'leader_age_s': age,
                   'handovers': len(self.succession.changes), **rejected_values(self.rejected),
                   **rejected_values(self.gate.rejected, 'gated'),
@@ -398,6 +418,8 @@ class FollowerNode(Node):
             return Health(WARN, f'holding: leader {self.leader!r} silent', values)
         if self.leading:
             return Health(WARN, 'leading after a handover', values)
+        if self.params['start_with_trajectory'] and not self.started:
+            return Health(WARN, 'waiting for the trajectory clock', values)
         return Health(OK, f'following {self.leader!r}', values)
 
     def _publish_reference(self, now, pose, velocity):

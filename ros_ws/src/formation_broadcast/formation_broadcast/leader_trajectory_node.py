@@ -3,13 +3,16 @@
 ``ros2 run formation_broadcast leader_trajectory --ros-args -p scenario_file:=FILE``
 
 Publishes ``/<robot>/reference`` (nav_msgs/Odometry: pose ``s_r(t)`` and
-feedforward world velocity ``s_r_dot(t)``) at ``rate_hz``. Time ``t`` counts
-from the node's first publishing tick, or from ``time_origin`` (clock seconds)
-when set. With ``wait_for_subscribers`` the first tick waits until that many
-subscribers matched, so that nobody (robot, monitor, recorder) misses ``t = 0``.
-The clock time of trajectory time 0 is latched on ``/formation/trajectory_clock``
-(``std_msgs/Header``), so that a follower taking over the lead continues the
-same trajectory at the same time.
+feedforward world velocity ``s_r_dot(t)``) at ``rate_hz``. Time ``t`` counts from
+``start_delay`` after the node's first tick (nothing is published before), or from
+``time_origin`` (clock seconds) when set. With ``wait_for_subscribers`` the first tick
+waits until that many subscribers of the reference matched, so that nobody (robot,
+monitor, recorder) misses ``t = 0``, and with ``wait_for_clock_subscribers`` until that
+many subscribed to the clock below. The clock time of trajectory time 0 is latched on
+``/formation/trajectory_clock`` (``std_msgs/Header``), so that a follower taking over the
+lead continues the same trajectory at the same time, the robots restart their noise at
+``t = 0`` and followers with ``start_with_trajectory`` start then: with a ``start_delay``
+the clock reaches them before ``t = 0`` and the formation starts on one tick.
 """
 
 import os
@@ -53,7 +56,13 @@ PARAMETERS = [
     ParamSpec('time_offset', 0.0, 'Trajectory time at the origin (s)', (-1e6, 1e6),
               read_only=True),
     ParamSpec('wait_for_subscribers', 0, 'Start the trajectory clock only once this many '
-              'subscribers matched (robot, monitor, recorder...)', (0, 1000), read_only=True),
+              'subscribers of the reference matched (robot, monitor, recorder...)', (0, 1000),
+              read_only=True),
+    ParamSpec('wait_for_clock_subscribers', 0, 'And once this many subscribers of the '
+              'trajectory clock matched (the robots and followers that start with it)',
+              (0, 1000), read_only=True),
+    ParamSpec('start_delay', 0.0, 'Trajectory time 0 falls this long after the wait (s): the '
+              'latched clock reaches every node before it', (0.0, 60.0), read_only=True),
     ParamSpec('wait_timeout', 10.0, 'Start anyway after waiting this long (s)', (0.0, 3600.0),
               read_only=True),
 ]
@@ -102,11 +111,14 @@ class LeaderTrajectoryNode(Node):
                                f'{self.params["rate_hz"]:g} Hz')
 
     def trajectory_time(self, now_s):
-        """Trajectory time at clock time ``now_s`` (the first call fixes the origin if unset)."""
+        """Trajectory time at clock time ``now_s`` (the first call fixes the origin if unset,
+        ``start_delay`` after ``now_s``)."""
         if self.origin is None:
-            self.origin = now_s
-            self.get_logger().info(f'trajectory clock started at {now_s:.3f} s with '
-                                   f'{self.publisher.get_subscription_count()} subscribers')
+            self.origin = now_s + self.params['start_delay']
+            self.get_logger().info(f'trajectory clock started at {self.origin:.3f} s '
+                                   f'({self.params["start_delay"]:g} s from now) with '
+                                   f'{self.publisher.get_subscription_count()} subscribers '
+                                   f'({self.clock_pub.get_subscription_count()} of the clock)')
             self._publish_clock()
         return now_s - self.origin + self.params['time_offset']
 
@@ -131,21 +143,27 @@ class LeaderTrajectoryNode(Node):
             return Health(WARN, 'waiting for subscribers before starting the clock', values)
         values['trajectory_time_s'] = self.trajectory_time(
             self.get_clock().now().nanoseconds * 1e-9)
+        if values['trajectory_time_s'] < self.params['time_offset']:
+            return Health(OK, 'starting after start_delay', values)
         return Health(OK, 'publishing', values)
 
     def _waiting(self, now_s):
-        """True while fewer than ``wait_for_subscribers`` subscribers matched (bounded)."""
-        wanted = self.params['wait_for_subscribers']
-        if self.origin is not None or wanted == 0:
+        """True while fewer than ``wait_for_subscribers`` subscribers of the reference, or
+        fewer than ``wait_for_clock_subscribers`` of the trajectory clock, matched (bounded)."""
+        wanted = (self.params['wait_for_subscribers'], self.params['wait_for_clock_subscribers'])
+        if self.origin is not None or wanted == (0, 0):
             return False
         if self.wait_started is None:
             self.wait_started = now_s
-        if self.publisher.get_subscription_count() >= wanted:
+        matched = (self.publisher.get_subscription_count(),
+                   self.clock_pub.get_subscription_count())
+        if all(m >= w for m, w in zip(matched, wanted)):
             return False
         if now_s - self.wait_started > self.params['wait_timeout']:
             self.get_logger().warning(
-                f'only {self.publisher.get_subscription_count()} of {wanted} subscribers after '
-                f'{self.params["wait_timeout"]:g} s: starting anyway')
+                f'{matched[0]} of {wanted[0]} reference subscribers and {matched[1]} of '
+                f'{wanted[1]} clock subscribers after {self.params["wait_timeout"]:g} s: '
+                'starting anyway')
             return False
         return True
 
@@ -153,7 +171,10 @@ class LeaderTrajectoryNode(Node):
         now = self.get_clock().now()
         if not clock_started(now.nanoseconds) or self._waiting(now.nanoseconds * 1e-9):
             return
-        pose, velocity = self.trajectory.sample(self.trajectory_time(now.nanoseconds * 1e-9))
+        time_s = self.trajectory_time(now.nanoseconds * 1e-9)
+        if time_s < self.params['time_offset']:  # before the origin (start_delay)
+            return
+        pose, velocity = self.trajectory.sample(time_s)
         self.publisher.publish(odometry_to_cdr(now.to_msg(), self.params['robot'], pose,
                                                velocity))
         self.ticks += 1

@@ -273,6 +273,11 @@ PLANT_ONLY = ('plant_wheel_radius_scale', 'motor_time_constant', 'slip', 'wheel_
               'sensor_sigma_xy', 'sensor_sigma_theta', 'seed')
 
 
+#: Trajectory time 0 of a run falls this long after every node subscribed (s): the latched
+#: clock reaches the followers (``start_with_trajectory``) first, whatever their load, so the
+#: formation starts from its initial poses on one tick in every run.
+START_DELAY_S = 1.0
+
 #: Where robots broadcast when a fault relay sits between them and ``/formation/odom``.
 SENT_TOPIC = 'formation/odom_sent'
 
@@ -387,17 +392,20 @@ def node_plan(scenario, output_dir, seed=0, tuner='on', artifact='', record=True
                            'plant_change_fields': [c['field'] for c in changes],
                            'plant_change_values': [c['value'] for c in changes]})
         specs += robot_specs(name, params, base)
-    # /leader/reference subscribers: the leader robot, the monitor, recorder and tuner.
+    # /leader/reference subscribers: the leader robot, the monitor, recorder and tuner;
+    # the clock's: every robot (its node, or its base_sim), every follower and the recorder.
     listeners = 2 + int(record) + int(tuner != 'off')
+    clock_listeners = len(robots) + len(scenario.offsets) + int(record)
     specs.append(NodeSpec('leader_trajectory', 'formation_broadcast', 'leader_trajectory', {
         'scenario_file': scenario.source, 'rate_hz': scenario.rate_hz, 'robot': LEADER,
-        'wait_for_subscribers': listeners}))
+        'wait_for_subscribers': listeners, 'wait_for_clock_subscribers': clock_listeners,
+        'start_delay': START_DELAY_S}))
     for name, offset in scenario.offsets.items():
         params = {'name': name, 'leader_name': LEADER, 'robots': robots,
                   'offset': [offset.dx, offset.dy, offset.dtheta], 'offset_frame': offset.frame,
                   'leader_timeout': scenario.leader_timeout, 'rate_hz': scenario.rate_hz,
                   'acceleration_window': scenario.acceleration_window_s,
-                  'scenario_file': scenario.source}
+                  'scenario_file': scenario.source, 'start_with_trajectory': True}
         if handover:
             params.update(scenario.handover)
         specs.append(NodeSpec(f'{name}_formation', 'formation_broadcast', 'formation_follower',

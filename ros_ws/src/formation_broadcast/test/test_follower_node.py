@@ -17,10 +17,11 @@ pytestmark = pytest.mark.ros
 
 
 class Harness:
-    def __init__(self, context):
+    def __init__(self, context, *overrides):
         self.follower = FollowerNode(context=context, parameter_overrides=[
             Parameter('name', value='f1'), Parameter('robots', value=['leader', 'f1']),
-            Parameter('offset', value=[-1.0, 0.5, 0.0]), Parameter('leader_timeout', value=0.3)])
+            Parameter('offset', value=[-1.0, 0.5, 0.0]), Parameter('leader_timeout', value=0.3),
+            *overrides])
         self.peer = Node('peer', context=context)
         self.broadcast = self.peer.create_publisher(Odometry, '/formation/odom',
                                                     qos_profile_sensor_data)
@@ -201,3 +202,29 @@ def test_only_the_broadcasts_it_uses_are_converted_and_garbage_is_counted(ros_co
         executor.shutdown()
         follower.destroy_node()
         peer.destroy_node()
+
+
+def test_start_with_trajectory_publishes_nothing_before_the_clocks_time_zero(ros_context, spin):
+    # The latched clock names t = 0 0.4 s ahead: no reference before it (the robot stays at its
+    # initial pose, as the leader does), the slot from the first tick at or after it.
+    from std_msgs.msg import Header
+    from rclpy.time import Time
+    from formation_broadcast.leader_trajectory_node import LATCHED_QOS
+    from formation_broadcast.scenario import TRAJECTORY_CLOCK_TOPIC
+    h = Harness(ros_context, Parameter('start_with_trajectory', value=True))
+    clock = h.peer.create_publisher(Header, TRAJECTORY_CLOCK_TOPIC, LATCHED_QOS)
+    try:
+        assert spin(h.executor, lambda: len(h.follower.latest) == 2, 3.0)
+        spin(h.executor, lambda: False, 0.2)
+        assert h.references == []  # no clock: waiting
+        assert h.follower.health().message == 'waiting for the trajectory clock'
+        zero_ns = h.peer.get_clock().now().nanoseconds + 400_000_000
+        clock.publish(Header(stamp=Time(nanoseconds=zero_ns).to_msg()))
+        assert spin(h.executor, lambda: h.follower.trajectory_origin_s is not None, 2.0)
+        assert spin(h.executor, lambda: len(h.references) > 0, 2.0)
+        first = h.references[0].header.stamp
+        assert first.sec * 1_000_000_000 + first.nanosec >= zero_ns
+        assert slot_is(h, (1.5, 0.0, math.pi / 2))
+        assert h.follower.health().message == "following 'leader'"
+    finally:
+        h.close()

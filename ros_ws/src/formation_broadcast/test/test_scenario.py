@@ -45,6 +45,16 @@ def test_node_plan_and_parameter_files(tmp_path):
     # Relative names: they resolve in the formation's namespace (run_formation --namespace).
     assert 'leader/gains std_msgs/msg/Float64MultiArray' in plan[0].parameters['expected_topics']
     assert [s.parameters.get('seed') for s in plan[2:5]] == [5, 6, 7]
+    # The formation starts together: t = 0 a start delay after every robot (3), follower (2)
+    # and the recorder subscribed to the trajectory clock; the followers wait for it.
+    trajectory = plan[5].parameters
+    assert (trajectory['wait_for_subscribers'], trajectory['wait_for_clock_subscribers'],
+            trajectory['start_delay']) == (4, 6, 1.0)
+    assert [s.parameters['start_with_trajectory'] for s in plan[6:8]] == [True, True]
+    external = {s.node_name: s for s in node_plan(scenario, str(tmp_path), tuner='off',
+                                                  record=False, base='external')}
+    assert (external['leader_trajectory'].parameters['wait_for_subscribers'],
+            external['leader_trajectory'].parameters['wait_for_clock_subscribers']) == (2, 5)
     write_parameter_file(plan[6], tmp_path / 'f1.yaml')
     data = yaml.safe_load((tmp_path / 'f1.yaml').read_text())
     assert data['/**']['ros__parameters']['offset'] == [-1.0, 0.6, 0.0]

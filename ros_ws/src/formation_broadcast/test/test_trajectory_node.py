@@ -44,3 +44,40 @@ def test_trajectory_under_a_sim_clock_that_started_after_its_time_offset(ros_con
         executor.shutdown()
         trajectory.destroy_node()
         peer.destroy_node()
+
+
+def test_the_clock_waits_for_its_subscribers_and_time_zero_falls_start_delay_later(ros_context,
+                                                                                   spin):
+    from std_msgs.msg import Header
+    from formation_broadcast.leader_trajectory_node import LATCHED_QOS, LeaderTrajectoryNode
+    from formation_broadcast.scenario import TRAJECTORY_CLOCK_TOPIC
+    trajectory = LeaderTrajectoryNode(context=ros_context, parameter_overrides=[
+        Parameter('wait_for_subscribers', value=1), Parameter('wait_for_clock_subscribers',
+                                                              value=1),
+        Parameter('start_delay', value=1.0)])
+    peer = Node('peer', context=ros_context)
+    references, clocks = [], []
+    peer.create_subscription(Odometry, '/leader/reference', references.append,
+                             qos_profile_sensor_data)
+    executor = SingleThreadedExecutor(context=ros_context)
+    try:
+        executor.add_node(trajectory)
+        executor.add_node(peer)
+        spin(executor, lambda: False, 0.3)
+        assert trajectory.origin is None  # the reference's subscriber only: waiting
+        assert trajectory.health().message == 'waiting for subscribers before starting the clock'
+        peer.create_subscription(Header, TRAJECTORY_CLOCK_TOPIC, clocks.append, LATCHED_QOS)
+        assert spin(executor, lambda: clocks, 3.0)
+        started_s = peer.get_clock().now().nanoseconds * 1e-9
+        zero_s = clocks[0].stamp.sec + clocks[0].stamp.nanosec * 1e-9
+        assert zero_s == pytest.approx(trajectory.origin, abs=1e-9)
+        assert 0.5 < zero_s - started_s <= 1.0  # t = 0 is start_delay after the first tick
+        assert references == [] and trajectory.health().message == 'starting after start_delay'
+        assert spin(executor, lambda: references, 2.0)
+        first = references[0].header.stamp
+        assert first.sec + first.nanosec * 1e-9 >= zero_s
+        assert trajectory.health().message == 'publishing'
+    finally:
+        executor.shutdown()
+        trajectory.destroy_node()
+        peer.destroy_node()
