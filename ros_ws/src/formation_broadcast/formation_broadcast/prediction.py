@@ -103,13 +103,26 @@ class BroadcastPredictor:
             0.5 * (spacings[middle - 1] + spacings[middle])
         return 0.5 * median
 
+    def half_step(self):
+        """Half the step that ended at the newest stamp (s): half the spacing of the two
+        newest stamps, or :meth:`half_period` when that spacing exceeds 1.5 median spacings
+        (broadcasts lost in between: the robot's last step was a usual one)."""
+        half = self.half_period()
+        if half == 0.0:
+            return 0.0
+        last = self.history[-1][0] - self.history[-2][0]
+        return 0.5 * last if last <= 3.0 * half else half
+
     def predict(self, now_s, max_horizon_s):
         """Pose and velocity at ``now_s``, horizon clipped to ``[0, max_horizon_s]``.
 
         The broadcast velocity is the one the robot applied over the step that ended at the
         stamp, i.e. its velocity half a step earlier; with the acceleration it is moved to the
-        stamp first (``v0 = v + a dt / 2``). Without that, the path turns ``omega dt / 2`` too
-        little: 0.22 mm across track after 100 ms on the paper's circle.
+        stamp first (``v0 = v + a dt / 2``, ``dt`` that step: :meth:`half_step`). Without
+        that, the path turns ``omega dt / 2`` too little: 0.22 mm across track after 100 ms on
+        the paper's circle. With the median step instead of the last one, a base whose ticks
+        jitter by ``delta`` moves it by ``a delta / 2`` too much or too little (0.5 ms of tick
+        jitter, 0.05 mm/s on that circle), and the follower's reference velocity jitters with it.
 
         Returns
         -------
@@ -120,7 +133,7 @@ class BroadcastPredictor:
         tau = min(max(now_s - stamp, 0.0), max_horizon_s)
         acceleration = self.acceleration() if self.window_s > 0.0 else np.zeros(2)
         at_stamp = velocity.copy()
-        at_stamp[:2] += acceleration * self.half_period()
+        at_stamp[:2] += acceleration * self.half_step()
         predicted = predict_pose(pose, at_stamp, tau)
         predicted[:2] += 0.5 * acceleration * tau * tau
         moved = at_stamp.copy()

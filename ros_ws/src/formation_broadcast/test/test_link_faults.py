@@ -110,6 +110,31 @@ def test_the_broadcast_velocity_is_moved_from_mid_step_to_the_stamp(monkeypatch)
     assert shifted < 0.1e-3 and shifted < 0.4 * unshifted  # what is left: the slope lag
 
 
+def test_the_velocity_is_moved_by_half_the_last_step_of_a_jittering_broadcaster(monkeypatch):
+    # Straight line, v(t) = a t: each broadcast carries the mean velocity of the step that
+    # ended at its stamp; the steps jitter by +-1 ms as a loaded base's ticks do, the last
+    # one 1.5 ms long.
+    a = 0.5
+    steps = 0.02 + np.random.default_rng(3).uniform(-0.001, 0.001, 40)
+    steps[-1] = 0.0215
+    stamps = 10.0 + np.cumsum(steps)
+    predictor = BroadcastPredictor(0.3)
+    for before, stamp in zip(stamps, stamps[1:]):
+        predictor.add((0.0, 0.0, 0.0), (a * 0.5 * (before + stamp), 0.0, 0.0), stamp)
+    assert predictor.half_step() == pytest.approx(0.01075)
+    error = predictor.predict(stamps[-1], 0.5)[1][0] - a * stamps[-1]
+    # With the median step (20.3 ms here): a (0.0215 - median) / 2 too slow, 0.3 mm/s.
+    miss = a * (0.01075 - predictor.half_period())
+    monkeypatch.setattr(predictor, 'half_step', predictor.half_period)
+    median_error = predictor.predict(stamps[-1], 0.5)[1][0] - a * stamps[-1]
+    assert median_error == pytest.approx(-miss, abs=0.01e-3) and miss > 0.25e-3
+    assert abs(error) < 0.01e-3  # what is left: the slope fitted to mid-step velocities
+    # After a loss the last spacing is a gap, not a step: the median's half is used.
+    monkeypatch.undo()
+    predictor.add((0.0, 0.0, 0.0), (a * stamps[-1], 0.0, 0.0), stamps[-1] + 0.1)
+    assert predictor.half_step() == predictor.half_period()
+
+
 def test_acceleration_needs_half_a_window_of_history_and_is_clipped():
     predictor = BroadcastPredictor(0.3, max_acceleration=3.0)
     predictor.add((0, 0, 0), (0.0, 0.0, 0.0), 10.0)
