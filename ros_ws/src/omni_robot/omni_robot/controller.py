@@ -226,9 +226,9 @@ class PidTrackingController:
         reference_velocity = np.asarray(reference_velocity, dtype=float)
         acceleration = np.zeros(3) if reference_acceleration is None \
             else np.asarray(reference_acceleration, dtype=float)
-        shape = np.broadcast_shapes(pose.shape, reference_pose.shape, reference_velocity.shape)
-        if not all(np.all(np.isfinite(a))
-                   for a in (pose, reference_pose, reference_velocity, acceleration)):
+        inputs = (pose, reference_pose, reference_velocity, acceleration)
+        if not np.isfinite(np.concatenate([a.ravel() for a in inputs])).all():
+            shape = np.broadcast_shapes(pose.shape, reference_pose.shape, reference_velocity.shape)
             zeros = np.zeros(shape)
             return ControlOutput(zeros, np.zeros(shape[:-1] + (4,)),
                                  np.zeros(shape[:-1], dtype=bool), zeros, valid=False,

@@ -58,6 +58,8 @@ def wrap_angle(angle):
     numpy.ndarray or float
         The same angle(s) wrapped to (-pi, pi].
     """
+    if isinstance(angle, np.ndarray) and angle.ndim == 0:
+        angle = float(angle)  # one robot's heading (error[..., 2] of a single pose)
     if isinstance(angle, (float, int)):  # the per-message path: math, not numpy
         return math.pi - (math.pi - angle) % (2.0 * math.pi)
     wrapped = np.pi - np.mod(np.pi - np.asarray(angle, dtype=float), 2.0 * np.pi)

@@ -69,6 +69,11 @@ def test_non_finite_input_gives_zero_command_and_keeps_state():
     np.testing.assert_allclose(ctrl.integral, (0.1, 0.0, 0.0))
     out = ctrl.step((0.0, 0.0, 0.0), ZERO, (np.inf, 0, 0), 0.1)
     assert not out.valid
+    out = ctrl.step(ZERO, ZERO, ZERO, 0.1, reference_acceleration=(0.0, np.nan, 0.0))
+    assert not out.valid
+    # Batched: one robot's NaN voids the step, with the batch's shape.
+    out = make().step(np.zeros((2, 3)), [[0.0, 0.0, 0.0], [np.nan, 0.0, 0.0]], ZERO, 0.1)
+    assert not out.valid and out.wheel_speeds.shape == (2, 4)
 
 
 @pytest.mark.parametrize('dt', [0.0, -0.01, float('nan'), float('inf')])

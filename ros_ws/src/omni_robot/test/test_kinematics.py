@@ -60,6 +60,17 @@ def test_wrap_angle():
     np.testing.assert_allclose(wrap_angle([0.1, 2 * np.pi + 0.1]), [0.1, 0.1])
 
 
+def test_wrap_angle_of_one_angle_is_the_arrays_bit_for_bit():
+    # One angle (a float or a 0-d array, as error[..., 2] of one pose) takes the math path;
+    # it must give what the numpy path gives in a batch, to the last bit.
+    angles = np.random.default_rng(11).uniform(-50.0, 50.0, 2000)
+    angles[:4] = (np.pi, -np.pi, 3 * np.pi, 0.0)
+    batch = wrap_angle(angles)
+    assert [wrap_angle(float(a)) for a in angles] == batch.tolist()
+    assert [wrap_angle(np.array(a)) for a in angles] == batch.tolist()
+    assert isinstance(wrap_angle(np.array(1.0)), float)
+
+
 def test_geometry_rejects_nonphysical_values():
     with pytest.raises(GeometryError, match=r'wheel_radius must be finite and > 0, got -1\.0'):
         OmniGeometry(wheel_radius=-1.0)

@@ -1,0 +1,57 @@
+#!/usr/bin/env python3
+"""One simulated robot's tick: ``RobotNode._on_tick`` (control, plant, sensor, filter and its
+three messages), timed in-process with a fresh reference and nobody subscribed.
+
+    scripts/bench/robot_tick.py --json FILE [--count 3000]
+
+Median of five batches, microseconds a tick. At 25 robots and 50 Hz a container of two runs
+1250 of these a second, the largest share of its CPU (issue 15).
+"""
+
+import argparse
+import os
+import platform
+import statistics
+import sys
+import time
+
+import numpy as np
+
+
+def tick_us(count):
+    """Median over five batches of ``count`` ticks, in us a tick."""
+    import rclpy
+    from omni_robot.robot_node import RobotNode
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=int(os.environ.get('ROS_DOMAIN_ID', '0')))
+    robot = RobotNode(context=context)
+    try:
+        robot.reference_is_fresh = lambda now: True  # as if a reference arrived every tick
+        robot.reference = (np.array([0.1, 0.2, 0.3]), np.array([0.2, 0.1, 0.05]),
+                           robot.get_clock().now().nanoseconds * 1e-9)
+        robot.reference_acceleration = np.array([0.01, 0.0, 0.0])
+        batches = []
+        for _ in range(5):
+            started = time.perf_counter()
+            for _ in range(count):
+                robot._on_tick()
+            batches.append((time.perf_counter() - started) / count * 1e6)
+        return statistics.median(batches)
+    finally:
+        robot.destroy_node()
+        rclpy.shutdown(context=context)
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
+    parser.add_argument('--json', required=True)
+    parser.add_argument('--count', type=int, default=3000)
+    args = parser.parse_args()
+    from omni_robot.results import emit_json
+    emit_json({'machine': {'cpus': os.cpu_count(), 'python': platform.python_version()},
+               'count': args.count, 'robot_tick_us': tick_us(args.count)}, args.json)
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
