@@ -42,6 +42,7 @@ from formation_broadcast.scenario import HANDOVER_TOPIC, TRAJECTORY_CLOCK_TOPIC
 from formation_broadcast.trajectories import trajectory_from_config
 from omni_robot.broadcast_hub import broadcast_hub
 from omni_robot.diagnostics import OK, WARN, DiagnosticsReporter, Health, rejected_values
+from omni_robot.log_throttle import WarningThrottle
 from omni_robot.messages import (MessageRejected, float64_array_to_cdr, odometry_to_cdr,
                                  pose_velocity_from_odometry, position_sigma_from_odometry,
                                  stamp_to_seconds)
@@ -94,6 +95,7 @@ class FollowerNode(Node):
 
     def __init__(self, node_name='formation_follower', **kwargs):
         super().__init__(node_name, **kwargs)
+        self.warnings = WarningThrottle(self.get_logger())
         self.params = declare_all(self, PARAMETERS)
         self._allowed_from, self._allowed_set = None, set()
         self.robot_name = self.params['name']
@@ -239,23 +241,22 @@ class FollowerNode(Node):
         name = msg.child_frame_id
         if not self._allowed(name):
             self.rejected['unknown_robot'] += 1
-            self.get_logger().warning(f'ignoring broadcast from unknown robot {name!r}',
-                                      throttle_duration_sec=5.0)
+            self.warnings.warning('unknown_robot', 5.0,
+                                  f'ignoring broadcast from unknown robot {name!r}')
             return
         try:
             pose, velocity = pose_velocity_from_odometry(msg)
             sigma = position_sigma_from_odometry(msg)
         except MessageRejected as error:
             self.rejected[error.reason] += 1
-            self.get_logger().warning(f'rejected broadcast from {name!r}: {error}',
-                                      throttle_duration_sec=2.0)
+            self.warnings.warning('rejected', 2.0, f'rejected broadcast from {name!r}: {error}')
             return
         stamp_s = stamp_to_seconds(msg.header.stamp)
         verdict = self.gate.check(name, stamp_s, pose, velocity,
                                   self.get_clock().now().nanoseconds * 1e-9, sigma)
         if not verdict.accepted:
-            self.get_logger().warning(f'gated broadcast from {name!r}: {verdict.reason}',
-                                      throttle_duration_sec=2.0)
+            self.warnings.warning('gated', 2.0,
+                                  f'gated broadcast from {name!r}: {verdict.reason}')
             return
         if verdict.acquired or name not in self.latest:
             # A (re-)acquired robot's history before is not continuous with what follows.

@@ -40,6 +40,7 @@ from gakf_tuner.artifact import load_artifact
 from omni_robot.broadcast_hub import broadcast_hub
 from omni_robot.controller import acceleration_between_references
 from omni_robot.diagnostics import OK, WARN, DiagnosticsReporter, Health, rejected_values
+from omni_robot.log_throttle import WarningThrottle
 from omni_robot.kinematics import OmniGeometry, predict_pose, wheel_speeds_from_velocity
 from omni_robot.messages import (WORLD_FRAME, MessageRejected, gains_to_cdr,
                                  odometry_from_cdr, pose_velocity_from_odometry,
@@ -277,6 +278,7 @@ class TunerNode(Node):
 
     def __init__(self, node_name='tuner', **kwargs):
         super().__init__(node_name, **kwargs)
+        self.warnings = WarningThrottle(self.get_logger())
         self.params = declare_all(self, PARAMETERS)
         path = self.params['params_file'] or default_artifact()
         parameters, provenance = load_artifact(path)
@@ -335,15 +337,14 @@ class TunerNode(Node):
             sigma = position_sigma_from_odometry(msg)
         except MessageRejected as error:
             self.rejected[error.reason] += 1
-            self.get_logger().warning(f'rejected {topic} message: {error}',
-                                      throttle_duration_sec=2.0)
+            self.warnings.warning('rejected', 2.0, f'rejected {topic} message: {error}')
             return None
         verdict = self.gate.check(f'{topic}:{msg.child_frame_id}',
                                   stamp_to_seconds(msg.header.stamp), pose, velocity,
                                   self.get_clock().now().nanoseconds * 1e-9, sigma)
         if not verdict.accepted:
-            self.get_logger().warning(f'gated {topic} message of {msg.child_frame_id!r}: '
-                                      f'{verdict.reason}', throttle_duration_sec=2.0)
+            self.warnings.warning('gated', 2.0, f'gated {topic} message of '
+                                  f'{msg.child_frame_id!r}: {verdict.reason}')
             return None
         return pose, velocity
 

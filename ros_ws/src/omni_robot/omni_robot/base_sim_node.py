@@ -31,6 +31,7 @@ from std_msgs.msg import Header
 from omni_robot.diagnostics import OK, WARN, DiagnosticsReporter, Health, rejected_values
 from omni_robot.kinematics import (OmniGeometry, relative_pose, velocity_from_wheel_speeds,
                                    wheel_speeds_from_velocity, body_to_world)
+from omni_robot.log_throttle import WarningThrottle
 from omni_robot.messages import (MessageRejected, body_twist_from_message, clock_origin_ns,
                                  make_odometry, make_wheel_state, stamp_to_seconds)
 from omni_robot.naming import robot_names
@@ -73,6 +74,7 @@ class BaseSimNode(Node):
 
     def __init__(self, node_name='base_sim', **kwargs):
         super().__init__(node_name, **kwargs)
+        self.warnings = WarningThrottle(self.get_logger())
         self.params = declare_all(self, PARAMETERS)
         self.names = robot_names(self.params['name'], self.get_namespace(), self.get_name())
         name = self.robot_name = self.names.robot
@@ -132,9 +134,8 @@ class BaseSimNode(Node):
                 raise MessageRejected('stale', f'stamped {age:.3f} s ago')
         except MessageRejected as error:
             self.rejected[error.reason] += 1
-            self.get_logger().warning(f'rejected cmd_vel ({error}); '
-                                      f'{sum(self.rejected.values())} so far',
-                                      throttle_duration_sec=2.0)
+            self.warnings.warning('rejected', 2.0, f'rejected cmd_vel ({error}); '
+                                  f'{sum(self.rejected.values())} so far')
             return
         self.command = (velocity, stamp_s)
 

@@ -41,6 +41,7 @@ from omni_robot.controller import acceleration_between_references, validate_gain
 from omni_robot.diagnostics import OK, WARN, DiagnosticsReporter, Health, rejected_values
 from omni_robot.kinematics import OmniGeometry
 from omni_robot.kinematics import compose_pose, predict_pose, world_to_body
+from omni_robot.log_throttle import WarningThrottle
 from omni_robot.messages import (MessageRejected, clock_origin_ns, float64_array_from_cdr,
                                  gains_from_message,
                                  odometry_from_cdr, odometry_to_cdr,
@@ -211,6 +212,7 @@ class RobotNode(Node):
 
     def __init__(self, node_name='robot', **kwargs):
         super().__init__(node_name, **kwargs)
+        self.warnings = WarningThrottle(self.get_logger())
         self.params = declare_all(self, PARAMETERS)
         self.names = robot_names(self.params['name'], self.get_namespace(), self.get_name())
         self.robot_name = self.names.robot
@@ -294,9 +296,9 @@ class RobotNode(Node):
 
     def _reject(self, topic, error):
         self.rejected[error.reason] += 1
-        self.get_logger().warning(
-            f'rejected {topic} message ({error}); {sum(self.rejected.values())} rejected so far, '
-            'last good value kept', throttle_duration_sec=2.0)
+        self.warnings.warning(
+            'rejected', 2.0, f'rejected {topic} message ({error}); '
+            f'{sum(self.rejected.values())} rejected so far, last good value kept')
 
     def _on_reference(self, msg):
         if msg.child_frame_id != self.robot_name:
@@ -315,9 +317,9 @@ class RobotNode(Node):
         verdict = self.gate.check(self.robot_name, stamp_s, pose, velocity,
                                   self.get_clock().now().nanoseconds * 1e-9)
         if not verdict.accepted:
-            self.get_logger().warning(
-                f'gated reference ({verdict.reason}); {sum(self.gate.rejected.values())} gated '
-                'so far, last good value kept', throttle_duration_sec=2.0)
+            self.warnings.warning(
+                'gated', 2.0, f'gated reference ({verdict.reason}); '
+                f'{sum(self.gate.rejected.values())} gated so far, last good value kept')
             return
         if verdict.acquired:
             self.get_logger().info(f'reference acquired at {np.round(pose, 3).tolist()} after '
