@@ -1,11 +1,14 @@
 #!/usr/bin/env python3
-"""One simulated robot's tick: ``RobotNode._on_tick`` (control, plant, sensor, filter and its
-three messages), timed in-process with a fresh reference and nobody subscribed.
+"""One simulated robot's tick, and a throttled warning, in microseconds.
 
     scripts/bench/robot_tick.py --json FILE [--count 3000]
 
-Median of five batches, microseconds a tick. At 25 robots and 50 Hz a container of two runs
-1250 of these a second, the largest share of its CPU (issue 15).
+``robot_tick_us``: ``RobotNode._on_tick`` (control, plant, sensor, filter and its three
+messages), in-process with a fresh reference and nobody subscribed; at 25 robots and 50 Hz a
+container of two runs 1250 of these a second, the largest share of its CPU (issue 15).
+``rclpy_throttled_warning_us``: a warning rclpy's ``throttle_duration_sec`` suppresses;
+``warning_throttle_us``: the same through :class:`omni_robot.log_throttle.WarningThrottle`.
+Medians of five batches.
 """
 
 import argparse
@@ -18,9 +21,21 @@ import time
 import numpy as np
 
 
-def tick_us(count):
-    """Median over five batches of ``count`` ticks, in us a tick."""
+def per_call_us(function, count):
+    """Median over five batches of ``count`` calls of ``function``, in us a call."""
+    batches = []
+    for _ in range(5):
+        started = time.perf_counter()
+        for _ in range(count):
+            function()
+        batches.append((time.perf_counter() - started) / count * 1e6)
+    return statistics.median(batches)
+
+
+def costs(count):
+    """The three figures of the module docstring."""
     import rclpy
+    from omni_robot.log_throttle import WarningThrottle
     from omni_robot.robot_node import RobotNode
     context = rclpy.Context()
     rclpy.init(context=context, domain_id=int(os.environ.get('ROS_DOMAIN_ID', '0')))
@@ -30,13 +45,14 @@ def tick_us(count):
         robot.reference = (np.array([0.1, 0.2, 0.3]), np.array([0.2, 0.1, 0.05]),
                            robot.get_clock().now().nanoseconds * 1e-9)
         robot.reference_acceleration = np.array([0.01, 0.0, 0.0])
-        batches = []
-        for _ in range(5):
-            started = time.perf_counter()
-            for _ in range(count):
-                robot._on_tick()
-            batches.append((time.perf_counter() - started) / count * 1e6)
-        return statistics.median(batches)
+        logger, throttle = robot.get_logger(), WarningThrottle(robot.get_logger())
+        logger.warning('throttled', throttle_duration_sec=3600.0)
+        throttle.warning('site', 3600.0, 'throttled')
+        return {'robot_tick_us': per_call_us(robot._on_tick, count),
+                'rclpy_throttled_warning_us': per_call_us(
+                    lambda: logger.warning('throttled', throttle_duration_sec=3600.0), count),
+                'warning_throttle_us': per_call_us(
+                    lambda: throttle.warning('site', 3600.0, 'throttled'), count)}
     finally:
         robot.destroy_node()
         rclpy.shutdown(context=context)
@@ -49,7 +65,7 @@ def main():
     args = parser.parse_args()
     from omni_robot.results import emit_json
     emit_json({'machine': {'cpus': os.cpu_count(), 'python': platform.python_version()},
-               'count': args.count, 'robot_tick_us': tick_us(args.count)}, args.json)
+               'count': args.count, **costs(args.count)}, args.json)
     return 0
 
 
