@@ -56,3 +56,45 @@ def test_timeseries_round_trip(tmp_path):
     data = np.load(tmp_path / 'series.npz')
     assert data['leader_pose'].shape == (1000, 3)
     assert data['reference_t'][0] == 100.0
+
+
+def zoh_formation_error(phase_s, steps=1500, period=0.02):
+    """The follower's RMS formation error (:class:`RunMetrics`) of a leader and a follower,
+    identical simulated robots tracking the circle and their exact slot, the follower's ticks
+    ``phase_s`` after the leader's."""
+    from formation_broadcast.formation import follower_reference
+    from omni_robot.robot_core import RobotConfig, RobotCore
+    offset = Offset(-1.0, 0.6)
+    metrics = RunMetrics('leader', {'follower_1': offset}, rate_hz=50.0, steady_from_s=10.0)
+    circle = Circle()
+
+    def slot(t):
+        return follower_reference(*circle.sample(t), offset)
+
+    for name, reference, start in (('leader', circle.sample, 0.0), ('follower_1', slot, phase_s)):
+        robot = RobotCore(RobotConfig(lead=(0.5 * period,) * 3), reference(start)[0],
+                          np.random.default_rng(0))
+        t = start
+        for _ in range(steps):
+            pose, velocity = reference(t)
+            # The slot turns with the leader at a constant heading: the leader's acceleration.
+            acceleration = np.append(-circle.omega ** 2 * circle.sample(t)[0][:2], 0.0)
+            robot.step(pose, velocity, period, acceleration)
+            t += period
+            if name == 'leader':
+                metrics.add_reference(t, *circle.sample(t))
+            metrics.add_ground_truth(name, t, robot.plant.pose, robot.plant.velocity)
+    return metrics.compute('circle', steps * period, False)['followers']['follower_1'][
+        'rms_formation_error_m']
+
+
+def test_two_zoh_robots_out_of_phase_differ_by_the_chords_sag():
+    # Each robot moves in straight 20 ms chords; the leader's interpolated pose between its
+    # ticks is on a chord, a (phi (T - phi)) / 2 inside the circle (a = R w^2): up to
+    # a T^2 / 8 = 10.7 um on the paper's circle when the timers are half a period apart. So a
+    # noise-free follower's RMS at micrometres depends on its timer's phase.
+    sag = 0.5 * 1.75 * 0.35 ** 2 * 0.01 * 0.01
+    assert zoh_formation_error(0.0) < 0.5e-6
+    assert zoh_formation_error(0.01) == pytest.approx(sag, rel=0.1)
+    assert zoh_formation_error(0.005) == pytest.approx(0.5 * 1.75 * 0.35 ** 2 * 0.005 * 0.015,
+                                                       rel=0.1)
