@@ -183,12 +183,17 @@ restartable() {
     [[ "$2" != container ]] || ! table_has "$3" 'robot|base_sim|formation_monitor|recorder'
 }
 
+# The clock time (s) of the trajectory's t = 0 that log $1 names, or nothing yet.
+trajectory_origin() {
+    grep -o 'trajectory clock started at [0-9.]*' "$1" 2>/dev/null | head -1 | awk '{print $5}'
+}
+
 # A respawned trajectory generator keeps the original clock (its log says when it started),
 # in a container too (only that node declares time_origin).
 respawn_args() {
     local origin
     if [[ "$1" == leader_trajectory ]] || { [[ "$1" == container ]] && table_has "$3" leader_trajectory; }; then
-        origin="$(grep -o 'trajectory clock started at [0-9.]*' "$out/logs/$2.log" | head -1 | awk '{print $5}')"
+        origin="$(trajectory_origin "$out/logs/$2.log")" || true
         [[ -n "$origin" ]] && echo "-p time_origin:=$origin"
     fi
 }
@@ -216,8 +221,7 @@ done < "$out/processes.tsv"
 # must survive it) and the run exits non-zero.
 origin=""
 for _ in $(seq 300); do
-    origin="$(grep -o 'trajectory clock started at [0-9.]*' "$out/logs/leader_trajectory.log" \
-              2>/dev/null | head -1 | awk '{print $5}')" || true
+    origin="$(trajectory_origin "$out/logs/leader_trajectory.log")" || true
     [[ -n "$origin" || $interrupted -ne 0 ]] && break
     sleep 0.1
 done

@@ -14,22 +14,11 @@ Medians of five batches.
 import argparse
 import os
 import platform
-import statistics
 import sys
-import time
 
 import numpy as np
 
-
-def per_call_us(function, count):
-    """Median over five batches of ``count`` calls of ``function``, in us a call."""
-    batches = []
-    for _ in range(5):
-        started = time.perf_counter()
-        for _ in range(count):
-            function()
-        batches.append((time.perf_counter() - started) / count * 1e6)
-    return statistics.median(batches)
+from messages import per_call_us  # scripts/bench/messages.py, beside this script
 
 
 def costs(count):

@@ -113,7 +113,7 @@ class FollowerNode(Node):
         self.succession = self._make_succession(self.params['leader_name'])
         self.trajectory = self._successor_trajectory()
         self.trajectory_origin_s = None
-        self.started = False
+        self.started = not self.params['start_with_trajectory']  # else: at t = 0
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.add_post_set_parameters_callback(self._after_set_parameters)
         self.handover_pub = self.create_publisher(String, HANDOVER_TOPIC, HANDOVER_QOS)
@@ -365,7 +365,7 @@ class FollowerNode(Node):
 
     def before_start(self, now_s):
         """With ``start_with_trajectory``: True until the trajectory clock's time 0."""
-        if not self.params['start_with_trajectory'] or self.started:
+        if self.started:
             return False
         if self.trajectory_origin_s is None or now_s < self.trajectory_origin_s:
             return True
@@ -407,8 +407,7 @@ class FollowerNode(Node):
         """Following, holding or leading; the leader's age; rejections; handovers."""
         age = self.leader_age(self.get_clock().now().nanoseconds * 1e-9)
         state = ('leading' if self.leading else 'holding' if self.holding else
-                 'waiting for the trajectory clock' if self.params['start_with_trajectory']
-                 and not self.started else 'following')
+                 'following' if self.started else 'waiting for the trajectory clock')
         values = {'state': state, 'leader': self.leader, 'leader_age_s': age,
                   'handovers': len(self.succession.changes), **rejected_values(self.rejected),
                   **rejected_values(self.gate.rejected, 'gated'),
@@ -419,7 +418,7 @@ class FollowerNode(Node):
             return Health(WARN, f'holding: leader {self.leader!r} silent', values)
         if self.leading:
             return Health(WARN, 'leading after a handover', values)
-        if self.params['start_with_trajectory'] and not self.started:
+        if not self.started:
             return Health(WARN, 'waiting for the trajectory clock', values)
         return Health(OK, f'following {self.leader!r}', values)
 
