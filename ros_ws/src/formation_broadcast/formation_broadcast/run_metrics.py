@@ -108,6 +108,15 @@ class RunMetrics:
         expected = int(round((t[-1] - t[0]) * self.rate_hz)) + 1
         return {'expected': expected, 'missed': max(0, expected - int(t.size))}
 
+    def load_timeseries(self, path):
+        """Add every sample of a :meth:`save_timeseries` file (its robots that this run has)."""
+        arrays = np.load(path)
+        for name, series in list(self.truth.items()) + [('reference', self.reference)]:
+            if f'{name}_t' in arrays:
+                for sample in zip(arrays[f'{name}_t'], arrays[f'{name}_pose'],
+                                  arrays[f'{name}_velocity']):
+                    series.add(*sample)
+
     def save_timeseries(self, path):
         """Save every series to an ``.npz``: ``<robot>_t``, ``<robot>_pose``, ``<robot>_velocity``
         for each robot, and ``reference_*`` for the leader's reference."""

@@ -88,6 +88,15 @@ def zoh_formation_error(phase_s, steps=1500, period=0.02):
         'rms_formation_error_m']
 
 
+def test_timeseries_saved_and_loaded_give_the_same_metrics(tmp_path):
+    metrics = synthetic_run(leader_bias=0.01, follower_bias=0.02)
+    metrics.save_timeseries(tmp_path / 'series.npz')
+    loaded = RunMetrics('leader', {'follower_1': Offset(-1.0, 0.6)}, rate_hz=50.0,
+                        steady_from_s=10.0)
+    loaded.load_timeseries(tmp_path / 'series.npz')
+    assert loaded.compute('circle', 20.0, False) == metrics.compute('circle', 20.0, False)
+
+
 def test_two_zoh_robots_out_of_phase_differ_by_the_chords_sag():
     # Each robot moves in straight 20 ms chords; the leader's interpolated pose between its
     # ticks is on a chord, a (phi (T - phi)) / 2 inside the circle (a = R w^2): up to
