@@ -174,7 +174,8 @@ def test_the_leader_gets_the_adapters_lead_and_a_follower_half_a_tick(ros_contex
         peer.create_subscription(Float64MultiArray, f'/{name}/gains', received.append, 10)
     robot_lead = spin_nodes(ros_context, (robot, tuner, peer), 5.0,
                             lambda: robot.core.controller.lead.copy(),
-                            done=lambda: gains['r1'] and gains['r2'] and robot.gain_updates)
+                            done=lambda: gains['r1'] and gains['r2'] and robot.gain_updates
+                            and robot.applied_gains is robot.controller_gains)
     leader, follower = gains['r1'][-1].data, gains['r2'][-1].data
     assert len(leader) == len(follower) == 15
     np.testing.assert_array_equal(leader[9:12], 1.0)  # no feedforward correction: g = 1

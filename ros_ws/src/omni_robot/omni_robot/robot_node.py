@@ -12,6 +12,9 @@ Publishes ``/formation/odom`` (its Kalman estimate and covariance; the
 ``/<name>/cmd``, ``/<name>/wheel_speeds`` (while subscribed) and ``/<name>/ground_truth``.
 The latched ``/formation/trajectory_clock`` times the plant changes and restarts the noise
 from ``seed`` at the trajectory's t = 0 (:class:`~omni_robot.robot_core.NoiseRestart`).
+Each tick moves the plant over the period since the last one with the command of what had
+arrived by that last tick (the reference moved to it, the gains of then): a command acts only
+after it is computed, as on a real robot and behind an external base.
 
 With ``base:=external`` it simulates nothing: each ``/<name>/odom`` message (a base's
 odometry or localisation, ``nav_msgs/Odometry`` in ``odom_frame``, whose origin is
@@ -27,7 +30,6 @@ import math
 import sys
 
 import numpy as np
-from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from rclpy.time import Time
@@ -232,10 +234,14 @@ class RobotNode(Node):
         self.previous_command = (np.zeros(3), np.zeros(3))
         self.period = 1.0 / self.params['rate_hz']
         self.reference = None
+        # What the next step's command may use: the reference and gains at the last tick.
+        self.inputs_at_last_tick = ((None, None, None), None)
+        self.applied_gains = None
         self.reference_acceleration = np.zeros(3)
         self.gate = PlausibilityGate(gate_settings_from_parameters(
             self.params, self.params['speed_limit'], self.params['rate_limit']))
         self.was_holding = True
+        self.reference_was_fresh = False  # at the last _reference_for, for its log lines
         self.rejected = Counter()
         self.ticks = 0
         self.missed_ticks = 0
@@ -365,17 +371,19 @@ class RobotNode(Node):
             self._reject('gains', error)
             return
         self.controller_gains = gains
-        self._apply_gains()
+        if self.external:  # its next command comes after this; a simulated one's at a tick
+            self._apply_gains(gains)
         self.gain_updates += 1
 
-    def _apply_gains(self):
-        """Give the controller the last accepted gains (kept until an external base's filter
-        starts)."""
-        if self.core is not None and self.controller_gains is not None:
-            kp, ki, kd, plant_gain, lead = self.controller_gains
+    def _apply_gains(self, gains):
+        """Give the controller ``gains`` (accepted ones, or None: keep the current) unless it
+        has them; an external base's are kept until its filter starts."""
+        if self.core is not None and gains is not None and gains is not self.applied_gains:
+            kp, ki, kd, plant_gain, lead = gains
             self.core.controller.set_gains(kp, ki, kd)
             self.core.controller.set_plant_gain(plant_gain)
             self.core.controller.set_lead(lead)
+            self.applied_gains = gains
 
     def _on_set_parameters(self, parameters):
         updates = {p.name: p.value for p in parameters}
@@ -436,7 +444,8 @@ class RobotNode(Node):
         The acceleration (for the controller's feedforward lead) is that of the last two
         accepted references."""
         fresh = self.reference_is_fresh(now)
-        if fresh != (not self.was_holding):
+        if fresh != self.reference_was_fresh:
+            self.reference_was_fresh = fresh
             self.get_logger().info('reference received: tracking' if fresh else
                                    'no fresh reference: holding still')
         if not fresh:
@@ -445,17 +454,18 @@ class RobotNode(Node):
 
     def _on_tick(self):
         now = self.get_clock().now()
-        # The simulated state still stands for the previous tick; the step below moves it
-        # over [previous tick, now], so the control compares it with the reference of then.
-        state_time = now - Duration(seconds=self.period) if self.last_tick_time is None \
-            else self.last_tick_time
         dt = self._step_length(now)
         self.ticks += 1
         self._apply_due_plant_changes(now)
         self._restart_noise_if_due(now)
         if dt <= 0.0:
             return
-        reference_pose, reference_velocity, acceleration = self._reference_for(now, state_time)
+        # The step moves the plant over [last tick, now]. As on a real robot (and behind an
+        # external base), its command uses what had arrived by the last tick: the reference
+        # moved to that tick and the gains of then, never what came during the step.
+        (reference_pose, reference_velocity, acceleration), gains = self.inputs_at_last_tick
+        self.inputs_at_last_tick = (self._reference_for(now, now), self.controller_gains)
+        self._apply_gains(gains)
         result = self.core.step(reference_pose, reference_velocity, dt, acceleration)
         self.was_holding = result.holding
         self._publish(now.to_msg(), result, dt)
@@ -478,7 +488,7 @@ class RobotNode(Node):
         first = self.core is None
         if first:
             self.core = ExternalBaseCore(self.config, measurement)
-            self._apply_gains()
+            self._apply_gains(self.controller_gains)
         dt = self.period if first else stamp_s - self.last_odom_s
         if dt > 1.5 * self.period:
             self.missed_ticks += int(round(dt / self.period)) - 1

@@ -2,6 +2,7 @@
 
 import math
 import time
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -190,15 +191,39 @@ def test_a_lead_on_the_gains_topic_weights_the_references_acceleration(harness, 
                                                       (1.0, -0.5, 0.0), atol=1e-6), 3.0)
 
 
+def gains_applied(robot, updates):
+    """Whether the robot accepted ``updates`` gains messages and its controller has the last."""
+    return robot.gain_updates == updates and robot.applied_gains is robot.controller_gains
+
+
+def test_a_step_uses_only_what_had_arrived_by_the_previous_tick(harness):
+    # Ticks driven by hand (no spinning): the step at a tick moves the plant over the period
+    # since the last tick, so a reference or gains arriving in between act one tick later.
+    robot = harness.robot
+    lines = []
+    robot.get_logger = lambda: SimpleNamespace(info=lines.append)
+    robot._on_tick()
+    robot._on_gains(make_gains_message([2.0] * 3, [0.0] * 3, [0.0] * 3))
+    robot.reference = (np.array([0.6, 0.0, 0.0]), np.zeros(3),
+                       robot.get_clock().now().nanoseconds * 1e-9)
+    robot._on_tick()  # the step since the first tick, which had neither
+    np.testing.assert_array_equal(robot.core.controller.kp, 4.0)
+    assert robot.was_holding
+    robot._on_tick()  # the step since the second tick, which had both
+    np.testing.assert_array_equal(robot.core.controller.kp, 2.0)
+    assert not robot.was_holding
+    assert lines == ['reference received: tracking']  # once, when it was first sampled
+
+
 def test_the_lead_is_half_a_period_until_a_gains_message_brings_one(harness, spin):
     assert spin(harness.executor, lambda: harness.robot.core is not None, 3.0)
     np.testing.assert_allclose(harness.robot.core.controller.lead, 0.01)  # 50 Hz
     harness.gains_pub.publish(make_gains_message([2.0] * 3, [0.0] * 3, [0.0] * 3,
                                                  lead=[0.1, 0.1, 0.0]))
-    assert spin(harness.executor, lambda: harness.robot.gain_updates == 1, 3.0)
+    assert spin(harness.executor, lambda: gains_applied(harness.robot, 1), 3.0)
     np.testing.assert_allclose(harness.robot.core.controller.lead, (0.1, 0.1, 0.0))
     harness.gains_pub.publish(make_gains_message([3.0] * 3, [0.0] * 3, [0.0] * 3))  # 9 values
-    assert spin(harness.executor, lambda: harness.robot.gain_updates == 2, 3.0)
+    assert spin(harness.executor, lambda: gains_applied(harness.robot, 2), 3.0)
     np.testing.assert_allclose(harness.robot.core.controller.kp, 3.0)
     np.testing.assert_allclose(harness.robot.core.controller.lead, 0.01)
 
