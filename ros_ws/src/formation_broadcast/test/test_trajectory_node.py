@@ -1,5 +1,7 @@
 """Executor test of the trajectory node under simulated time."""
 
+from contextlib import contextmanager
+
 import pytest
 from nav_msgs.msg import Odometry
 from rclpy.executors import SingleThreadedExecutor
@@ -10,6 +12,25 @@ from rclpy.qos import qos_profile_sensor_data
 pytestmark = pytest.mark.ros
 
 
+@contextmanager
+def listening(ros_context, trajectory):
+    """``(executor, peer, references)``: ``trajectory`` and a peer node recording
+    ``/leader/reference`` on one executor, both destroyed on leaving."""
+    peer = Node('peer', context=ros_context)
+    references = []
+    peer.create_subscription(Odometry, '/leader/reference', references.append,
+                             qos_profile_sensor_data)
+    executor = SingleThreadedExecutor(context=ros_context)
+    try:
+        executor.add_node(trajectory)
+        executor.add_node(peer)
+        yield executor, peer, references
+    finally:
+        executor.shutdown()
+        trajectory.destroy_node()
+        peer.destroy_node()
+
+
 def test_trajectory_under_a_sim_clock_that_started_after_its_time_offset(ros_context, spin):
     # /clock at 5 s with time_offset 10 s: trajectory time 0 falls before the clock's zero.
     # It used to raise ValueError (a negative Time); now it publishes, without the clock.
@@ -18,15 +39,8 @@ def test_trajectory_under_a_sim_clock_that_started_after_its_time_offset(ros_con
     trajectory = LeaderTrajectoryNode(context=ros_context, parameter_overrides=[
         Parameter('use_sim_time', value=True), Parameter('time_offset', value=10.0),
         Parameter('wait_for_subscribers', value=0)])
-    peer = Node('peer', context=ros_context)
-    clock = peer.create_publisher(Clock, '/clock', 10)
-    references = []
-    peer.create_subscription(Odometry, '/leader/reference', references.append,
-                             qos_profile_sensor_data)
-    executor = SingleThreadedExecutor(context=ros_context)
-    try:
-        executor.add_node(trajectory)
-        executor.add_node(peer)
+    with listening(ros_context, trajectory) as (executor, peer, references):
+        clock = peer.create_publisher(Clock, '/clock', 10)
         spin(executor, lambda: False, 0.3)
         assert references == []  # no /clock yet: nothing published
 
@@ -40,10 +54,6 @@ def test_trajectory_under_a_sim_clock_that_started_after_its_time_offset(ros_con
         peer.create_timer(0.01, tick)
         assert spin(executor, lambda: len(references) > 3, 3.0)
         assert 5 <= references[-1].header.stamp.sec < 10
-    finally:
-        executor.shutdown()
-        trajectory.destroy_node()
-        peer.destroy_node()
 
 
 def test_the_clock_waits_for_its_subscribers_and_time_zero_falls_start_delay_later(ros_context,
@@ -55,14 +65,8 @@ def test_the_clock_waits_for_its_subscribers_and_time_zero_falls_start_delay_lat
         Parameter('wait_for_subscribers', value=1), Parameter('wait_for_clock_subscribers',
                                                               value=1),
         Parameter('start_delay', value=1.0)])
-    peer = Node('peer', context=ros_context)
-    references, clocks = [], []
-    peer.create_subscription(Odometry, '/leader/reference', references.append,
-                             qos_profile_sensor_data)
-    executor = SingleThreadedExecutor(context=ros_context)
-    try:
-        executor.add_node(trajectory)
-        executor.add_node(peer)
+    clocks = []
+    with listening(ros_context, trajectory) as (executor, peer, references):
         spin(executor, lambda: False, 0.3)
         assert trajectory.origin is None  # the reference's subscriber only: waiting
         assert trajectory.health().message == 'waiting for subscribers before starting the clock'
@@ -77,7 +81,3 @@ def test_the_clock_waits_for_its_subscribers_and_time_zero_falls_start_delay_lat
         first = references[0].header.stamp
         assert first.sec + first.nanosec * 1e-9 >= zero_s
         assert trajectory.health().message == 'publishing'
-    finally:
-        executor.shutdown()
-        trajectory.destroy_node()
-        peer.destroy_node()
