@@ -3,7 +3,7 @@
 error sits — in the reference or in the tracking, along or across the path.
 
     scripts/experiments/follower_tracking.py RUN_DIR [RUN_DIR ...] [--scenario FILE]
-                                             [--window 4] [--from 12]
+                                             [--window 4] [--from 12] [--start N]
 
 For each run folder of ``scripts/run_formation.sh`` (``ground_truth.npz``, and ``bag/`` if it
 was recorded) and each follower of the scenario (default: the installed circle):
@@ -16,7 +16,11 @@ was recorded) and each follower of the scenario (default: the installed circle):
   (leader ground truth (+) offset) and its ground truth against its slot, each along and
   across the leader's path (mean +- std, um), and the jitter of its references'
   acceleration (the difference of two references' velocities over their stamps, less its
-  25-sample moving mean, RMS in m/s^2).
+  25-sample moving mean, RMS in m/s^2);
+* with ``--start N`` and a bag: its first N formation errors after the trajectory's t = 0
+  (``/<follower>/formation_error``: x, y in mm, theta in mrad), each with the newest
+  ``K_P,y`` its gains had brought by then and its newest ``/<follower>/cmd`` (stamp and
+  linear x, y): how the start went.
 """
 
 import argparse
@@ -102,16 +106,53 @@ def report(folder, scenario, window_s, from_s):
         print('    ' + '; '.join(lines))
 
 
+def start_ticks(folder, name, count):
+    """Print ``name``'s first ``count`` formation errors after t = 0 with its gains and /cmd."""
+    from mcap_ros2.reader import read_ros2_messages
+    from omni_robot.messages import stamp_to_seconds
+    origin, errors, gains, commands = None, [], [], []
+    topics = ['/formation/trajectory_clock'] + [f'/{name}/{k}' for k in
+                                                ('formation_error', 'gains', 'cmd')]
+    for path in sorted(glob.glob(os.path.join(folder, 'bag', '*.mcap'))):
+        for m in read_ros2_messages(path, topics=topics):
+            msg, topic = m.ros_msg, m.channel.topic
+            if topic == topics[0]:
+                origin = stamp_to_seconds(msg.stamp)
+            elif topic.endswith('formation_error'):
+                errors.append((m.log_time_ns * 1e-9, msg.data[:3]))
+            elif topic.endswith('gains'):
+                gains.append((m.log_time_ns * 1e-9, msg.data[1]))  # K_P of the y axis
+            else:
+                commands.append((stamp_to_seconds(msg.header.stamp), msg.twist.linear.x,
+                                 msg.twist.linear.y))
+    if origin is None:
+        print(f'  {name}: the bag has no trajectory clock')
+        return
+    print(f'  {name}: t (s), formation error (mm, mm, mrad), K_P,y, newest /cmd (s, m/s, m/s)')
+    gains.sort()
+    commands.sort()
+    for received_s, error in sorted(errors)[:count]:
+        kp_y = [f'{k:.3f}' for t, k in gains if t <= received_s][-1:] or ['-']
+        command = [f'{c[0] - origin:.3f} {c[1]:.3f} {c[2]:.3f}' for c in commands
+                   if c[0] <= received_s][-1:] or ['-']
+        print(f'    {received_s - origin:.3f} ' + ' '.join(f'{1e3 * e:.2f}' for e in error)
+              + f' {kp_y[0]} {command[0]}')
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
     parser.add_argument('runs', nargs='+')
     parser.add_argument('--scenario', default=default_scenario_file())
     parser.add_argument('--window', type=float, default=4.0)
     parser.add_argument('--from', dest='from_s', type=float, default=12.0)
+    parser.add_argument('--start', type=int, default=0, metavar='N',
+                        help="print each follower's first N ticks after t = 0 (needs a bag)")
     args = parser.parse_args()
     scenario = load_scenario(args.scenario)
     for folder in args.runs:
         report(folder, scenario, args.window, args.from_s)
+        for name in scenario.offsets if args.start else ():
+            start_ticks(folder, name, args.start)
     return 0
 
 
