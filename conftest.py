@@ -47,3 +47,14 @@ def spin_until(executor, condition, timeout_s, step_s=0.01):
 def spin():
     """The :func:`spin_until` helper as a fixture."""
     return spin_until
+
+
+@pytest.fixture
+def sharing():
+    """Nodes created in the test share as in a container (:mod:`omni_robot.sharing`)."""
+    from omni_robot.sharing import share_in_container
+    share_in_container()
+    try:
+        yield
+    finally:
+        share_in_container(False)

@@ -10,27 +10,19 @@ sender (:func:`~omni_robot.messages.odometry_from_cdr`, the message's fields rea
 ``struct`` call: 5 us against 38 for ``deserialize_message``), and hands the same message to
 each such node, as its own subscription would.
 
-In a container (:func:`share_subscriptions`) the nodes on one context and one resolved topic
-share one hub, whose subscription lives on the first node that asked; a node in a process of
-its own gets a hub of its own, so both layouts run the same code.
+In a container (:func:`omni_robot.sharing.share_in_container`) the nodes on one context and
+one resolved topic share one hub, whose subscription lives on the first node that asked; a
+node in a process of its own gets a hub of its own, so both layouts run the same code.
 """
 
 from nav_msgs.msg import Odometry
 
 from omni_robot.messages import MessageRejected, child_frame_id_from_cdr, odometry_from_cdr
 from omni_robot.robot_node import BROADCAST_TOPIC, broadcast_qos
+from omni_robot.sharing import call_each, shared_registry, sharing
 
 #: ``(id(context), resolved topic) -> BroadcastHub`` of this process, while sharing is on.
-_SHARED_HUBS = {}
-_sharing = {'on': False}
-
-
-def share_subscriptions(enabled=True):
-    """Make the nodes created from now on in this process share one hub per context and topic
-    (the container does this before it builds its nodes)."""
-    _sharing['on'] = enabled
-    if not enabled:
-        _SHARED_HUBS.clear()
+_SHARED_HUBS = shared_registry()
 
 
 class BroadcastHub:
@@ -81,15 +73,8 @@ class BroadcastHub:
     @staticmethod
     def _deliver(consumers, method, argument):
         """Call ``method(argument)`` on every consumer; one that raises does not keep the
-        message from the others (its exception is raised after them, for the executor)."""
-        failure = None
-        for consumer in consumers:
-            try:
-                getattr(consumer, method)(argument)
-            except Exception as error:  # noqa: BLE001 - re-raised below
-                failure = failure or error
-        if failure is not None:
-            raise failure
+        message from the others (:func:`~omni_robot.sharing.call_each`)."""
+        call_each([getattr(consumer, method) for consumer in consumers], argument)
 
 
 def broadcast_hub(node, consumer, robot_count, topic=BROADCAST_TOPIC):
@@ -100,10 +85,10 @@ def broadcast_hub(node, consumer, robot_count, topic=BROADCAST_TOPIC):
     """
     resolved = node.resolve_topic_name(topic)
     key = (id(node.context), resolved)
-    hub = _SHARED_HUBS.get(key) if _sharing['on'] else None
+    hub = _SHARED_HUBS.get(key) if sharing() else None
     if hub is None:
         hub = BroadcastHub(node, resolved, robot_count)
-        if _sharing['on']:
+        if sharing():
             _SHARED_HUBS[key] = hub
     hub.add(consumer)
     return hub

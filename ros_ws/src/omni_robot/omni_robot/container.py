@@ -6,8 +6,9 @@ The node table is a TSV file, one node per line: ``NODE_NAME  PACKAGE  EXECUTABL
 PARAMS_FILE`` (the run script's ``nodes.tsv`` format; ``PARAMS_FILE`` is a ``--params-file``
 YAML with a ``/**`` section). Each node is built from the class of its executable
 (:data:`NODE_CLASSES`) with its own name and parameters, so it keeps its topics, parameters and
-diagnostics; all of them spin on one executor, and the nodes that read the broadcast share
-one subscription of it (:mod:`omni_robot.broadcast_hub`). A callback that raises is printed
+diagnostics; all of them spin on one executor, the nodes that read the broadcast share one
+subscription of it (:mod:`omni_robot.broadcast_hub`) and the simulated robots of one rate
+one timer (:mod:`omni_robot.tick_group`). A callback that raises is printed
 and counted and the other nodes go on; SIGINT/SIGTERM stop them all (each one's outputs
 saved, as a single node's are). Exit codes as for every node: 2 for a table or a node
 configuration refused (naming it), 1 for a failure while stopping.
@@ -21,8 +22,8 @@ import sys
 import yaml
 from rclpy.parameter import Parameter
 
-from omni_robot.broadcast_hub import share_subscriptions
 from omni_robot.node_runner import run_nodes
+from omni_robot.sharing import share_in_container
 
 #: ``PACKAGE/EXECUTABLE`` -> ``module:Class`` of every node a container can hold.
 NODE_CLASSES = {
@@ -99,7 +100,7 @@ def main(args=None):
     except TableError as error:
         print(f'container: invalid configuration: {error}', file=sys.stderr)
         return 2
-    share_subscriptions()
+    share_in_container()
     return run_nodes([node_factory(*entry) for entry in entries], 'container', argv,
                      keep_going=True)
 

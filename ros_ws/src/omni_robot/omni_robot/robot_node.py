@@ -58,6 +58,7 @@ from omni_robot.robot_core import (DEFAULT_KD, DEFAULT_KI, DEFAULT_KP, ExternalB
                                    NoiseRestart, RobotConfig, RobotCore)
 from omni_robot.ros_params import ParamSpec, declare_all
 from omni_robot.sensor import PoseSensor
+from omni_robot.tick_group import periodic_tick
 
 BROADCAST_TOPIC = 'formation/odom'
 
@@ -292,7 +293,7 @@ class RobotNode(Node):
             self.create_subscription(Header, shared(self.params['trajectory_clock_topic']),
                                      self._on_trajectory_clock, LATCHED_QOS)
         if not self.external:
-            self.timer = self.create_timer(self.period, self._on_tick)
+            self.timer = periodic_tick(self, self.period, self._on_tick)  # shared in a container
         self.diagnostics = DiagnosticsReporter(self, 'robot', self.robot_name, self.health)
         driver = (f'driving the base on {self.cmd_vel_pub.topic_name} at each odom message'
                   if self.external else f'running at {self.params["rate_hz"]:g} Hz')

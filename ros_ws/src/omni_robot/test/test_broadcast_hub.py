@@ -8,7 +8,7 @@ from rclpy.node import Node
 from rclpy.qos import qos_profile_sensor_data
 from rclpy.serialization import serialize_message
 
-from omni_robot.broadcast_hub import broadcast_hub, share_subscriptions
+from omni_robot.broadcast_hub import broadcast_hub
 from omni_robot.messages import make_odometry
 
 pytestmark = pytest.mark.ros
@@ -32,15 +32,6 @@ class Consumer:
 
     def on_broadcast_rejected(self, reason):
         self.rejected.append(reason)
-
-
-@pytest.fixture
-def sharing():
-    share_subscriptions()
-    try:
-        yield
-    finally:
-        share_subscriptions(False)
 
 
 def publish_three_and_garbage(context, nodes, consumers, spin):

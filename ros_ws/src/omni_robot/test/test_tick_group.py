@@ -1,0 +1,72 @@
+"""The simulated robots of a container tick from one timer per rate, in the order they joined;
+one that raises does not keep the others from their ticks."""
+
+import pytest
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+
+from omni_robot.robot_node import RobotNode
+from omni_robot.tick_group import periodic_tick
+
+pytestmark = pytest.mark.ros
+
+
+def test_a_container_ticks_one_rate_from_one_timer_in_joining_order(ros_context, spin, sharing):
+    nodes = [Node(f'n{k}', context=ros_context) for k in range(3)]
+    calls = []
+    executor = SingleThreadedExecutor(context=ros_context)
+    try:
+        timers = [periodic_tick(nodes[0], 0.02, lambda: calls.append('a')),
+                  periodic_tick(nodes[1], 0.02, lambda: calls.append('b')),
+                  periodic_tick(nodes[2], 0.04, lambda: calls.append('slow'))]
+        for node in nodes:
+            executor.add_node(node)
+        assert spin(executor, lambda: calls.count('b') >= 4, 5.0)
+    finally:
+        executor.shutdown()
+        for node in nodes:
+            node.destroy_node()
+    assert timers[0] is timers[1] and timers[2] is not timers[0]
+    fast = [c for c in calls if c != 'slow']
+    assert fast[:8] == ['a', 'b'] * 4 and 1 <= calls.count('slow') <= 3
+
+
+def test_a_raising_tick_does_not_keep_the_others_from_theirs(ros_context, sharing):
+    node = Node('n', context=ros_context)
+    calls = []
+
+    def failing():
+        calls.append('failing')
+        raise RuntimeError('a bug in one robot')
+    try:
+        periodic_tick(node, 0.02, failing)
+        timer = periodic_tick(node, 0.02, lambda: calls.append('other'))
+        with pytest.raises(RuntimeError, match='a bug in one robot'):
+            timer.callback()
+    finally:
+        node.destroy_node()
+    assert calls == ['failing', 'other']
+
+
+def robots(context, *names):
+    return [RobotNode(context=context, parameter_overrides=[Parameter('name', value=name)])
+            for name in names]
+
+
+def test_robot_nodes_in_a_container_share_their_timer(ros_context, sharing):
+    nodes = robots(ros_context, 'r1', 'r2')
+    try:
+        assert nodes[0].timer is nodes[1].timer
+    finally:
+        for node in nodes:
+            node.destroy_node()
+
+
+def test_robot_nodes_elsewhere_have_timers_of_their_own(ros_context):
+    nodes = robots(ros_context, 'r1', 'r2')
+    try:
+        assert nodes[0].timer is not nodes[1].timer
+    finally:
+        for node in nodes:
+            node.destroy_node()
