@@ -94,12 +94,14 @@ def pack_rows(rows, containers, folder, apart=False):
 
 
 #: CPU of a node by executable, relative to a robot's, and how it grows with the formation:
-#: ``(fixed, per robot)``. From py-spy samples of 25 robots in two containers (2026-12-17):
-#: a robot 47 samples, a follower's logic 26, the tuner 319 (13 per robot), the monitor ~90
-#: without markers subscribers (4 per robot), the trajectory 12.
-NODE_COST = {'robot': (1.0, 0.0), 'base_sim': (0.7, 0.0), 'formation_follower': (0.55, 0.0),
-             'tuner': (0.0, 0.27), 'formation_monitor': (0.0, 0.08),
-             'leader_trajectory': (0.25, 0.0)}
+#: ``(fixed, per robot)``. From the callbacks' thread CPU time at 25 robots in two containers,
+#: the robots on one timer a container (2026-12-17, one run): a robot 500 us a period (its tick
+#: 400, its reference and gains messages 50 each), a follower's logic 240 (the broadcasts
+#: through the shared hub, its timer), the tuner 5150 (its tick 2655, every robot's reference,
+#: command and broadcast: 206 per robot), the monitor 50 per robot, the trajectory 143.
+NODE_COST = {'robot': (1.0, 0.0), 'base_sim': (0.7, 0.0), 'formation_follower': (0.48, 0.0),
+             'tuner': (0.0, 0.41), 'formation_monitor': (0.0, 0.10),
+             'leader_trajectory': (0.29, 0.0)}
 
 
 def balanced(rows, count, robots):

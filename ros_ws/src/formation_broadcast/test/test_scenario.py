@@ -168,7 +168,7 @@ def test_packing_spreads_the_nodes_over_containers_and_keeps_the_recorder_alone(
     processes, members = pack_rows(rows, 2, str(tmp_path))
     assert [p[0] for p in processes] == ['recorder', 'container_0', 'container_1']
     assert processes[1][2] == 'container'
-    # Costs (NODE_COST, 2 robots): robots 1, tuner 0.54, trajectory 0.25, monitor 0.16; the
+    # Costs (NODE_COST, 2 robots): robots 1, tuner 0.82, trajectory 0.29, monitor 0.20; the
     # costliest first to the cheapest container: leader, follower_1, tuner, trajectory, monitor.
     assert dict(members) == {'recorder': 'recorder', 'formation_monitor': 'container_1',
                              'leader': 'container_0', 'follower_1': 'container_1',
@@ -201,7 +201,7 @@ def test_with_respawn_no_container_holds_a_robot_and_a_restartable_node(tmp_path
 
 def test_balanced_packing_evens_the_cost_not_the_count():
     """25 robots, their 24 followers' logic, the tuner, the monitor and the trajectory in two
-    containers: the tuner (0.27 of a robot per robot, 6.75) takes the place of robots."""
+    containers: the tuner (0.41 of a robot per robot, 10.25) takes the place of robots."""
     from formation_broadcast.run_tools import NODE_COST, balanced
     rows = [['formation_monitor', 'pkg', 'formation_monitor', 'm.yaml'],
             *[[f'r{i}', 'pkg', 'robot', 'r.yaml'] for i in range(25)],
@@ -213,7 +213,7 @@ def test_balanced_packing_evens_the_cost_not_the_count():
 
     def cost(part):
         return sum(NODE_COST[row[2]][0] + 25 * NODE_COST[row[2]][1] for row in part)
-    total = 25 * 1.0 + 24 * 0.55 + 25 * 0.27 + 25 * 0.08 + 0.25
+    total = 25 * 1.0 + 24 * 0.48 + 25 * 0.41 + 25 * 0.10 + 0.29
     assert cost(parts[0]) + cost(parts[1]) == pytest.approx(total)
     assert abs(cost(parts[0]) - cost(parts[1])) <= 1.0  # at most one robot apart
     with_tuner = next(part for part in parts if any(row[2] == 'tuner' for row in part))
