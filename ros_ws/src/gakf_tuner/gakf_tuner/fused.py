@@ -16,11 +16,10 @@ and with adaptation off. It covers the noise-free training scenario the GA score
 makes the fitness deterministic); :func:`supports` says when, and
 :func:`gakf_tuner.training.evaluate_population` falls back to the numpy path otherwise.
 
-Two rewritings are exact: ``Q``, ``R`` and ``P(0)`` of the pose filter are diagonal
-(:class:`omni_robot.robot_core.RobotConfig` takes their diagonals), so its covariance stays
-diagonal and each axis is a scalar filter (numpy's solve and Joseph products of diagonal
-matrices give the same numbers); and the weight filter's Joseph form for a scalar measurement is
-expanded into outer products (:func:`_train_axis`).
+The pose filter is per axis, as :class:`omni_robot.pose_filter.PoseKalmanFilter` is (its
+``Q``, ``R`` and ``P(0)`` are diagonal, so its covariance stays diagonal); one rewriting is
+exact: the weight filter's Joseph form for a scalar measurement is expanded into outer products
+(:func:`_train_axis`).
 """
 
 import math

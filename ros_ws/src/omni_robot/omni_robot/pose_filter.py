@@ -5,8 +5,10 @@ Model: ``x(k) = A x(k-1) + B u(k-1) + w(k)`` with state ``x`` the pose
 velocity; measurement ``z(k) = H x(k) + v(k)`` with ``H = I``.
 The process noise covariance is ``Q dt`` (``Q`` a density per second, so the
 filter behaves the same at any rate); ``R`` is the measurement covariance.
-The covariance update uses the Joseph form, then symmetrises, so ``P`` stays
-symmetric positive definite in floating point.
+``Q``, ``R`` and ``P(0)`` are diagonal and ``A = H = I``, so ``P`` stays diagonal and
+each axis is a scalar filter: the filter keeps the variances, ``P``'s diagonal
+(:attr:`PoseKalmanFilter.variance`). The covariance update uses the Joseph form,
+``P = (1 - K)^2 P- + K^2 R`` per axis, positive in floating point.
 
 Pure core (numpy only); states broadcast over a leading batch shape.
 """
@@ -29,7 +31,7 @@ def _diagonal(values, name, strictly_positive):
         raise FilterConfigError(f'{name} must be > 0, got {values.tolist()!r}')
     if not np.all(values >= 0.0):
         raise FilterConfigError(f'{name} must be >= 0, got {values.tolist()!r}')
-    return np.diag(values)
+    return values
 
 
 class PoseKalmanFilter:
@@ -50,12 +52,18 @@ class PoseKalmanFilter:
     def __init__(self, initial_pose, process_noise_density=(1e-4, 1e-4, 1e-4),
                  measurement_variance=(1e-4, 1e-4, 1e-4), initial_variance=(1e-2, 1e-2, 1e-2)):
         self.process_noise_density = _diagonal(process_noise_density, 'Q', False)
-        self.measurement_covariance = _diagonal(measurement_variance, 'R', True)
+        self.measurement_variance = _diagonal(measurement_variance, 'R', True)
         self.state = np.array(initial_pose, dtype=float)
         if self.state.shape[-1:] != (3,) or not np.all(np.isfinite(self.state)):
             raise FilterConfigError(f'initial_pose must be finite (..., 3), got {initial_pose!r}')
         initial = _diagonal(initial_variance, 'P0', True)
-        self.covariance = np.broadcast_to(initial, self.state.shape[:-1] + (3, 3)).copy()
+        #: ``P``'s diagonal, shape (..., 3) (the module docstring: ``P`` stays diagonal).
+        self.variance = np.broadcast_to(initial, self.state.shape).copy()
+
+    @property
+    def covariance(self):
+        """``P``, shape (..., 3, 3): the variances on its diagonal."""
+        return self.variance[..., None] * np.eye(3)
 
     def predict(self, velocity, dt):
         """Time update: ``x- = x + dt u``, ``P- = P + Q dt``.
@@ -70,10 +78,11 @@ class PoseKalmanFilter:
         check_time_step(dt)
         self.state = self.state + dt * np.asarray(velocity, dtype=float)
         self.state[..., 2] = wrap_angle(self.state[..., 2])
-        self.covariance = self.covariance + dt * self.process_noise_density
+        self.variance = self.variance + dt * self.process_noise_density
 
     def update(self, measurement):
-        """Measurement update with ``z(k)``; Joseph-form covariance.
+        """Measurement update with ``z(k)``: per axis ``K = P- / (P- + R)``,
+        ``x = x- + K (z - x-)``, ``P = (1 - K)^2 P- + K^2 R`` (Joseph form).
 
         Parameters
         ----------
@@ -87,15 +96,10 @@ class PoseKalmanFilter:
         """
         innovation = np.asarray(measurement, dtype=float) - self.state
         innovation[..., 2] = wrap_angle(innovation[..., 2])
-        prior = self.covariance
-        noise = self.measurement_covariance
-        innovation_cov = prior + noise
-        # K = P- S^-1, computed as solve(S^T, P-^T)^T with S symmetric.
-        gain = np.swapaxes(np.linalg.solve(innovation_cov, np.swapaxes(prior, -1, -2)), -1, -2)
-        self.state = self.state + np.einsum('...ij,...j->...i', gain, innovation)
+        prior = self.variance
+        gain = prior / (prior + self.measurement_variance)
+        self.state = self.state + gain * innovation
         self.state[..., 2] = wrap_angle(self.state[..., 2])
-        residual = np.eye(3) - gain
-        joseph = residual @ prior @ np.swapaxes(residual, -1, -2)
-        joseph = joseph + gain @ noise @ np.swapaxes(gain, -1, -2)
-        self.covariance = 0.5 * (joseph + np.swapaxes(joseph, -1, -2))
+        residual = 1.0 - gain
+        self.variance = residual * residual * prior + gain * gain * self.measurement_variance
         return innovation

@@ -202,7 +202,7 @@ class RobotCore:
         return StepResult(command.velocity, command.expected, command.wheels, applied,
                           self.plant.pose.copy(), self.plant.velocity.copy(),
                           self.measurement.copy(), self.filter.state.copy(),
-                          self.filter.covariance.copy(), command.error, command.saturated,
+                          self.filter.covariance, command.error, command.saturated,
                           command.holding)
 
 

@@ -2,6 +2,7 @@ import numpy as np
 import pytest
 
 from omni_robot.plant import PlantConfig
+from omni_robot.kinematics import wrap_angle
 from omni_robot.pose_filter import FilterConfigError, PoseKalmanFilter
 from omni_robot.robot_core import RobotConfig, RobotCore
 from omni_robot.sensor import PoseSensor
@@ -76,3 +77,32 @@ def test_config_validation():
         PoseKalmanFilter((0, 0, 0), process_noise_density=(-1.0, 1.0, 1.0))
     with pytest.raises(FilterConfigError, match='Q must be 3 finite values'):
         PoseKalmanFilter((0, 0, 0), process_noise_density=(1.0, 1.0))
+
+
+def matrix_filter_step(state, covariance, velocity, dt, measurement, q, r):
+    """The filter's step with full matrices (eq. 1-2, Joseph form), to hold the per-axis one to."""
+    state = state + dt * velocity
+    state[2] = wrap_angle(state[2])
+    prior = covariance + dt * np.diag(q)
+    innovation = measurement - state
+    innovation[2] = wrap_angle(innovation[2])
+    gain = prior @ np.linalg.inv(prior + np.diag(r))
+    state = state + gain @ innovation
+    state[2] = wrap_angle(state[2])
+    residual = np.eye(3) - gain
+    return state, residual @ prior @ residual.T + gain @ np.diag(r) @ gain.T
+
+
+def test_the_per_axis_filter_is_the_matrix_filter():
+    rng = np.random.default_rng(5)
+    q, r, p0 = rng.uniform(1e-6, 1e-1, size=(3, 3))
+    kf = PoseKalmanFilter((0.1, -0.2, 3.0), process_noise_density=q, measurement_variance=r,
+                          initial_variance=p0)
+    state, covariance = np.array([0.1, -0.2, 3.0]), np.diag(p0)
+    for _ in range(300):
+        velocity, measurement = rng.normal(size=3), rng.normal(size=3) * (1, 1, 3)
+        kf.predict(velocity, 0.02)
+        kf.update(measurement)
+        state, covariance = matrix_filter_step(state, covariance, velocity, 0.02, measurement, q, r)
+        np.testing.assert_allclose(kf.state, state, rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(kf.covariance, covariance, rtol=1e-12, atol=1e-15)
