@@ -140,6 +140,10 @@ def validate_plant_gain(plant_gain, low=0.1, high=10.0):
 def _three_in_range(name, value, low, high, range_text):
     """``value`` as 3 finite floats within ``[low, high]`` (``range_text`` in the message)."""
     array = np.array(value, dtype=float)
+    # The common case in one pass (a robot applies new gains every tick); a NaN fails the
+    # comparison too, and the checks below say which rule the value broke.
+    if array.shape == (3,) and all(low <= v <= high for v in array.tolist()):
+        return array
     if array.shape[-1:] != (3,) or not np.all(np.isfinite(array)):
         raise GainError(f'{name} must be 3 finite values, got {array.tolist()!r}')
     if np.any(array < low) or np.any(array > high):

@@ -1,7 +1,10 @@
+import math
+
 import numpy as np
 import pytest
 
-from omni_robot.controller import GainError, PidTrackingController
+from omni_robot.controller import (GainError, PidTrackingController, validate_lead,
+                                   validate_plant_gain)
 from omni_robot.kinematics import wheel_speeds_from_velocity
 from omni_robot.plant import TimeStepError
 
@@ -104,3 +107,20 @@ def test_batched_controller_equals_individual_controllers():
         single = PidTrackingController(kp[i], (1, 1, 1), (0.1, 0.1, 0.1), max_wheel_speed=15.0)
         np.testing.assert_allclose(single.step(poses[i], ZERO, ZERO, 0.02).velocity,
                                    out.velocity[i])
+
+
+@pytest.mark.parametrize('value, message', [
+    ((0.5, math.nan, 1.0), r"plant_gain must be 3 finite values, got \[0.5, nan, 1.0\]"),
+    ((0.5, math.inf, 1.0), r"plant_gain must be 3 finite values, got \[0.5, inf, 1.0\]"),
+    ((0.5, 1.0), r"plant_gain must be 3 finite values, got \[0.5, 1.0\]"),
+    ((0.05, 1.0, 1.0), r"plant_gain must be in \[0.1, 10.0\], got \[0.05, 1.0, 1.0\]"),
+    ((1.0, 1.0, 10.5), r"plant_gain must be in \[0.1, 10.0\], got \[1.0, 1.0, 10.5\]")])
+def test_a_plant_gain_is_three_finite_values_in_range(value, message):
+    with pytest.raises(GainError, match=message):
+        validate_plant_gain(value)
+
+
+def test_a_valid_plant_gain_or_lead_comes_back_as_floats():
+    np.testing.assert_array_equal(validate_plant_gain([1, 0.1, 10]), [1.0, 0.1, 10.0])
+    assert validate_lead((0, 0, 1)).dtype == float
+    np.testing.assert_array_equal(validate_plant_gain(np.full((2, 3), 2.0)), np.full((2, 3), 2.0))
