@@ -36,12 +36,15 @@ import rclpy
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.signals import SignalHandlerOptions
+from rclpy.task import Future
 
 from omni_robot.ros_params import parameter_help
 
 
 #: Callback failures of a container printed with their traceback (then counted per hundred).
 FULL_FAILURE_REPORTS = 5
+#: How long the executor spins between the runner's checks (its stop flag, a finished node).
+SPIN_SLICE_S = 0.1
 #: Seconds the teardown (the executor's shutdown and rclpy's) may take before the watchdog
 #: exits.
 TEARDOWN_LIMIT_S = 5.0
@@ -178,7 +181,10 @@ def run_nodes(node_factories, program, args=None, executor_kind=None, keep_going
             while not stop.requested and rclpy.ok() and \
                     not any(getattr(node, 'finished', False) for node in nodes):
                 try:
-                    executor.spin_once(timeout_sec=0.1)
+                    # A slice of every callback due, not one: the events executor's spin_once
+                    # runs one, and a container at 25 robots has ~5000 a second, each paying
+                    # this loop's checks. The future is never done: the slice is the timeout.
+                    executor.spin_until_future_complete(Future(), timeout_sec=SPIN_SLICE_S)
                 except (KeyboardInterrupt, ExternalShutdownException):
                     raise
                 except Exception:  # noqa: BLE001 - one node's bug must not stop the others
