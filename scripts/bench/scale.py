@@ -3,12 +3,16 @@
 
     scripts/bench/scale.py --json FILE [--robots 3 10 25 50] [--executors single events]
                            [--layouts processes containers] [--containers 2] [--seconds 20]
+                           [--repeats 1]
 
 Runs ``scripts/run_formation.sh`` (recorder off) for each N, executor (``OMNI_EXECUTOR``) and
 layout (``processes``: one process per node; ``containers``: ``--containers K``), samples every
 process's CPU time from /proc near the end, and reports the missed-tick percentage (from
 metrics.json), the CPU per node kind (one process per node) or per container, the CPU per
-robot (all processes' CPU / N) and the mean follower RMS formation error.
+robot (all processes' CPU / N) and the mean follower RMS formation error, with the missed ticks
+of all robots per 2-s window (from the run's ground-truth stamps). ``--repeats R`` runs the
+whole set R times, one set after the other, and adds the median and range of each row's figures
+over the repeats (``summary``).
 """
 
 import argparse
@@ -20,10 +24,14 @@ import sys
 import tempfile
 import time
 
+import numpy as np
 import yaml
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 TICKS_PER_S = os.sysconf('SC_CLK_TCK')
+RATE_HZ = 50.0
+#: Width (s) of the windows the missed ticks are counted in.
+WINDOW_S = 2.0
 
 
 def scenario_file(robots, folder):
@@ -31,7 +39,7 @@ def scenario_file(robots, folder):
     path = os.path.join(folder, f'scale_{robots}.yaml')
     with open(path, 'w', encoding='utf-8') as stream:
         yaml.safe_dump({
-            'scenario': f'scale_{robots}', 'duration_s': 20.0, 'rate_hz': 50.0,
+            'scenario': f'scale_{robots}', 'duration_s': 20.0, 'rate_hz': RATE_HZ,
             'steady_from_s': 10.0, 'leader_timeout': 0.4,
             'trajectory': {'type': 'circle', 'radius': 1.75, 'omega': 0.35,
                            'heading': 0.7853981633974483},
@@ -96,6 +104,11 @@ def run(robots, executor, layout, containers, seconds, folder):
     missed = sum(t['missed'] for t in metrics['ticks'].values())
     follower_rms = [f['rms_formation_error_m'] for f in metrics['followers'].values()
                     if f['rms_formation_error_m'] is not None]
+    from formation_broadcast.run_metrics import missed_ticks_by_window
+    truth = np.load(os.path.join(out, 'ground_truth.npz'))
+    by_window = missed_ticks_by_window(
+        [truth[key] for key in truth.files if key.endswith('_t') and key != 'reference_t'],
+        RATE_HZ, WINDOW_S)
     return {'robots': robots, 'executor': executor, 'layout': layout,
             'processes': len(processes),
             'missed_tick_percent': 100.0 * missed / max(expected, 1),
@@ -110,7 +123,25 @@ def run(robots, executor, layout, containers, seconds, folder):
             'leader_rms_m': metrics['leader']['rms_error_m'],
             'mean_follower_rms_m': (sum(follower_rms) / len(follower_rms)
                                     if follower_rms else None),
+            'missed_ticks_by_2s_window': by_window,
             'run_exit_code': process.returncode}
+
+
+def summary(rows):
+    """Per (robots, executor, layout): median, min and max over the repeats of the missed
+    ticks, the CPU and the mean follower RMS."""
+    groups = {}
+    for row in rows:
+        groups.setdefault((row['robots'], row['executor'], row['layout']), []).append(row)
+    result = []
+    for (robots, executor, layout), group in groups.items():
+        entry = {'robots': robots, 'executor': executor, 'layout': layout, 'runs': len(group)}
+        for key in ('missed_tick_percent', 'cpu_total', 'mean_follower_rms_m'):
+            values = [row[key] for row in group if row[key] is not None]
+            entry[key] = ({'median': float(np.median(values)), 'min': min(values),
+                           'max': max(values)} if values else None)
+        result.append(entry)
+    return result
 
 
 def main():
@@ -122,17 +153,20 @@ def main():
                         choices=['processes', 'containers'])
     parser.add_argument('--containers', type=int, default=2, help='K of --containers')
     parser.add_argument('--seconds', type=float, default=20.0)
+    parser.add_argument('--repeats', type=int, default=1,
+                        help='run the whole set this many times, one set after the other')
     args = parser.parse_args()
     folder = tempfile.mkdtemp(prefix='scale_')
     rows = []
-    for robots in args.robots:
-        for executor in args.executors:
-            for layout in args.layouts:
-                rows.append(run(robots, executor, layout, args.containers, args.seconds,
-                                folder))
-                print(json.dumps(rows[-1]), flush=True)
-    report = {'rows': rows, 'seconds': args.seconds, 'cpus': os.cpu_count(),
-              'containers': args.containers,
+    for repeat in range(1, args.repeats + 1):
+        for robots in args.robots:
+            for executor in args.executors:
+                for layout in args.layouts:
+                    rows.append({'repeat': repeat, **run(robots, executor, layout,
+                                                         args.containers, args.seconds, folder)})
+                    print(json.dumps(rows[-1]), flush=True)
+    report = {'rows': rows, 'summary': summary(rows), 'seconds': args.seconds,
+              'cpus': os.cpu_count(), 'containers': args.containers, 'repeats': args.repeats,
               'target': '25 robots at 50 Hz with <= 5 % missed ticks on 2 cores '
                         '(--containers 2)'}
     with open(args.json, 'w', encoding='utf-8') as stream:

@@ -145,3 +145,32 @@ class RunMetrics:
             'followers': followers,
             'ticks': {name: self.ticks(name) for name in self.truth},
         }
+
+
+def missed_ticks_by_window(stamps_by_robot, rate_hz, window_s):
+    """Missed ticks of all robots pooled per ``window_s`` window, from their ground-truth
+    stamps: a gap of ``g`` periods between two stamps is ``round(g) - 1`` missed ticks, counted
+    in the window of the stamp that ends it (the first window starts at the earliest stamp).
+
+    Parameters
+    ----------
+    stamps_by_robot : iterable of array_like
+        Each robot's increasing stamps (s).
+    rate_hz : float
+    window_s : float
+
+    Returns
+    -------
+    list of int
+        One count per window up to the last stamp's.
+    """
+    stamps = [np.asarray(t, dtype=float) for t in stamps_by_robot]
+    stamps = [t for t in stamps if t.size]
+    if not stamps:
+        return []
+    start = min(t[0] for t in stamps)
+    counts = np.zeros(int((max(t[-1] for t in stamps) - start) // window_s) + 1, dtype=int)
+    for t in stamps:
+        missed = np.maximum(np.round(np.diff(t) * rate_hz).astype(int) - 1, 0)
+        np.add.at(counts, ((t[1:] - start) // window_s).astype(int), missed)
+    return counts.tolist()

@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 from formation_broadcast.formation import Offset
-from formation_broadcast.run_metrics import RunMetrics
+from formation_broadcast.run_metrics import RunMetrics, missed_ticks_by_window
 from formation_broadcast.trajectories import Circle
 
 
@@ -107,3 +107,13 @@ def test_two_zoh_robots_out_of_phase_differ_by_the_chords_sag():
     assert zoh_formation_error(0.01) == pytest.approx(sag, rel=0.1)
     assert zoh_formation_error(0.005) == pytest.approx(0.5 * 1.75 * 0.35 ** 2 * 0.005 * 0.015,
                                                        rel=0.1)
+
+
+def test_missed_ticks_are_counted_in_the_window_of_the_stamp_after_the_gap():
+    period = 0.02
+    a = np.arange(0.0, 4.0, period)                  # 200 ticks, none missed
+    b = np.delete(a, [10, 11, 12, 150])               # 3 missed ending at 0.26 s, 1 at 3.02 s
+    counts = missed_ticks_by_window([a, b], 50.0, 2.0)
+    assert counts == [3, 1]
+    assert missed_ticks_by_window([a + 1.0, []], 50.0, 1.0) == [0, 0, 0, 0]
+    assert missed_ticks_by_window([], 50.0, 2.0) == []
