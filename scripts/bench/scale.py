@@ -123,6 +123,8 @@ def run(robots, executor, layout, containers, seconds, folder):
             'leader_rms_m': metrics['leader']['rms_error_m'],
             'mean_follower_rms_m': (sum(follower_rms) / len(follower_rms)
                                     if follower_rms else None),
+            'follower_rms_m': {name: f['rms_formation_error_m']
+                               for name, f in metrics['followers'].items()},
             'missed_ticks_by_2s_window': by_window,
             'run_exit_code': process.returncode}
 
