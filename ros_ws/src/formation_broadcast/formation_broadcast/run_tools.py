@@ -11,7 +11,8 @@ import os
 import sys
 
 from formation_broadcast.link_faults import LinkFaultError, LinkFaults
-from formation_broadcast.scenario import ScenarioError, load_scenario, node_plan, write_parameter_file
+from formation_broadcast.scenario import (LEADER, ScenarioError, load_scenario, node_plan,
+                                         write_parameter_file)
 
 
 def scenario_path(name_or_path):
@@ -89,8 +90,26 @@ def pack_rows(rows, containers, folder, apart=False):
     index = 0
     for group, count in zip(groups, counts):
         for inside in balanced(group, count, robots):
-            index = _write_container(folder, index, inside, processes, members)
+            index = _write_container(folder, index, leader_robot_last(inside), processes,
+                                     members)
     return processes, members
+
+
+def leader_robot_last(rows):
+    """``rows`` in start order, but the leader's robot after every other robot.
+
+    A container's simulated robots tick from one timer in the order they were built
+    (:mod:`omni_robot.tick_group`), and what the first ones publish is taken only after the
+    last one's tick. Every follower waits for the leader's broadcast: built last, the leader
+    ticks last, and its broadcast is not held up by the other robots' ticks (at 3 robots in
+    one container the hop from it to the followers' references was 1.2-1.9 times the one across
+    processes with the leader ticking first, 2026-12-17)."""
+    leader = [row for row in rows if row[0] == LEADER and row[2] == 'robot']
+    others = [row for row in rows if row not in leader]
+    robots = [i for i, row in enumerate(others) if row[2] == 'robot']
+    if not leader or not robots:
+        return rows
+    return others[:robots[-1] + 1] + leader + others[robots[-1] + 1:]
 
 
 #: CPU of a node by executable, relative to a robot's, and how it grows with the formation:

@@ -195,8 +195,21 @@ def test_with_respawn_no_container_holds_a_robot_and_a_restartable_node(tmp_path
         'recorder': 'recorder', 'formation_monitor': 'container_0', 'leader': 'container_0',
         'follower_1': 'container_1', 'leader_trajectory': 'container_2',
         'follower_1_formation': 'container_2', 'tuner': 'container_2'}
-    assert pack_rows(rows, 1, str(tmp_path), apart=True)[1][1:] == [
-        (r[0], 'container_0') for r in rows[1:]]  # one container: nothing to keep apart
+    assert dict(pack_rows(rows, 1, str(tmp_path), apart=True)[1][1:]) == {
+        r[0]: 'container_0' for r in rows[1:]}  # one container: nothing to keep apart
+
+
+def test_the_leader_robot_is_built_after_the_other_robots_of_its_container():
+    """It ticks last in the container's tick group, so its broadcast, which every follower
+    waits for, is not held up by the other robots' ticks."""
+    from formation_broadcast.run_tools import leader_robot_last
+    rows = [[name, 'pkg', exe, 'p.yaml'] for name, exe in (
+        ('formation_monitor', 'formation_monitor'), ('leader', 'robot'),
+        ('follower_1', 'robot'), ('follower_2', 'robot'), ('tuner', 'tuner'))]
+    assert [row[0] for row in leader_robot_last(rows)] == [
+        'formation_monitor', 'follower_1', 'follower_2', 'leader', 'tuner']
+    assert leader_robot_last(rows[2:]) == rows[2:]  # no leader here
+    assert [row[0] for row in leader_robot_last(rows[:2])] == ['formation_monitor', 'leader']
 
 
 def test_balanced_packing_evens_the_cost_not_the_count():

@@ -12,8 +12,10 @@ In a container (:func:`omni_robot.sharing.share_in_container`) :func:`periodic_t
 node's tick to the group of its context, period and clock source, whose timer lives on the
 group's first node and calls the ticks in the order they joined; a tick that raises does not
 keep the others from theirs (:func:`~omni_robot.sharing.call_each`). Each robot still reads its
-own clock at its tick and steps by its own time since its last one. Elsewhere a node gets a
-timer of its own.
+own clock at its tick and steps by its own time since its last one. What the group's first
+ticks publish is taken only after its last tick, so the run script builds the leader's robot
+last (``formation_broadcast.run_tools.leader_robot_last``): every follower waits for its
+broadcast. Elsewhere a node gets a timer of its own.
 """
 
 from omni_robot.sharing import call_each, shared_registry, sharing
