@@ -74,7 +74,8 @@ def test_the_clock_waits_for_its_subscribers_and_time_zero_falls_start_delay_lat
         assert spin(executor, lambda: clocks, 3.0)
         started_s = peer.get_clock().now().nanoseconds * 1e-9
         zero_s = clocks[0].stamp.sec + clocks[0].stamp.nanosec * 1e-9
-        assert zero_s == pytest.approx(trajectory.origin, abs=1e-9)
+        # A float of seconds since 1970 resolves 0.24 us: 1e-9 failed by one rounding step.
+        assert zero_s == pytest.approx(trajectory.origin, abs=1e-6)
         assert 0.5 < zero_s - started_s <= 1.0  # t = 0 is start_delay after the first tick
         assert references == [] and trajectory.health().message == 'starting after start_delay'
         assert spin(executor, lambda: references, 2.0)
