@@ -12,13 +12,15 @@ metrics.json), the CPU per node kind (one process per node) or per container, th
 robot (all processes' CPU / N) and the mean follower RMS formation error, with the missed ticks
 of all robots per 2-s window (from the run's ground-truth stamps). ``--repeats R`` runs the
 whole set R times, one set after the other, and adds the median and range of each row's figures
-over the repeats (``summary``).
+over the repeats (``summary``), and the machine's speed just before and after each run
+(``machine_loop_ms``: ``cpu_speed.py``'s fixed loop, median of five).
 """
 
 import argparse
 import json
 import os
 import shutil
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -26,6 +28,8 @@ import time
 
 import numpy as np
 import yaml
+
+from cpu_speed import loop_ms  # scripts/bench/cpu_speed.py, beside this script
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 TICKS_PER_S = os.sysconf('SC_CLK_TCK')
@@ -59,9 +63,16 @@ def cpu_seconds(pid):
     return (int(fields[11]) + int(fields[12])) / TICKS_PER_S
 
 
+def machine_loop_ms():
+    """Median of five timings of ``cpu_speed.py``'s fixed loop (ms): how fast the machine is
+    just then (its speed moves by up to 1.9x on the development machine, docs/RESULTS.md)."""
+    return statistics.median(loop_ms() for _ in range(5))
+
+
 def run(robots, executor, layout, containers, seconds, folder):
     """One run; returns its row."""
     out = os.path.join(folder, f'run_{robots}_{executor}_{layout}')
+    loop_before = machine_loop_ms()
     shutil.rmtree(out, ignore_errors=True)
     env = dict(os.environ, OMNI_EXECUTOR=executor)
     packing = ['--containers', str(containers)] if layout == 'containers' else []
@@ -91,6 +102,7 @@ def run(robots, executor, layout, containers, seconds, folder):
     after = {n: cpu_seconds(p) for n, p in processes.items()}
     window = time.monotonic() - started
     process.wait(timeout=seconds + 120.0)
+    loop_after = machine_loop_ms()
     with open(os.path.join(out, 'metrics.json'), encoding='utf-8') as stream:
         metrics = json.load(stream)
     cpu = {n: (after[n] - before[n]) / window for n in processes
@@ -126,6 +138,7 @@ def run(robots, executor, layout, containers, seconds, folder):
             'follower_rms_m': {name: f['rms_formation_error_m']
                                for name, f in metrics['followers'].items()},
             'missed_ticks_by_2s_window': by_window,
+            'machine_loop_ms': {'before': loop_before, 'after': loop_after},
             'run_exit_code': process.returncode}
 
 
