@@ -28,6 +28,7 @@ import time
 
 import numpy as np
 import yaml
+from formation_broadcast.run_metrics import missed_ticks_by_window
 
 from cpu_speed import loop_ms  # scripts/bench/cpu_speed.py, beside this script
 
@@ -116,7 +117,6 @@ def run(robots, executor, layout, containers, seconds, folder):
     missed = sum(t['missed'] for t in metrics['ticks'].values())
     follower_rms = [f['rms_formation_error_m'] for f in metrics['followers'].values()
                     if f['rms_formation_error_m'] is not None]
-    from formation_broadcast.run_metrics import missed_ticks_by_window
     truth = np.load(os.path.join(out, 'ground_truth.npz'))
     by_window = missed_ticks_by_window(
         [truth[key] for key in truth.files if key.endswith('_t') and key != 'reference_t'],

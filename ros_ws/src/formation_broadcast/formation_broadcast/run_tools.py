@@ -114,7 +114,8 @@ def leader_robot_last(rows):
 
 #: CPU of a node by executable, relative to a robot's, and how it grows with the formation:
 #: ``(fixed, per robot)``. From the callbacks' thread CPU time at 25 robots in two containers,
-#: the robots on one timer a container (2026-12-17, one run): a robot 500 us a period (its tick
+#: the robots on one timer a container (2026-12-17, one run of the hook that
+#: ``scripts/bench/callback_cpu.py`` now has): a robot 500 us a period (its tick
 #: 400, its reference and gains messages 50 each), a follower's logic 240 (the broadcasts
 #: through the shared hub, its timer), the tuner 5150 (its tick 2655, every robot's reference,
 #: command and broadcast: 206 per robot), the monitor 50 per robot, the trajectory 143.
