@@ -25,6 +25,7 @@ import argparse
 import json
 import math
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -43,6 +44,8 @@ ROOT_ENV = 'OMNI_FORMATION_ROOT'
 #: Reported but not judged on shared memory, where a process SIGKILLed while holding a Fast DDS
 #: port stalls every writer pushing into it for 2-3 s (docs/RELIABILITY.md); judged on UDP.
 SHM_INFORMATIONAL = ('ticking',)
+#: ``... trajectory clock started at 1797510699.243 s (1 s from now) ...``
+ORIGIN_LINE = re.compile(r'trajectory clock started at (\d+(?:\.\d*)?) s')
 #: Executables the chaos run may kill (the run script restarts them).
 VICTIM_EXECUTABLES = ('formation_follower', 'tuner', 'leader_trajectory')
 
@@ -143,8 +146,17 @@ def start_run(args):
 
 def clock_started(out):
     """Whether the trajectory clock started (its log says so)."""
+    return trajectory_origin(out) is not None
+
+
+def trajectory_origin(out):
+    """Clock time (s) of the trajectory's t = 0 from its log, or None before it started."""
     path = os.path.join(out, 'logs', 'leader_trajectory.log')
-    return os.path.exists(path) and 'trajectory clock started' in open(path).read()
+    if not os.path.exists(path):
+        return None
+    with open(path, encoding='utf-8') as stream:
+        match = ORIGIN_LINE.search(stream.read())
+    return float(match.group(1)) if match else None
 
 
 def inject(args, process, rng):

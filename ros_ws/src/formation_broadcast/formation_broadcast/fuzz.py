@@ -3,8 +3,9 @@
 ``scripts/fuzz.sh [--scenario circle] [--duration 40] [--warmup 15] [--fuzz-seconds 8]
 [--rate 180] [--seed 1] [--kill-leader off|on] [--hold-limit 0.5] [--bound 0.05] [--out DIR]``
 
-Runs ``scripts/run_formation.sh`` (noise off) and, ``--warmup`` seconds after the trajectory
-clock started, the fuzzer node (:mod:`formation_broadcast.fuzzer_node`) for
+Runs ``scripts/run_formation.sh`` (noise off) and, from ``--warmup`` seconds of trajectory
+time on (the fuzzer process is started as soon as the trajectory clock started, and waits),
+the fuzzer node (:mod:`formation_broadcast.fuzzer_node`) for
 ``--fuzz-seconds`` at ``--rate`` messages per second on the broadcast and every robot's
 reference and gains. With ``--kill-leader on`` the leader robot is SIGKILLed when the fuzz
 starts, while the fuzz keeps naming it. Judged from the bag, the logs and the run's exit:
@@ -38,7 +39,7 @@ import yaml
 from formation_broadcast import bag_checks
 from formation_broadcast.bag_checks import Check
 from formation_broadcast.chaos import (check_exits, clock_started, kill_node, robot_limits,
-                                       root, wait_for)
+                                       root, trajectory_origin, wait_for)
 from formation_broadcast.scenario import LEADER
 from formation_broadcast.transport import for_this_process
 
@@ -64,31 +65,42 @@ def start_run(args):
     return subprocess.Popen(command, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
 
 
-def start_fuzzer(args, robots):
-    """Start the fuzzer; returns ``(process, clock s of its first message)``."""
+def start_fuzzer(args, robots, start_at):
+    """Start the fuzzer, which fuzzes from the clock time ``start_at`` (s); returns its process
+    once it is ready."""
     output = os.path.join(args.out, 'fuzzer.json')
     command = executable('formation_broadcast', 'formation_fuzzer') + [
         '--ros-args', '-p', f'robots:={json.dumps(robots)}', '-p', f'rate_hz:={args.rate}',
         '-p', f'duration:={args.fuzz_seconds}', '-p', f'seed:={args.seed}',
-        '-p', f'output:={output}']
+        '-p', f'start_at:={start_at:.3f}', '-p', f'output:={output}']
     env = dict(os.environ, **for_this_process('udp'))
-    log_path = os.path.join(args.out, 'logs', 'fuzzer.log')
-    with open(log_path, 'w', encoding='utf-8') as log:
+    with open(fuzzer_log(args), 'w', encoding='utf-8') as log:
         fuzzer = subprocess.Popen(command, stdout=log, stderr=subprocess.STDOUT, env=env)
-    if not wait_for(lambda: 'fuzzing' in open(log_path).read(), 30.0, fuzzer):
-        raise RuntimeError(f'the fuzzer did not start (see {log_path})')
-    return fuzzer, time.time()
+    if not wait_for(lambda: 'ready' in read_log(args), 60.0, fuzzer):
+        raise RuntimeError(f'the fuzzer did not start (see {fuzzer_log(args)})')
+    return fuzzer
 
 
-def finish_fuzzer(args, fuzzer):
-    """Wait for the fuzzer's end; returns ``(clock s of its end, its counts)``."""
-    log_path = os.path.join(args.out, 'logs', 'fuzzer.log')
-    wait_for(lambda: 'done' in open(log_path).read(), args.fuzz_seconds + 30.0, fuzzer)
-    ended = time.time()
+def fuzzer_log(args):
+    """Path of the fuzzer's log."""
+    return os.path.join(args.out, 'logs', 'fuzzer.log')
+
+
+def read_log(args):
+    """The fuzzer's log so far."""
+    with open(fuzzer_log(args), encoding='utf-8') as stream:
+        return stream.read()
+
+
+def finish_fuzzer(args, fuzzer, start_at):
+    """Wait for the fuzzer's end; returns its counts and the clock times of its first and last
+    message (``started_s``, ``last_message_s``)."""
+    wait_for(lambda: 'done' in read_log(args),
+             max(0.0, start_at - time.time()) + args.fuzz_seconds + 30.0, fuzzer)
     fuzzer.send_signal(signal.SIGINT)
     fuzzer.wait(timeout=30.0)
     with open(os.path.join(args.out, 'fuzzer.json'), encoding='utf-8') as stream:
-        return ended, json.load(stream)
+        return json.load(stream)
 
 
 def hold_times(out, followers, last_broadcast_s):
@@ -108,27 +120,37 @@ def hold_times(out, followers, last_broadcast_s):
 
 
 def window_max(grid, errors, start_s, end_s):
-    """Largest error per robot over ``[start_s, end_s]`` (inf: no slot; None: no sample)."""
-    result = {}
+    """Largest error per robot over ``[start_s, end_s]`` and when, as ``(errors, times)``
+    (error inf: no slot; None: no sample)."""
+    worst, when = {}, {}
     for robot, error in errors.items():
-        values = error[(grid >= start_s) & (grid <= end_s)]
-        values = values[~np.isnan(values)]
-        result[robot] = float(values.max()) if values.size else None
-    return result
+        inside = (grid >= start_s) & (grid <= end_s) & ~np.isnan(error)
+        if not inside.any():
+            worst[robot] = when[robot] = None
+            continue
+        k = np.flatnonzero(inside)[np.argmax(error[inside])]
+        worst[robot], when[robot] = float(error[k]), float(grid[k])
+    return worst, when
 
 
 def check_deviation(data, start_s, end_s, args):
-    """``deviation``: every robot within the bound during the fuzz and after recovery."""
+    """``deviation``: every robot within the bound during the fuzz and after recovery; the
+    details say when each robot was worst (s from the fuzz start)."""
     grid = np.arange(start_s - 1.0, end_s + args.recovery + 5.0, 0.02)
     errors = bag_checks.slot_errors(data.truth, data.references,
                                     bag_checks.offsets_of(data.run_info),
                                     bag_checks.leader_timeline(data.changes), grid)
-    during = window_max(grid, errors, start_s, end_s)
-    after = window_max(grid, errors, end_s + args.recovery, end_s + args.recovery + 5.0)
+    during, during_at = window_max(grid, errors, start_s, end_s)
+    after, after_at = window_max(grid, errors, end_s + args.recovery,
+                                 end_s + args.recovery + 5.0)
     passed = all(v is not None and v < args.bound
                  for v in list(during.values()) + list(after.values()))
-    return Check('deviation', passed, {'bound_m': args.bound, 'during_fuzz_max_m': during,
-                                       'after_recovery_max_m': after})
+    return Check('deviation', passed, {
+        'bound_m': args.bound, 'during_fuzz_max_m': during, 'after_recovery_max_m': after,
+        'worst_at_s_from_fuzz_start': {
+            'during': {r: None if t is None else t - start_s for r, t in during_at.items()},
+            'after': {r: None if t is None else t - start_s for r, t in after_at.items()}},
+        'leader_changes': len(data.changes)})
 
 
 def check_report(out):
@@ -209,16 +231,23 @@ def main(argv=None):
     try:
         if not wait_for(lambda: clock_started(args.out), 90.0, process):
             raise RuntimeError(f'the run did not start (see {args.out}/run.log)')
-        wait_for(lambda: False, args.warmup, process)
         robots = [row.split('\t')[0] for row in open(os.path.join(args.out, 'nodes.tsv'))
                   if row.split('\t')[2] == 'robot']
-        fuzzer, started = start_fuzzer(args, robots)
+        # Started now, so that its start-up (seconds on a loaded machine) overlaps the warm-up.
+        start_at = trajectory_origin(args.out) + args.warmup
+        fuzzer = start_fuzzer(args, robots, start_at)
         if args.kill_leader == 'on':
+            wait_for(lambda: 'fuzzing started' in read_log(args), start_at - time.time() + 30.0,
+                     fuzzer)
             wait_for(lambda: False, 1.0, fuzzer)  # its publishers matched: the forging is on
             killed = kill_node(args.out, LEADER)
             print(f'[fuzz] killed {LEADER} (pid {killed[1]})', flush=True)
-        ended, sent = finish_fuzzer(args, fuzzer)
-        print(f'[fuzz] sent {sent["total"]} bad messages in {ended - started:.1f} s', flush=True)
+        sent = finish_fuzzer(args, fuzzer, start_at)
+        started, ended = sent['started_s'], sent['last_message_s']
+        if started is None or ended is None:
+            raise RuntimeError(f'the fuzzer sent nothing (see {fuzzer_log(args)})')
+        print(f'[fuzz] sent {sent["total"]} bad messages in {ended - started:.1f} s, from '
+              f'{started - start_at + args.warmup:.2f} s of trajectory time', flush=True)
         run_status = process.wait(timeout=args.duration + 180.0)
     finally:
         if process.poll() is None:

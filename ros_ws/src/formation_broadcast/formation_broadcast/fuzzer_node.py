@@ -1,7 +1,7 @@
 """ROS 2 node publishing bad and forged messages on every input topic of a formation.
 
 ``ros2 run formation_broadcast formation_fuzzer --ros-args -p robots:="[leader, follower_1]"
--p rate_hz:=180.0 -p duration:=8.0 -p seed:=1``
+-p rate_hz:=180.0 -p duration:=8.0 -p seed:=1 [-p start_at:=CLOCK_S]``
 
 A test tool (``scripts/fuzz.sh``), never part of a run. Each tick it publishes one message,
 of a seeded random kind, naming a seeded random robot of ``robots``, on
@@ -12,8 +12,11 @@ of a seeded random kind, naming a seeded random robot of ``robots``, on
 * well formed but impossible: a pose anywhere in a 100 m square (mutually inconsistent,
   in the right frame), a speed of 50 m/s, a stamp an hour ahead, zero or an hour old.
 
-After ``duration`` seconds (0: until stopped) it stops publishing, logs what it sent and
-writes it to ``output`` (JSON) when set.
+It starts at its first tick at or after the clock time ``start_at`` (0: its first tick), so
+that a slow start of its process does not move the fuzz; from then on it keeps ``rate_hz`` on average: a tick that
+came late sends the messages it owes, up to ``MAX_BURST``. After ``duration`` seconds (0:
+until stopped) it stops publishing, logs what it sent and writes it, with the clock times
+of its first and last message, to ``output`` (JSON) when set.
 """
 
 import json
@@ -38,6 +41,8 @@ PARAMETERS = [
     ParamSpec('duration', 8.0, 'Seconds of fuzzing (0 = until stopped)', (0.0, 1e6),
               read_only=True),
     ParamSpec('seed', 1, 'Seed of the kinds, robots and values', (0, 2**31 - 1), read_only=True),
+    ParamSpec('start_at', 0.0, 'Clock time (s) of the first message; 0 = the first tick',
+              (0.0, 1e12), read_only=True),
     ParamSpec('output', '', 'JSON file of the counts sent (written at the end)', read_only=True),
 ]
 RELIABLE_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
@@ -47,6 +52,24 @@ ODOMETRY_KINDS = ('nan', 'inf', 'huge', 'zero_quaternion', 'wrong_frame', 'unkno
                   'future_stamp', 'zero_stamp', 'ancient_stamp')
 #: Kinds of bad gains messages.
 GAINS_KINDS = ('empty', 'short', 'nan_gain', 'negative_gain')
+#: Most messages one tick sends to catch up with ``rate_hz`` after a late tick.
+MAX_BURST = 10
+
+
+def messages_due(rate_hz, elapsed_s, sent, max_burst=MAX_BURST):
+    """Messages a tick sends: what keeps ``rate_hz`` since the start, at most ``max_burst``.
+
+    One message is due at each multiple of ``1 / rate_hz`` from the start, the start included.
+
+    Examples
+    --------
+    >>> messages_due(180.0, 0.1, 15)  # 19 due by now (t = 0, 1/180, ..., 18/180), 15 sent
+    4
+    >>> messages_due(180.0, 1.0, 0)  # a second late: capped
+    10
+    """
+    owed = int(math.floor(rate_hz * elapsed_s + 1e-9)) + 1 - sent
+    return max(0, min(owed, max_burst))
 
 
 def random_pose(rng):
@@ -106,18 +129,32 @@ class FuzzerNode(Node):
         self.gains = {r: self.create_publisher(Float64MultiArray, f'{r}/gains', RELIABLE_QOS)
                       for r in self.robots}
         self.sent = {}
+        self.total = 0
         self.started_s = None
+        self.last_s = None
         self.done = False
         self.timer = self.create_timer(1.0 / self.params['rate_hz'], self._on_tick)
-        self.get_logger().info(f'fuzzing {self.robots} at {self.params["rate_hz"]:g} '
-                               f'messages/s for {self.params["duration"]:g} s')
+        start = (f'clock {self.params["start_at"]:.3f} s' if self.params['start_at']
+                 else 'its first tick')
+        self.get_logger().info(f'ready: {self.robots} at {self.params["rate_hz"]:g} '
+                               f'messages/s for {self.params["duration"]:g} s, from {start}')
 
     def _on_tick(self):
         now_s = self.get_clock().now().nanoseconds * 1e-9
-        self.started_s = now_s if self.started_s is None else self.started_s
-        if self.params['duration'] and now_s - self.started_s >= self.params['duration']:
+        if now_s < self.params['start_at']:
+            return
+        if self.started_s is None:
+            self.started_s = now_s
+            self.get_logger().info(f'fuzzing started at clock {now_s:.3f} s')
+        elapsed_s = now_s - self.started_s
+        if self.params['duration'] and elapsed_s >= self.params['duration']:
             self._finish()
             return
+        for _ in range(messages_due(self.params['rate_hz'], elapsed_s, self.total)):
+            self._publish_one(now_s)
+        self.last_s = now_s
+
+    def _publish_one(self, now_s):
         robot = self.robots[int(self.rng.integers(len(self.robots)))]
         target = int(self.rng.integers(3))
         if target == 2:
@@ -131,17 +168,18 @@ class FuzzerNode(Node):
             topic = publisher.topic_name
         key = f'{topic} {kind}'
         self.sent[key] = self.sent.get(key, 0) + 1
+        self.total += 1
 
     def _finish(self):
         if self.done:
             return
         self.done = True
         self.timer.cancel()
-        total = sum(self.sent.values())
-        self.get_logger().info(f'sent {total} bad messages; done')
+        self.get_logger().info(f'sent {self.total} bad messages; done')
         if self.params['output']:
             with open(self.params['output'], 'w', encoding='utf-8') as stream:
-                json.dump({'total': total, 'seconds': self.params['duration'],
+                json.dump({'total': self.total, 'seconds': self.params['duration'],
+                           'started_s': self.started_s, 'last_message_s': self.last_s,
                            'sent': dict(sorted(self.sent.items()))}, stream, indent=2)
 
     def on_shutdown(self):

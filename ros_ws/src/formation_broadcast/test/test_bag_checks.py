@@ -9,7 +9,7 @@ from formation_broadcast.bag_checks import (Series, check_complete, check_finite
                                             check_recovery, check_speed, check_ticking, leader_at,
                                             leader_timeline, max_body_speed, recovery_time,
                                             slot_errors)
-from formation_broadcast.chaos import rejoin_time, schedule
+from formation_broadcast.chaos import rejoin_time, schedule, trajectory_origin
 from formation_broadcast.formation import Offset
 
 
@@ -98,6 +98,18 @@ def test_schedule_is_seeded_and_one_kill_per_slot():
     assert first == schedule(np.random.default_rng(5), victims, 3, 10.0, 8.0, 2.0)
     for k, (at, node) in enumerate(first):
         assert 10.0 + 8.0 * k <= at <= 12.0 + 8.0 * k and node in victims
+
+
+def test_the_trajectory_origin_is_read_from_its_log(tmp_path):
+    (tmp_path / 'logs').mkdir()
+    assert trajectory_origin(str(tmp_path)) is None  # no log yet
+    log = tmp_path / 'logs' / 'leader_trajectory.log'
+    log.write_text('[INFO] [1797510698.117319878] [leader_trajectory]: publishing circle\n')
+    assert trajectory_origin(str(tmp_path)) is None  # not started yet
+    log.write_text(log.read_text() + '[INFO] [1797510698.248671806] [leader_trajectory]: '
+                   'trajectory clock started at 1797510699.243 s (1 s from now) with 4 '
+                   'subscribers (6 of the clock)\n')
+    assert trajectory_origin(str(tmp_path)) == 1797510699.243
 
 
 def test_rejoin_is_the_first_message_after_the_silence():
