@@ -17,6 +17,7 @@ none follows the count of an empty sequence (as a publish writes it).
 deserialization and rosbags' serialization.
 """
 
+import functools
 import struct
 
 #: Encapsulation header of what :class:`CdrWriter` writes (CDR, little-endian).
@@ -24,6 +25,12 @@ LITTLE_ENDIAN_HEADER = b'\x00\x01\x00\x00'
 #: First two bytes of the encapsulation header -> struct byte-order character.
 _BYTE_ORDERS = {b'\x00\x00': '>', b'\x00\x01': '<'}
 _ZEROS = bytes(8)
+
+
+@functools.lru_cache(maxsize=None)
+def _compiled(fmt):
+    """The compiled ``struct.Struct`` of ``fmt`` (the few formats a reader uses, kept)."""
+    return struct.Struct(fmt)
 
 
 class CdrError(ValueError):
@@ -102,27 +109,30 @@ class CdrReader:
     """
 
     def __init__(self, data):
-        self.data = bytes(data)
+        self.data = data if isinstance(data, bytes) else bytes(data)
         self.order = _BYTE_ORDERS.get(self.data[:2])
         if self.order is None:
             raise CdrError('not a CDR message')
         self.offset = 4
+        self._uint32 = _compiled(self.order + 'I')
 
     def unpack(self, fmt, alignment):
         """The values of the ``struct`` format ``fmt`` (no padding inside it) at the next
         ``alignment``-aligned offset."""
+        return self._unpack(_compiled(self.order + fmt), alignment)
+
+    def _unpack(self, compiled, alignment):
         self.offset += -(self.offset - 4) % alignment
-        fmt = self.order + fmt
-        size = struct.calcsize(fmt)
-        if self.offset + size > len(self.data):
+        end = self.offset + compiled.size
+        if end > len(self.data):
             raise CdrError(f'truncated at byte {self.offset}')
-        values = struct.unpack_from(fmt, self.data, self.offset)
-        self.offset += size
+        values = compiled.unpack_from(self.data, self.offset)
+        self.offset = end
         return values
 
     def uint32(self):
         """The next ``uint32``."""
-        return self.unpack('I', 4)[0]
+        return self._unpack(self._uint32, 4)[0]
 
     def stamp(self):
         """The next ``builtin_interfaces/Time`` as ``(sec, nanosec)``."""
@@ -130,7 +140,7 @@ class CdrReader:
 
     def string(self, max_bytes):
         """The next string; one longer than ``max_bytes`` (with its NUL) is refused."""
-        length = self.uint32()
+        length = self._unpack(self._uint32, 4)[0]
         end = self.offset + length
         if not 1 <= length <= max_bytes or end > len(self.data) or self.data[end - 1] != 0:
             raise CdrError(f'bad string of length {length}')

@@ -6,11 +6,10 @@ tested without ``rclpy.init``. Every incoming message goes through a
 instead of returning a value that could reach a robot.
 """
 
-import contextlib
+from collections import namedtuple
 import functools
 import math
 import struct
-from types import SimpleNamespace
 
 import numpy as np
 from geometry_msgs.msg import TwistStamped
@@ -35,6 +34,21 @@ class MessageRejected(ValueError):
     def __init__(self, reason, detail):
         super().__init__(f'{reason}: {detail}')
         self.reason = reason
+
+
+# The nodes of what the readers below return: a message's fields by their names, read-only
+# (a hub hands one to several nodes). Named tuples: built at a third of a namespace's cost.
+_Time = namedtuple('Time', 'sec nanosec')
+_Header = namedtuple('Header', 'stamp frame_id')
+_Vector3 = namedtuple('Vector3', 'x y z')
+_Quaternion = namedtuple('Quaternion', 'x y z w')
+_Pose = namedtuple('Pose', 'position orientation')
+_PoseWithCovariance = namedtuple('PoseWithCovariance', 'pose covariance')
+_Twist = namedtuple('Twist', 'linear angular')
+_TwistWithCovariance = namedtuple('TwistWithCovariance', 'twist covariance')
+_Odometry = namedtuple('Odometry', 'header child_frame_id pose twist')
+_TwistStamped = namedtuple('TwistStamped', 'header twist')
+_Float64Array = namedtuple('Float64MultiArray', 'data')
 
 
 def yaw_to_quaternion(yaw):
@@ -150,7 +164,7 @@ _ODOMETRY_VALUES = struct.Struct('<85d')
 def _odometry_frames(frame_id, child_frame_id):
     """The bytes of an Odometry between its stamp and its doubles: both frames and the
     padding after them (the same for every message of a publisher)."""
-    stamp = _View(sec=0, nanosec=0)
+    stamp = _Time(0, 0)
     return CdrWriter().stamp(stamp).string(frame_id).string(child_frame_id).doubles([0.0]) \
         .to_bytes()[4 + 8:-8]
 
@@ -223,21 +237,24 @@ def pose_velocity_from_odometry(msg, position_limit=1e3, speed_limit=1e2, rate_l
 MAX_NAME_BYTES = 256
 
 
-@contextlib.contextmanager
-def _malformed():
-    """Bytes the :class:`~omni_robot.cdr.CdrReader` refuses raise ``malformed``."""
-    try:
-        yield
-    except CdrError as error:
-        raise MessageRejected('malformed', str(error)) from None
+def _reading(decode):
+    """``decode(data)`` with what the :class:`~omni_robot.cdr.CdrReader` refuses raised as
+    ``malformed`` (a ``try``, not a context manager: a reader runs for every message)."""
+    @functools.wraps(decode)
+    def read(data):
+        try:
+            return decode(data)
+        except CdrError as error:
+            raise MessageRejected('malformed', str(error)) from None
+    return read
 
 
 def _header(reader):
-    """The ``std_msgs/Header`` at the reader's position, as a namespace."""
-    sec, nanosec = reader.stamp()
-    return _View(stamp=_View(sec=sec, nanosec=nanosec), frame_id=reader.string(MAX_NAME_BYTES))
+    """The ``std_msgs/Header`` at the reader's position, as a named tuple."""
+    return _Header(_Time(*reader.stamp()), reader.string(MAX_NAME_BYTES))
 
 
+@_reading
 def child_frame_id_from_cdr(data):
     """``child_frame_id`` of a serialized ``nav_msgs/Odometry`` without deserializing it.
 
@@ -251,11 +268,10 @@ def child_frame_id_from_cdr(data):
     MessageRejected
         ``malformed`` for bytes that are not such a message.
     """
-    with _malformed():
-        reader = CdrReader(data)
-        reader.stamp()
-        reader.string(MAX_NAME_BYTES)  # header.frame_id
-        return reader.string(MAX_NAME_BYTES)
+    reader = CdrReader(data)
+    reader.stamp()
+    reader.string(MAX_NAME_BYTES)  # header.frame_id
+    return reader.string(MAX_NAME_BYTES)
 
 
 #: The doubles after ``child_frame_id``: pose (3 + 4), its covariance (36), twist (3 + 3),
@@ -263,9 +279,10 @@ def child_frame_id_from_cdr(data):
 _ODOMETRY_DOUBLES = 85
 
 
+@_reading
 def odometry_from_cdr(data):
     """A serialized ``nav_msgs/Odometry`` read with one ``struct`` call: every field, as a
-    tree of namespaces with the message's attribute names (``msg.pose.pose.position.x``,
+    tree of named tuples with the message's attribute names (``msg.pose.pose.position.x``,
     ``msg.header.stamp.sec``, ``msg.pose.covariance`` a tuple of 36), about seven times cheaper
     than ``rclpy.serialization.deserialize_message`` (what the broadcast hub hands its nodes;
     equal to it field by field, ``test_messages.py``).
@@ -275,23 +292,19 @@ def odometry_from_cdr(data):
     MessageRejected
         ``malformed`` for bytes that are not such a message.
     """
-    with _malformed():
-        reader = CdrReader(data)
-        header = _header(reader)
-        child_frame_id = reader.string(MAX_NAME_BYTES)
-        v = reader.doubles(_ODOMETRY_DOUBLES)
-    return _View(
-        header=header, child_frame_id=child_frame_id,
-        pose=_View(pose=_View(position=_View(x=v[0], y=v[1], z=v[2]),
-                              orientation=_View(x=v[3], y=v[4], z=v[5], w=v[6])),
-                   covariance=v[7:43]),
-        twist=_View(twist=_View(linear=_View(x=v[43], y=v[44], z=v[45]),
-                                angular=_View(x=v[46], y=v[47], z=v[48])),
-                    covariance=v[49:85]))
+    reader = CdrReader(data)
+    header = _header(reader)
+    child_frame_id = reader.string(MAX_NAME_BYTES)
+    v = reader.doubles(_ODOMETRY_DOUBLES)
+    return _Odometry(
+        header, child_frame_id,
+        _PoseWithCovariance(_Pose(_Vector3(*v[0:3]), _Quaternion(*v[3:7])), v[7:43]),
+        _TwistWithCovariance(_Twist(_Vector3(*v[43:46]), _Vector3(*v[46:49])), v[49:85]))
 
 
+@_reading
 def twist_stamped_from_cdr(data):
-    """A serialized ``geometry_msgs/TwistStamped`` as a tree of namespaces with the message's
+    """A serialized ``geometry_msgs/TwistStamped`` as a tree of named tuples with the message's
     attribute names (see :func:`odometry_from_cdr`).
 
     Raises
@@ -299,12 +312,10 @@ def twist_stamped_from_cdr(data):
     MessageRejected
         ``malformed`` for bytes that are not such a message.
     """
-    with _malformed():
-        reader = CdrReader(data)
-        header = _header(reader)
-        v = reader.doubles(6)
-    return _View(header=header, twist=_View(linear=_View(x=v[0], y=v[1], z=v[2]),
-                                            angular=_View(x=v[3], y=v[4], z=v[5])))
+    reader = CdrReader(data)
+    header = _header(reader)
+    v = reader.doubles(6)
+    return _TwistStamped(header, _Twist(_Vector3(*v[0:3]), _Vector3(*v[3:6])))
 
 
 #: Largest ``std_msgs/Float64MultiArray`` read from bytes (a gains message has 15 values in
@@ -313,9 +324,10 @@ MAX_ARRAY_VALUES = 1024
 MAX_ARRAY_DIMENSIONS = 8
 
 
+@_reading
 def float64_array_from_cdr(data):
     """The ``data`` of a serialized ``std_msgs/Float64MultiArray`` (its layout skipped), as a
-    namespace with ``data`` a tuple, what :func:`gains_from_message` reads.
+    named tuple with ``data`` a tuple, what :func:`gains_from_message` reads.
 
     Raises
     ------
@@ -323,16 +335,15 @@ def float64_array_from_cdr(data):
         ``malformed`` for bytes that are not such a message, or more than
         :data:`MAX_ARRAY_VALUES` values.
     """
-    with _malformed():
-        reader = CdrReader(data)
-        dimensions = reader.uint32()
-        if dimensions > MAX_ARRAY_DIMENSIONS:
-            raise CdrError(f'{dimensions} layout dimensions (at most {MAX_ARRAY_DIMENSIONS})')
-        for _ in range(dimensions):
-            reader.string(MAX_NAME_BYTES)  # label
-            reader.unpack('II', 4)  # size, stride
-        reader.uint32()  # data_offset
-        return _View(data=reader.double_sequence(MAX_ARRAY_VALUES))
+    reader = CdrReader(data)
+    dimensions = reader.uint32()
+    if dimensions > MAX_ARRAY_DIMENSIONS:
+        raise CdrError(f'{dimensions} layout dimensions (at most {MAX_ARRAY_DIMENSIONS})')
+    for _ in range(dimensions):
+        reader.string(MAX_NAME_BYTES)  # label
+        reader.unpack('II', 4)  # size, stride
+    reader.uint32()  # data_offset
+    return _Float64Array(reader.double_sequence(MAX_ARRAY_VALUES))
 
 
 def raw_callback(decode, callback, reject):
@@ -352,10 +363,6 @@ def raw_callback(decode, callback, reject):
             return
         callback(msg)
     return on_bytes
-
-
-class _View(SimpleNamespace):
-    """A node of :func:`odometry_from_cdr`'s tree."""
 
 
 def position_sigma_from_odometry(msg):

@@ -148,6 +148,18 @@ def test_odometry_from_cdr_equals_rclpy_field_by_field(name, frame):
         odometry_from_cdr(data[:-9])
 
 
+def test_a_decoded_broadcast_cannot_be_changed_by_one_of_its_readers():
+    # The hub hands one decoded message to every node of a container that reads its sender.
+    from omni_robot.messages import odometry_from_cdr, odometry_to_cdr
+    msg = odometry_from_cdr(odometry_to_cdr(Odometry().header.stamp, 'leader', (1.0, 2.0, 0.3),
+                                            (0.5, 0.0, 0.1)))
+    with pytest.raises(AttributeError):
+        msg.pose.pose.position.x = 5.0
+    with pytest.raises(AttributeError):
+        msg.child_frame_id = 'intruder'
+    assert msg.pose.pose.position.x == 1.0 and msg.child_frame_id == 'leader'
+
+
 @pytest.mark.parametrize('data, why', [
     (b'', 'not a CDR message'),
     (b'\x00\x07\x00\x00' + bytes(40), 'not a CDR message'),
