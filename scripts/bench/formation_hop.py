@@ -25,7 +25,7 @@ import sys
 
 import numpy as np
 
-from formation_broadcast.hop_latency import hop_latencies, stamps_from_bag
+from formation_broadcast.hop_latency import hop_latencies, stamps_from_bag, summary
 from omni_robot.results import emit_json
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
@@ -42,12 +42,6 @@ def run_hops(folder, scenario, duration, containers):
     return np.concatenate([hop_latencies(leader, stamps) for stamps in references.values()])
 
 
-def percentiles_ms(hops):
-    """p50, p99 (ms) and count of ``hops`` (s)."""
-    return {'p50_ms': float(np.percentile(hops, 50) * 1e3),
-            'p99_ms': float(np.percentile(hops, 99) * 1e3), 'count': int(hops.size)}
-
-
 def main():
     parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
     parser.add_argument('--json', required=True)
@@ -60,7 +54,7 @@ def main():
     layouts = [('processes', None)] + [(f'containers_{k}', k) for k in args.containers]
     repeats = []
     for repeat in range(1, args.repeats + 1):
-        runs = {name: percentiles_ms(run_hops(os.path.join(args.out, f'{name}-{repeat}'),
+        runs = {name: summary(run_hops(os.path.join(args.out, f'{name}-{repeat}'),
                                               args.scenario, args.duration, containers))
                 for name, containers in layouts}
         ratios = {f'{name}_vs_processes_{q}': runs[name][f'{q}_ms'] /
