@@ -135,7 +135,8 @@ def window_max(grid, errors, start_s, end_s):
 
 def check_deviation(data, start_s, end_s, args):
     """``deviation``: every robot within the bound during the fuzz and after recovery; the
-    details say when each robot was worst (s from the fuzz start)."""
+    details say when each robot was worst (s from the fuzz start), how many leader changes
+    there were and each robot's longest tick gap."""
     grid = np.arange(start_s - 1.0, end_s + args.recovery + 5.0, 0.02)
     errors = bag_checks.slot_errors(data.truth, data.references,
                                     bag_checks.offsets_of(data.run_info),
@@ -150,7 +151,18 @@ def check_deviation(data, start_s, end_s, args):
         'worst_at_s_from_fuzz_start': {
             'during': {r: None if t is None else t - start_s for r, t in during_at.items()},
             'after': {r: None if t is None else t - start_s for r, t in after_at.items()}},
-        'leader_changes': len(data.changes)})
+        'leader_changes': len(data.changes),
+        'longest_tick_gap_s': longest_gaps(data.truth, grid[0], grid[-1])})
+
+
+def longest_gaps(truth, start_s, end_s):
+    """Per robot, the longest time (s) between two ground-truth stamps in ``[start_s, end_s]``:
+    a robot whose process was starved shows it there, its errors from the fuzz or not."""
+    gaps = {}
+    for robot, series in truth.items():
+        times = series.times[(series.times >= start_s) & (series.times <= end_s)]
+        gaps[robot] = float(np.diff(times).max()) if times.size > 1 else None
+    return gaps
 
 
 def check_report(out):
