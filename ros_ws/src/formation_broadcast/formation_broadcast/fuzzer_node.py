@@ -3,8 +3,8 @@
 ``ros2 run formation_broadcast formation_fuzzer --ros-args -p robots:="[leader, follower_1]"
 -p rate_hz:=180.0 -p duration:=8.0 -p seed:=1 [-p start_at:=CLOCK_S]``
 
-A test tool (``scripts/fuzz.sh``), never part of a run. Each tick it publishes one message,
-of a seeded random kind, naming a seeded random robot of ``robots``, on
+A test tool (``scripts/fuzz.sh``), never part of a run. Each message it publishes is of a
+seeded random kind, names a seeded random robot of ``robots`` and goes to
 ``/formation/odom`` (the broadcast), ``/<robot>/reference`` or ``/<robot>/gains``:
 
 * malformed: NaN, infinity, 1e300, a zero quaternion, a wrong frame, an unknown robot, a
@@ -13,10 +13,10 @@ of a seeded random kind, naming a seeded random robot of ``robots``, on
   in the right frame), a speed of 50 m/s, a stamp an hour ahead, zero or an hour old.
 
 It starts at its first tick at or after the clock time ``start_at`` (0: its first tick), so
-that a slow start of its process does not move the fuzz; from then on it keeps ``rate_hz`` on average: a tick that
-came late sends the messages it owes, up to ``MAX_BURST``. After ``duration`` seconds (0:
-until stopped) it stops publishing, logs what it sent and writes it, with the clock times
-of its first and last message, to ``output`` (JSON) when set.
+that a slow start of its process does not move the fuzz. From then on it keeps ``rate_hz``
+on average: a tick that came late sends the messages it owes, up to ``MAX_BURST``. After
+``duration`` seconds (0: until stopped) it stops publishing, logs what it sent and writes
+it, with the clock times of its first and last message, to ``output`` (JSON) when set.
 """
 
 import json
