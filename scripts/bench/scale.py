@@ -3,10 +3,11 @@
 
     scripts/bench/scale.py --json FILE [--robots 3 10 25 50] [--executors single events]
                            [--layouts processes containers] [--containers 2] [--seconds 20]
-                           [--repeats 1]
+                           [--repeats 1] [--transports udp shm]
 
 Runs ``scripts/run_formation.sh`` (recorder off) for each N, executor (``OMNI_EXECUTOR``) and
-layout (``processes``: one process per node; ``containers``: ``--containers K``), samples every
+layout (``processes``: one process per node; ``containers``: ``--containers K``) and Fast DDS
+transport (``--transport`` of the run script, UDP by default), samples every
 process's CPU time from /proc near the end, and reports the missed-tick percentage (from
 metrics.json), the CPU per node kind (one process per node) or per container, the CPU per
 robot (all processes' CPU / N) and the mean follower RMS formation error, with the missed ticks
@@ -70,16 +71,17 @@ def machine_loop_ms():
     return statistics.median(loop_ms() for _ in range(5))
 
 
-def run(robots, executor, layout, containers, seconds, folder):
+def run(robots, executor, layout, containers, seconds, folder, transport='udp'):
     """One run; returns its row."""
-    out = os.path.join(folder, f'run_{robots}_{executor}_{layout}')
+    out = os.path.join(folder, f'run_{robots}_{executor}_{layout}_{transport}')
     loop_before = machine_loop_ms()
     shutil.rmtree(out, ignore_errors=True)
     env = dict(os.environ, OMNI_EXECUTOR=executor)
     packing = ['--containers', str(containers)] if layout == 'containers' else []
     process = subprocess.Popen([os.path.join(ROOT, 'scripts', 'run_formation.sh'), '--scenario',
                                 scenario_file(robots, folder), '--duration', str(seconds),
-                                '--record', 'off', '--out', out, *packing], env=env,
+                                '--record', 'off', '--transport', transport, '--out', out,
+                                *packing], env=env,
                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     trajectory_log = os.path.join(out, 'logs', 'leader_trajectory.log')
     deadline = time.monotonic() + 180.0
@@ -121,7 +123,7 @@ def run(robots, executor, layout, containers, seconds, folder):
     by_window = missed_ticks_by_window(
         [truth[key] for key in truth.files if key.endswith('_t') and key != 'reference_t'],
         RATE_HZ, WINDOW_S)
-    return {'robots': robots, 'executor': executor, 'layout': layout,
+    return {'robots': robots, 'executor': executor, 'layout': layout, 'transport': transport,
             'processes': len(processes),
             'missed_tick_percent': 100.0 * missed / max(expected, 1),
             'worst_robot_missed_percent': max(100.0 * t['missed'] / max(t['expected'], 1)
@@ -143,14 +145,16 @@ def run(robots, executor, layout, containers, seconds, folder):
 
 
 def summary(rows):
-    """Per (robots, executor, layout): median, min and max over the repeats of the missed
-    ticks, the CPU and the mean follower RMS."""
+    """Per (robots, executor, layout, transport): median, min and max over the repeats of the
+    missed ticks, the CPU and the mean follower RMS."""
     groups = {}
     for row in rows:
-        groups.setdefault((row['robots'], row['executor'], row['layout']), []).append(row)
+        key = (row['robots'], row['executor'], row['layout'], row.get('transport', 'udp'))
+        groups.setdefault(key, []).append(row)
     result = []
-    for (robots, executor, layout), group in groups.items():
-        entry = {'robots': robots, 'executor': executor, 'layout': layout, 'runs': len(group)}
+    for (robots, executor, layout, transport), group in groups.items():
+        entry = {'robots': robots, 'executor': executor, 'layout': layout,
+                 'transport': transport, 'runs': len(group)}
         for key in ('missed_tick_percent', 'cpu_total', 'mean_follower_rms_m'):
             values = [row[key] for row in group if row[key] is not None]
             entry[key] = ({'median': float(np.median(values)), 'min': min(values),
@@ -167,6 +171,8 @@ def main():
     parser.add_argument('--layouts', nargs='+', default=['processes', 'containers'],
                         choices=['processes', 'containers'])
     parser.add_argument('--containers', type=int, default=2, help='K of --containers')
+    parser.add_argument('--transports', nargs='+', default=['udp'], choices=['udp', 'shm'],
+                        help="run_formation.sh's --transport")
     parser.add_argument('--seconds', type=float, default=20.0)
     parser.add_argument('--repeats', type=int, default=1,
                         help='run the whole set this many times, one set after the other')
@@ -177,9 +183,11 @@ def main():
         for robots in args.robots:
             for executor in args.executors:
                 for layout in args.layouts:
-                    rows.append({'repeat': repeat, **run(robots, executor, layout,
-                                                         args.containers, args.seconds, folder)})
-                    print(json.dumps(rows[-1]), flush=True)
+                    for transport in args.transports:
+                        rows.append({'repeat': repeat, **run(
+                            robots, executor, layout, args.containers, args.seconds, folder,
+                            transport)})
+                        print(json.dumps(rows[-1]), flush=True)
     report = {'rows': rows, 'summary': summary(rows), 'seconds': args.seconds,
               'cpus': os.cpu_count(), 'containers': args.containers, 'repeats': args.repeats,
               'target': '25 robots at 50 Hz with <= 5 % missed ticks on 2 cores '
