@@ -140,7 +140,7 @@ class CdrReader:
 
     def string(self, max_bytes):
         """The next string; one longer than ``max_bytes`` (with its NUL) is refused."""
-        length = self._unpack(self._uint32, 4)[0]
+        length = self.uint32()
         end = self.offset + length
         if not 1 <= length <= max_bytes or end > len(self.data) or self.data[end - 1] != 0:
             raise CdrError(f'bad string of length {length}')
