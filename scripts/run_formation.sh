@@ -15,7 +15,8 @@
 # --respawn on restarts a follower, tuner, trajectory or relay process that dies (the robots
 # and the observers are never restarted; with --containers they are packed apart from the
 # others, and a container restarts only without them); DIR/exits.tsv lists how every
-# process ended.
+# process ended. Each such process has a spare started ahead (omni_robot standby, one more
+# Python process each) that takes its place, so a restart skips Python's start-up.
 # --transport udp (default): Fast DDS over UDP only, on the loopback unless --network on;
 # shm: its shared memory (faster, but a killed process can leave a port locked for seconds).
 # --namespace NAME runs every node in /NAME (its topics /NAME/formation/odom, /NAME/leader/...,
@@ -35,7 +36,7 @@
 set -euo pipefail
 
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
-usage() { sed -n '2,32p' "$0" | sed 's/^# \{0,1\}//'; }
+usage() { sed -n '2,35p' "$0" | sed 's/^# \{0,1\}//'; }
 
 scenario="circle"; duration=""; noise=""; out=""; seed=0; tuner="on"; artifact=""; record="on"
 fault_args=(); handover="on"; network="off"; respawn="off"; transport="udp"; namespace=""; base="sim"; containers=""
@@ -100,9 +101,13 @@ python -m formation_broadcast.run_tools pack --out "$out" --containers "${contai
 
 # `ros2 run PKG EXE` where ros2 exists; otherwise the same installed executable it would run.
 # Nodes named in OMNI_NETNS_NODES run in network namespace OMNI_NETNS (scripts/netns_formation.sh).
+# A restart's spare (launch --spare) runs omni_robot's standby directly, whose pid is the node's.
 start_node() {
     local pkg="$1" exe="$2"; shift 2
-    if type -P ros2 >/dev/null 2>&1; then  # a real ros2, not env.sh's function
+    if [[ "${mode:-node}" == spare ]]; then
+        exec "${netns_prefix[@]}" "$ROOT/ros_ws/install/omni_robot/lib/omni_robot/standby" \
+            "$pkg" "$exe" "$@"
+    elif type -P ros2 >/dev/null 2>&1; then  # a real ros2, not env.sh's function
         exec "${netns_prefix[@]}" ros2 run "$pkg" "$exe" "$@"
     else
         exec "${netns_prefix[@]}" "$ROOT/ros_ws/install/$pkg/lib/$pkg/$exe" "$@"
@@ -112,10 +117,11 @@ start_node() {
 # Job control: background nodes get their own process group and do not ignore SIGINT
 # (non-interactive bash starts background jobs with SIGINT ignored).
 set -m
-pids=(); names=(); packages=(); executables=(); param_files=()
+pids=(); names=(); packages=(); executables=(); param_files=(); spare_pids=()
 stop_all() {
     local pid
     for pid in "${pids[@]}"; do kill -INT "$pid" 2>/dev/null || true; done
+    for pid in "${spare_pids[@]}"; do [[ -z "$pid" ]] || kill -TERM "$pid" 2>/dev/null || true; done
 }
 on_signal() { echo "[run] interrupted: stopping nodes"; interrupted=1; }
 interrupted=0
@@ -142,8 +148,12 @@ wait_until_observed() {
 }
 
 # Start node $1 (package $2, executable $3, parameter file $4, extra ROS arguments after);
-# its output is appended to DIR/logs/<node>.log and its pid to DIR/pids.tsv.
+# its output is appended to DIR/logs/<node>.log and its pid to DIR/pids.tsv. With --spare
+# first, a spare of it instead (omni_robot.standby: imported, waiting for SIGUSR2), not in
+# pids.tsv until it takes over (promote_spare).
 launch() {
+    local mode=node
+    if [[ "$1" == --spare ]]; then mode=spare; shift; fi
     local node="$1" pkg="$2" exe="$3" params="$4"; shift 4
     netns_prefix=(env)
     if [[ -n "${OMNI_NETNS:-}" && " ${OMNI_NETNS_NODES:-} " == *" $node "* ]]; then
@@ -157,11 +167,17 @@ launch() {
             --params-file "$params" "$@" \
             >> "$out/logs/$node.log" 2>&1 &
     fi
-    local pid=$! member
-    # pids.tsv names every node with the process that runs it (a container runs several).
-    for member in $(awk -F'\t' -v p="$node" '$2 == p {print $1}' "$out/members.tsv"); do
-        printf '%s\t%s\n' "$member" "$pid" >> "$out/pids.tsv"
-        [[ "$member" == "$node" ]] || ln -sf "$node.log" "$out/logs/$member.log"
+    [[ "$mode" == node ]] && record_pid "$node" $!
+    return 0
+}
+
+# pids.tsv names every node with the process that runs it (process $1, pid $2; a container
+# runs several).
+record_pid() {
+    local member
+    for member in $(awk -F'\t' -v p="$1" '$2 == p {print $1}' "$out/members.tsv"); do
+        printf '%s\t%s\n' "$member" "$2" >> "$out/pids.tsv"
+        [[ "$member" == "$1" ]] || ln -sf "$1.log" "$out/logs/$member.log"
     done
 }
 
@@ -198,6 +214,42 @@ respawn_args() {
     fi
 }
 
+# --respawn on keeps a spare of every process it restarts (omni_robot.standby): a restart then
+# costs the node's construction and discovery, not Python's start-up (about 0.15 s instead of
+# 0.65 s on an idle machine, 0.26 against 1.1 s on a busy one). Spares start once the
+# trajectory's clock is known (the restarted generator must keep it), one every 0.5 s, and a
+# new one 2 s after a spare took over, so that it does not slow the one that did.
+spare_due=(); next_spare_ns=0
+keep_spares() {
+    local i now
+    now=$(date +%s%N)
+    (( now >= next_spare_ns )) || return 0
+    for i in "${!pids[@]}"; do
+        [[ -n "${can_restart[$i]}" && $now -ge ${spare_due[$i]:-0} ]] || continue
+        if [[ -n "${spare_pids[$i]:-}" ]]; then
+            kill -0 "${spare_pids[$i]}" 2>/dev/null && continue
+            wait "${spare_pids[$i]}" 2>/dev/null || true  # a spare that died unused
+        fi
+        # shellcheck disable=SC2046
+        launch --spare "${names[$i]}" "${packages[$i]}" "${executables[$i]}" "${param_files[$i]}" \
+            $(respawn_args "${executables[$i]}" "${names[$i]}" "${param_files[$i]}")
+        spare_pids[$i]=$!
+        next_spare_ns=$(( now + 500000000 ))
+        return 0
+    done
+}
+
+# Hand process $1's place to its spare if that one is alive and ready; false otherwise.
+promote_spare() {
+    local i="$1" spare="${spare_pids[$1]:-}"
+    [[ -n "$spare" ]] && kill -0 "$spare" 2>/dev/null &&
+        grep -q "standby ready (pid $spare)" "$out/logs/${names[$i]}.log" || return 1
+    kill -USR2 "$spare"
+    pids[$i]=$spare; spare_pids[$i]=""
+    record_pid "${names[$i]}" "$spare"
+    spare_due[$i]=$(( $(date +%s%N) + 2000000000 ))
+}
+
 while IFS=$'\t' read -r node pkg exe params; do
     [[ "$exe" == leader_trajectory ]] && wait_until_observed
     : > "$out/logs/$node.log"
@@ -232,11 +284,23 @@ fi
 deadline=$(( start_ns + ${run_seconds%.*} * 1000000000 + 500000000 ))
 declare -A reported=()
 respawnable=" formation_follower tuner leader_trajectory fault_relay container "
+can_restart=()
+for i in "${!pids[@]}"; do
+    can_restart[$i]=""
+    if [[ "$respawn" == on ]] && restartable "${names[$i]}" "${executables[$i]}" "${param_files[$i]}"; then
+        can_restart[$i]=1
+    fi
+done
 while [[ $interrupted -eq 0 && $(date +%s%N) -lt $deadline ]]; do
     for i in "${!pids[@]}"; do
         if [[ -z "${reported[$i]:-}" ]] && ! kill -0 "${pids[$i]}" 2>/dev/null; then
-            if [[ "$respawn" == on ]] && restartable "${names[$i]}" "${executables[$i]}" "${param_files[$i]}"; then
+            if [[ -n "${can_restart[$i]}" ]]; then
                 reap "${pids[$i]}" "${names[$i]}"
+                if promote_spare "$i"; then
+                    echo "[run] node ${names[$i]} exited (status $reaped_status): its spare" \
+                         "(pid ${pids[$i]}) took over" >&2
+                    continue
+                fi
                 echo "[run] node ${names[$i]} exited (status $reaped_status): restarting" >&2
                 # shellcheck disable=SC2046
                 launch "${names[$i]}" "${packages[$i]}" "${executables[$i]}" "${param_files[$i]}" \
@@ -247,6 +311,7 @@ while [[ $interrupted -eq 0 && $(date +%s%N) -lt $deadline ]]; do
             fi
         fi
     done
+    [[ "$respawn" == off ]] || keep_spares
     sleep 0.2
 done
 
@@ -264,6 +329,12 @@ for i in "${!pids[@]}"; do
     fi
     reap "${pids[$i]}" "${names[$i]}"
     [[ $reaped_status -eq 0 ]] || failed+=("${names[$i]} (exit $reaped_status)")
+done
+for pid in "${spare_pids[@]}"; do  # unused spares end on SIGTERM with exit 0, not counted
+    [[ -n "$pid" ]] || continue
+    for _ in $(seq 50); do kill -0 "$pid" 2>/dev/null || break; sleep 0.1; done
+    kill -KILL "$pid" 2>/dev/null || true
+    wait "$pid" 2>/dev/null || true
 done
 
 if [[ -f "$out/metrics.json" ]]; then

@@ -25,6 +25,7 @@ setup(
             'robot = omni_robot.robot_node:main',
             'base_sim = omni_robot.base_sim_node:main',
             'container = omni_robot.container:main',
+            'standby = omni_robot.standby:main',
         ],
     },
 )

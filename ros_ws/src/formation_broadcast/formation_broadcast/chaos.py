@@ -10,8 +10,8 @@ among the follower logic nodes, the tuner and the trajectory generator, one per 
 ``--kill-leader on`` the leader robot is killed last and not restarted: a follower takes
 over. At the end the bag is checked (:mod:`formation_broadcast.bag_checks`): no NaN, no
 robot faster than its wheels allow, each restarted node publishing again within
-``--rejoin-limit`` s, every robot back within ``--bound`` of its slot within the fault's
-limit, the bag complete, every process that was not killed exited cleanly, and (judged with
+``--rejoin-limit`` s (reported with the time of the new process's first log line), every
+robot back within ``--bound`` of its slot within the fault's limit, the bag complete, every process that was not killed exited cleanly, and (judged with
 ``--transport udp``, reported on shared memory) no robot's loop stalled over 0.5 s. Writes
 ``DIR/chaos.json``; exits 0 only if every check passed.
 
@@ -77,6 +77,23 @@ def rejoin_time(times, kill_s, gap_s=0.2):
     for k in after:
         if k > 0 and times[k] - times[k - 1] > gap_s:
             return float(times[k] - kill_s)
+    return None
+
+
+#: The clock time of an rclpy log line: ``[INFO] [1797856425.160945063] [node]: ...``.
+LOG_TIME = re.compile(r'^\[[A-Z]+\] \[(\d+\.\d+)\]')
+
+
+def first_log_after(path, kill_s):
+    """Seconds from ``kill_s`` to the first rclpy log line after it in log ``path`` (the
+    restarted process's first words), or ``None``."""
+    if not os.path.exists(path):
+        return None
+    with open(path, encoding='utf-8', errors='replace') as stream:
+        for line in stream:
+            match = LOG_TIME.match(line)
+            if match and float(match.group(1)) > kill_s:
+                return float(match.group(1)) - kill_s
     return None
 
 
@@ -220,10 +237,12 @@ def judge(args, faults):
     for clock_s, process, _ in faults:
         if process == LEADER:
             continue
+        started = first_log_after(os.path.join(args.out, 'logs', f'{process}.log'), clock_s)
         for node in killed_nodes.get(process, [process]):
             after = rejoin_time(rejoin_times(node, data), clock_s)
             ok &= after is not None and after <= args.rejoin_limit
-            rejoins.append({'node': node, 'rejoined_after_s': after})
+            rejoins.append({'node': node, 'rejoined_after_s': after,
+                            'first_log_after_s': started})
     checks.append(Check('rejoin', ok, {'limit_s': args.rejoin_limit, 'faults': rejoins}))
     start = data.references[LEADER].times[0] + args.warmup
     end = min(s.times[-1] for r, s in data.truth.items() if r != LEADER)

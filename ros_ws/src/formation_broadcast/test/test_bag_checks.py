@@ -9,7 +9,7 @@ from formation_broadcast.bag_checks import (Series, check_complete, check_finite
                                             check_recovery, check_speed, check_ticking, leader_at,
                                             leader_timeline, max_body_speed, recovery_time,
                                             slot_errors)
-from formation_broadcast.chaos import rejoin_time, schedule, trajectory_origin
+from formation_broadcast.chaos import first_log_after, rejoin_time, schedule, trajectory_origin
 from formation_broadcast.formation import Offset
 
 
@@ -116,6 +116,17 @@ def test_rejoin_is_the_first_message_after_the_silence():
     times = np.array([0.0, 0.02, 0.04, 1.5, 1.52])
     assert rejoin_time(times, 0.03) == pytest.approx(1.47)
     assert rejoin_time(times[:3], 0.03) is None
+
+
+def test_first_log_after_a_kill_is_the_restarted_processs_first_line(tmp_path):
+    log = tmp_path / 'tuner.log'
+    assert first_log_after(str(log), 10.0) is None  # no log
+    log.write_text('[INFO] [9.500000000] [tuner]: adapting\n'
+                   'standby ready (pid 42): gakf_tuner tuner\n'
+                   'Traceback (most recent call last):\n'
+                   '[WARN] [10.250000000] [tuner]: no gains yet\n')
+    assert first_log_after(str(log), 10.0) == pytest.approx(0.25)
+    assert first_log_after(str(log), 11.0) is None
 
 
 def test_hop_latency_pairs_each_reference_with_the_newest_leader_broadcast():

@@ -88,13 +88,29 @@ def node_factory(node_name, class_path, params_file):
     return build
 
 
-def main(args=None):
-    """Entry point of ``ros2 run omni_robot container``."""
-    argv = sys.argv if args is None else args
+def parse_options(argv):
+    """The container's own options: the arguments of ``argv`` before ``--ros-args``."""
     own = argv[1:argv.index('--ros-args')] if '--ros-args' in argv else argv[1:]
     parser = argparse.ArgumentParser(prog='container', description=__doc__.split('\n')[0])
     parser.add_argument('--table', required=True, help='node table (TSV, see the module doc)')
-    options = parser.parse_args(own)
+    return parser.parse_args(own)
+
+
+def preload(argv):
+    """Import the node classes of the table that ``argv`` names, ahead of the start
+    (:mod:`omni_robot.standby`); a table it cannot read is left for :func:`main` to refuse."""
+    try:
+        entries = read_table(parse_options(argv).table)
+    except (TableError, SystemExit):
+        return
+    for _, class_path, _ in entries:
+        importlib.import_module(class_path.partition(':')[0])
+
+
+def main(args=None):
+    """Entry point of ``ros2 run omni_robot container``."""
+    argv = sys.argv if args is None else args
+    options = parse_options(argv)
     try:
         entries = read_table(options.table)
     except TableError as error:

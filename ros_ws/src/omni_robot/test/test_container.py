@@ -103,3 +103,15 @@ def test_a_bad_table_is_refused_naming_the_line(tmp_path):
     assert done.returncode == 2
     assert "container: invalid configuration: parameter 'base' must be one of sim, external" \
         in done.stderr
+
+
+def test_preload_imports_the_node_classes_of_the_table(tmp_path):
+    """A restart's spare of a container (omni_robot.standby) imports its nodes ahead."""
+    table = write_table(tmp_path, [('tuner', 'gakf_tuner', 'tuner', {})])
+    script = ('import sys; from omni_robot.container import preload; '
+              'before = "gakf_tuner.tuner_node" in sys.modules; '
+              f'preload(["container", "--table", {str(table)!r}, "--ros-args"]); '
+              'print(before, "gakf_tuner.tuner_node" in sys.modules)')
+    done = subprocess.run([sys.executable, '-c', script], capture_output=True, text=True,
+                          timeout=60)
+    assert done.stdout.split() == ['False', 'True'], done.stderr
