@@ -27,6 +27,7 @@ variant).
 
 import argparse
 from dataclasses import replace
+from functools import partial
 import itertools
 import json
 import os
@@ -36,6 +37,7 @@ import time
 from gakf_tuner.artifact import load_artifact
 from gakf_tuner.controller_study import NOISE, PLANTS, SCENARIOS, mean_ci
 from gakf_tuner.formation_sim import FormationCase, simulate_formation
+from gakf_tuner.parallel import default_jobs, parallel_map
 
 ABLATION_PLANTS = ('nominal', 'radius_-20%', 'lag_0.1s')
 
@@ -64,32 +66,43 @@ def variants(artifact):
     return result
 
 
-def run(quick, out_dir, artifact_path=None, seed=0):
-    """Every variant on every cell; writes the results; returns the rows."""
+def cell_rows(cell, artifact, replications, duration, seed, steady_from_s=10.0):
+    """The rows of one ``(scenario, noise, plant)`` cell: every variant on the same noise,
+    the RMS errors over ``t >= steady_from_s``."""
+    scenario, noise, plant = cell
+    case = FormationCase(duration_s=duration, **SCENARIOS[scenario], **NOISE[noise],
+                         **PLANTS[plant])
+    rows = []
+    for name, parameters in variants(artifact).items():
+        if parameters is None:  # no adaptation: the initial gains, fixed
+            metrics = simulate_formation(case, replications, seed, gains=(
+                artifact.kp, artifact.ki, artifact.kd), steady_from_s=steady_from_s)
+        else:
+            metrics = simulate_formation(case, replications, seed, adapter_parameters=parameters,
+                                         steady_from_s=steady_from_s)
+        row = {'scenario': scenario, 'noise': noise, 'plant': plant, 'variant': name}
+        for key in ('leader_rms_m', 'follower_rms_m'):
+            mean, half, _ = mean_ci(metrics[key])
+            row.update({f'{key}_mean': mean, f'{key}_ci95': half})
+        rows.append(row)
+    return rows
+
+
+def run(quick, out_dir, artifact_path=None, seed=0, jobs=1):
+    """Every variant on every cell (the cells on ``jobs`` processes); writes the results;
+    returns the rows."""
     from gakf_tuner.tuner_node import default_artifact
     artifact, provenance = load_artifact(artifact_path or default_artifact())
     replications, duration = (3, 20.0) if quick else (10, 40.0)
     started = time.perf_counter()
-    rows = []
-    for scenario, noise, plant in itertools.product(SCENARIOS, NOISE, ABLATION_PLANTS):
-        case = FormationCase(duration_s=duration, **SCENARIOS[scenario], **NOISE[noise],
-                             **PLANTS[plant])
-        for name, parameters in variants(artifact).items():
-            if parameters is None:  # no adaptation: the initial gains, fixed
-                metrics = simulate_formation(case, replications, seed, gains=(
-                    artifact.kp, artifact.ki, artifact.kd))
-            else:
-                metrics = simulate_formation(case, replications, seed,
-                                             adapter_parameters=parameters)
-            row = {'scenario': scenario, 'noise': noise, 'plant': plant, 'variant': name}
-            for key in ('leader_rms_m', 'follower_rms_m'):
-                mean, half, _ = mean_ci(metrics[key])
-                row.update({f'{key}_mean': mean, f'{key}_ci95': half})
-            rows.append(row)
+    cells = itertools.product(SCENARIOS, NOISE, ABLATION_PLANTS)
+    work = partial(cell_rows, artifact=artifact, replications=replications,
+                   duration=duration, seed=seed)
+    rows = [row for rows in parallel_map(work, cells, jobs) for row in rows]
     meta = {'quick': quick, 'replications': replications, 'duration_s': duration,
             'artifact_adaptation': artifact.adaptation.as_dict(),
             'artifact_fitness_m': provenance.get('best_fitness_rmse_m'),
-            'wall_s': time.perf_counter() - started, 'seed': seed}
+            'wall_s': time.perf_counter() - started, 'jobs': jobs, 'seed': seed}
     write(rows, meta, out_dir)
     return rows, meta
 
@@ -103,8 +116,9 @@ def write(rows, meta, out_dir):
     lines = ['# Ablation of the robust adaptation law', '',
              f"Command: `python -m gakf_tuner.ablation --out docs/results"
              f"{' --quick' if meta['quick'] else ''}` ({meta['replications']} replications "
-             f"per cell, {meta['duration_s']:g} s, wall {meta['wall_s']:.0f} s on the 2-core "
-             "development machine). The controller study's offline formation; leader / "
+             f"per cell, {meta['duration_s']:g} s, wall {meta['wall_s']:.0f} s with "
+             f"{meta.get('jobs', 1)} worker process(es) on the 2-core development machine). "
+             "The controller study's offline formation; leader / "
              'follower RMS (mm) over t ≥ 10 s, mean ± 95 % CI. The shipped artifact\'s law: '
              f"`{json.dumps(meta['artifact_adaptation'])}`.", '',
              '| scenario | noise | plant | ' + ' | '.join(names) + ' |',
@@ -131,8 +145,13 @@ def main(argv=None):
     parser.add_argument('--quick', action='store_true', help='3 replications, 20 s')
     parser.add_argument('--artifact', help='GA artifact (default: the shipped one)')
     parser.add_argument('--seed', type=int, default=0)
+    parser.add_argument('--jobs', type=int, default=default_jobs(),
+                        help='worker processes for the cells (default: the CPUs; the results '
+                             'do not depend on it)')
     args = parser.parse_args(argv)
-    rows, meta = run(args.quick, args.out, args.artifact, args.seed)
+    if args.jobs < 1:
+        parser.error(f'--jobs must be >= 1, got {args.jobs}')
+    rows, meta = run(args.quick, args.out, args.artifact, args.seed, args.jobs)
     print(f"wrote {len(rows)} rows to {args.out}/ablation.md in {meta['wall_s']:.0f} s")
     return 0
 
