@@ -8,6 +8,9 @@ messages), in-process with a fresh reference and nobody subscribed; at 25 robots
 container of two runs 1250 of these a second, the largest share of its CPU (issue 15).
 ``rclpy_throttled_warning_us``: a warning rclpy's ``throttle_duration_sec`` suppresses;
 ``warning_throttle_us``: the same through :class:`omni_robot.log_throttle.WarningThrottle`.
+``core_step_us``: the robot's :class:`omni_robot.robot_core.RobotCore` step (controller, plant,
+sensor, filter) for one robot and for a batch of 13 (a container's share at 25 robots), i.e.
+what stepping a container's robots as one batch would cost against one step each.
 Medians of five batches.
 """
 
@@ -38,6 +41,7 @@ def costs(count):
         logger.warning('throttled', throttle_duration_sec=3600.0)
         throttle.warning('site', 3600.0, 'throttled')
         return {'robot_tick_us': per_call_us(robot._on_tick, count),
+                'core_step_us': core_step_costs(robot.core.config, count),
                 'rclpy_throttled_warning_us': per_call_us(
                     lambda: logger.warning('throttled', throttle_duration_sec=3600.0), count),
                 'warning_throttle_us': per_call_us(
@@ -45,6 +49,19 @@ def costs(count):
     finally:
         robot.destroy_node()
         rclpy.shutdown(context=context)
+
+
+def core_step_costs(config, count, sizes=(1, 13)):
+    """``{robots: us}`` of one :meth:`RobotCore.step` of a batch of that many robots."""
+    from omni_robot.robot_core import RobotCore
+    costs = {}
+    for size in sizes:
+        core = RobotCore(config, np.zeros((size, 3)), np.random.default_rng(0))
+        pose, velocity = np.tile([0.1, 0.2, 0.3], (size, 1)), np.tile([0.2, 0.1, 0.05], (size, 1))
+        acceleration = np.tile([0.01, 0.0, 0.0], (size, 1))
+        costs[str(size)] = per_call_us(
+            lambda: core.step(pose, velocity, 0.02, acceleration), count)
+    return costs
 
 
 def main():
