@@ -11,8 +11,9 @@ among the follower logic nodes, the tuner and the trajectory generator, one per 
 over. At the end the bag is checked (:mod:`formation_broadcast.bag_checks`): no NaN, no
 robot faster than its wheels allow, each restarted node publishing again within
 ``--rejoin-limit`` s (reported with the time of the new process's first log line), every
-robot back within ``--bound`` of its slot within the fault's limit, the bag complete, every process that was not killed exited cleanly, and (judged with
-``--transport udp``, reported on shared memory) no robot's loop stalled over 0.5 s. Writes
+robot back within ``--bound`` of its slot within the fault's limit, the bag complete, every
+process that was not killed exited cleanly, and (judged with ``--transport udp``, reported on
+shared memory) no robot's loop stalled over 0.5 s. Writes
 ``DIR/chaos.json``; exits 0 only if every check passed.
 
 With ``--containers K`` the run packs its nodes into K containers (the robots and the monitor

@@ -12,7 +12,7 @@ its table) gets it called before the wait. Exit code 2 for an unknown entry poin
 ``scripts/run_formation.sh --respawn on`` keeps one spare of every process it restarts, so a
 restart costs the node's construction and discovery, not an interpreter's start-up: on the
 2-core development machine, a trajectory generator was constructed 0.13-0.17 s after the
-signal against 0.62-0.71 s for a fresh process (1.09-1.17 s against 0.25-0.28 s with three
+signal against 0.62-0.71 s for a fresh process (0.25-0.28 s against 1.09-1.17 s with three
 busy loops beside it; throw-away script).
 """
 
