@@ -9,8 +9,10 @@ container of two runs 1250 of these a second, the largest share of its CPU (issu
 ``rclpy_throttled_warning_us``: a warning rclpy's ``throttle_duration_sec`` suppresses;
 ``warning_throttle_us``: the same through :class:`omni_robot.log_throttle.WarningThrottle`.
 ``core_step_us``: the robot's :class:`omni_robot.robot_core.RobotCore` step (controller, plant,
-sensor, filter) for one robot and for a batch of 13 (a container's share at 25 robots), i.e.
-what stepping a container's robots as one batch would cost against one step each.
+sensor, filter) for one robot and for a batch of 13 (a container's share at 25 robots);
+``step_together_13_us``: 13 robots' own cores stepped as one batch by
+:func:`omni_robot.core_batch.step_together` (what a container's robot timer does: their state
+stacked, stepped, written back), against ``one_by_one_13_us``, each core's own step.
 Medians of five batches.
 """
 
@@ -42,6 +44,7 @@ def costs(count):
         throttle.warning('site', 3600.0, 'throttled')
         return {'robot_tick_us': per_call_us(robot._on_tick, count),
                 'core_step_us': core_step_costs(robot.core.config, count),
+                **together_costs(robot.core.config, count // 10),
                 'rclpy_throttled_warning_us': per_call_us(
                     lambda: logger.warning('throttled', throttle_duration_sec=3600.0), count),
                 'warning_throttle_us': per_call_us(
@@ -62,6 +65,21 @@ def core_step_costs(config, count, sizes=(1, 13)):
         costs[str(size)] = per_call_us(
             lambda: core.step(pose, velocity, 0.02, acceleration), count)
     return costs
+
+
+def together_costs(config, count, robots=13):
+    """``step_together`` of ``robots`` cores against their steps one by one, in us a call."""
+    from omni_robot.core_batch import step_together
+    from omni_robot.robot_core import RobotCore
+    cores = [RobotCore(config, np.array([0.1 * k, 0.0, 0.0]), np.random.default_rng(k))
+             for k in range(robots)]
+    requests = [(np.array([0.1, 0.2, 0.3]), np.array([0.2, 0.1, 0.05]), 0.02,
+                 np.array([0.01, 0.0, 0.0]))] * robots
+    step_together(cores, requests)  # every controller past its first step
+    return {f'step_together_{robots}_us': per_call_us(lambda: step_together(cores, requests),
+                                                      count),
+            f'one_by_one_{robots}_us': per_call_us(
+                lambda: [core.step(*r) for core, r in zip(cores, requests)], count)}
 
 
 def main():

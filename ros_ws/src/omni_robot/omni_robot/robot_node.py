@@ -58,7 +58,7 @@ from omni_robot.robot_core import (DEFAULT_KD, DEFAULT_KI, DEFAULT_KP, ExternalB
                                    NoiseRestart, RobotConfig, RobotCore)
 from omni_robot.ros_params import ParamSpec, declare_all
 from omni_robot.sensor import PoseSensor
-from omni_robot.tick_group import periodic_tick
+from omni_robot.tick_group import periodic_tick, run_alone
 
 BROADCAST_TOPIC = 'formation/odom'
 
@@ -293,7 +293,8 @@ class RobotNode(Node):
             self.create_subscription(Header, shared(self.params['trajectory_clock_topic']),
                                      self._on_trajectory_clock, LATCHED_QOS)
         if not self.external:
-            self.timer = periodic_tick(self, self.period, self._on_tick)  # shared in a container
+            # In a container, the timer of a group that steps its robots together.
+            self.timer = periodic_tick(self, self.period, self._on_tick, self.tick_steps)
         self.diagnostics = DiagnosticsReporter(self, 'robot', self.robot_name, self.health)
         driver = (f'driving the base on {self.cmd_vel_pub.topic_name} at each odom message'
                   if self.external else f'running at {self.params["rate_hz"]:g} Hz')
@@ -454,7 +455,14 @@ class RobotNode(Node):
         return (*self.current_reference(state_time), self.reference_acceleration)
 
     def _on_tick(self):
-        now = self.get_clock().now()
+        """A tick on this robot's own timer (:meth:`tick_steps` with its core)."""
+        run_alone(self.tick_steps, self.get_clock().now())
+
+    def tick_steps(self, now):
+        """The tick at ``now`` as a generator: yields ``(core, (reference_pose,
+        reference_velocity, dt, acceleration))`` unless there is nothing to step, takes the
+        core step's result and publishes it. A container's :class:`~omni_robot.tick_group.
+        TickGroup` steps its robots' cores together between the two."""
         dt = self._step_length(now)
         self.ticks += 1
         self._apply_due_plant_changes(now)
@@ -467,7 +475,7 @@ class RobotNode(Node):
         (reference_pose, reference_velocity, acceleration), gains = self.inputs_at_last_tick
         self.inputs_at_last_tick = (self._reference_for(now, now), self.controller_gains)
         self._apply_gains(gains)
-        result = self.core.step(reference_pose, reference_velocity, dt, acceleration)
+        result = yield self.core, (reference_pose, reference_velocity, dt, acceleration)
         self.was_holding = result.holding
         self._publish(now.to_msg(), result, dt)
 

@@ -10,36 +10,89 @@ each; with one timer ticking the container's robots one after the other, 8 % les
 
 In a container (:func:`omni_robot.sharing.share_in_container`) :func:`periodic_tick` adds a
 node's tick to the group of its context, period and clock source, whose timer lives on the
-group's first node and calls the ticks in the order they joined; a tick that raises does not
-keep the others from theirs (:func:`~omni_robot.sharing.call_each`). Each robot still reads its
-own clock at its tick and steps by its own time since its last one. What the group's first
-ticks publish is taken only after its last tick, so the run script builds the leader's robot
-last (``formation_broadcast.run_tools.leader_robot_last``): every follower waits for its
-broadcast. Elsewhere a node gets a timer of its own.
+group's first node. At each timer call the group reads that node's clock once for all its
+members, then runs every member's tick in the order they joined; a tick that raises does not
+keep the others from theirs (the first error is raised after them all). A robot's tick given
+as ``steps`` (a generator, :meth:`omni_robot.robot_node.RobotNode.tick_steps`) yields its
+core and the step's inputs and gets the result back: the group steps its robots' cores
+together (:func:`omni_robot.core_batch.step_together`: robots of one configuration, ``dt``
+and hold as one batch), then each robot publishes. Each robot steps by its own time since its
+last tick, on the group's clock reading. What the group's ticks publish is taken only after
+its last tick, so the run script builds the leader's robot last
+(``formation_broadcast.run_tools.leader_robot_last``): every follower waits for its broadcast.
+Elsewhere a node gets a timer of its own.
 """
 
-from omni_robot.sharing import call_each, shared_registry, sharing
+from omni_robot.core_batch import step_together
+from omni_robot.sharing import shared_registry, sharing
 
 #: ``(id(context), period, use_sim_time) -> TickGroup`` of this process, while sharing is on.
 _GROUPS = shared_registry()
 
 
 class TickGroup:
-    """A timer on ``node`` calling every member's tick, in the order they joined."""
+    """A timer on ``node`` running every member's tick, in the order they joined."""
 
     def __init__(self, node, period):
-        self.ticks = []
+        self.node = node
+        self.members = []
         self.timer = node.create_timer(period, self._on_timer)
 
     def _on_timer(self):
-        call_each(self.ticks)
+        now = self.node.get_clock().now()
+        failure, pending = None, []
+        for steps in self.members:
+            try:
+                generator = steps(now)
+                pending.append((generator, *next(generator)))
+            except StopIteration:
+                pass
+            except Exception as error:  # noqa: BLE001 - re-raised below
+                failure = failure or error
+        if pending:
+            results = step_together([core for _, core, _ in pending],
+                                    [request for _, _, request in pending])
+            for (generator, _, _), result in zip(pending, results):
+                try:
+                    finish(generator, result)
+                except Exception as error:  # noqa: BLE001 - re-raised below
+                    failure = failure or error
+        if failure is not None:
+            raise failure
 
 
-def periodic_tick(node, period, tick):
+def finish(generator, result):
+    """Send a tick generator its step's result and let it end."""
+    try:
+        generator.send(result)
+    except StopIteration:
+        return
+    raise RuntimeError('a tick generator must yield once')
+
+
+def run_alone(steps, now):
+    """One tick of ``steps(now)`` (see the module doc) with its own core's step."""
+    generator = steps(now)
+    try:
+        core, request = next(generator)
+    except StopIteration:
+        return
+    finish(generator, core.step(*request))
+
+
+def _plain(tick):
+    """A tick without a step, as a member of a group."""
+    def steps(_now):
+        tick()
+        yield from ()
+    return steps
+
+
+def periodic_tick(node, period, tick, steps=None):
     """Call ``tick()`` every ``period`` s on ``node``'s clock; returns the rclpy timer.
 
-    In a container the timer is the one of ``node``'s group (see the module docstring), else
-    the node's own.
+    In a container the timer is the one of ``node``'s group (see the module docstring), which
+    runs ``steps(now)`` instead of ``tick`` when it is given; else the node's own.
     """
     if not sharing():
         return node.create_timer(period, tick)
@@ -47,5 +100,5 @@ def periodic_tick(node, period, tick):
     group = _GROUPS.get(key)
     if group is None:
         group = _GROUPS[key] = TickGroup(node, period)
-    group.ticks.append(tick)
+    group.members.append(steps or _plain(tick))
     return group.timer

@@ -1,11 +1,13 @@
 """The simulated robots of a container tick from one timer per rate, in the order they joined;
 one that raises does not keep the others from their ticks."""
 
+import numpy as np
 import pytest
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
+from omni_robot.robot_core import RobotCore
 from omni_robot.robot_node import RobotNode
 from omni_robot.tick_group import periodic_tick
 
@@ -70,3 +72,23 @@ def test_robot_nodes_elsewhere_have_timers_of_their_own(ros_context):
     finally:
         for node in nodes:
             node.destroy_node()
+
+
+def test_robots_of_a_container_step_their_cores_as_one_batch(ros_context, sharing,
+                                                              monkeypatch):
+    nodes = robots(ros_context, 'r1', 'r2', 'r3')
+    shapes, step = [], RobotCore.step
+
+    def counted(core, *args):
+        shapes.append(np.shape(core.plant.pose)[:-1])
+        return step(core, *args)
+    monkeypatch.setattr(RobotCore, 'step', counted)
+    try:
+        for _ in range(3):
+            nodes[0].timer.callback()
+    finally:
+        for node in nodes:
+            node.destroy_node()
+    assert shapes == [(3,)] * 3  # one configuration, one dt, all holding: one batch a tick
+    assert [node.published for node in nodes] == [3, 3, 3]
+    assert len({node.last_tick_time.nanoseconds for node in nodes}) == 1  # one clock reading
