@@ -168,14 +168,14 @@ def test_packing_spreads_the_nodes_over_containers_and_keeps_the_recorder_alone(
     processes, members = pack_rows(rows, 2, str(tmp_path))
     assert [p[0] for p in processes] == ['recorder', 'container_0', 'container_1']
     assert processes[1][2] == 'container'
-    # Costs (NODE_COST, 2 robots): robots 1, tuner 0.82, trajectory 0.29, monitor 0.20; the
-    # costliest first to the cheapest container: leader, follower_1, tuner, trajectory, monitor.
-    assert dict(members) == {'recorder': 'recorder', 'formation_monitor': 'container_1',
-                             'leader': 'container_0', 'follower_1': 'container_1',
+    # Costs (NODE_COST, 2 robots): tuner 2.06, robots 1, trajectory 0.39, monitor 0.33; the
+    # costliest first to the cheapest container: tuner, leader, follower_1, trajectory, monitor.
+    assert dict(members) == {'recorder': 'recorder', 'formation_monitor': 'container_0',
+                             'leader': 'container_1', 'follower_1': 'container_1',
                              'leader_trajectory': 'container_1', 'tuner': 'container_0'}
     table = (tmp_path / 'container_1.tsv').read_text().splitlines()
-    assert [line.split('\t')[0] for line in table] == [  # in start order
-        'formation_monitor', 'follower_1', 'leader_trajectory']
+    assert [line.split('\t')[0] for line in table] == [  # in start order, the leader's robot
+        'follower_1', 'leader', 'leader_trajectory']    # after the other robots
     assert pack_rows(rows, 0, str(tmp_path)) == (rows, [(r[0], r[0]) for r in rows])
     with pytest.raises(ValueError, match='--containers 6 is more than the 5 nodes to pack'):
         pack_rows(rows, 6, str(tmp_path))
@@ -214,7 +214,7 @@ def test_the_leader_robot_is_built_after_the_other_robots_of_its_container():
 
 def test_balanced_packing_evens_the_cost_not_the_count():
     """25 robots, their 24 followers' logic, the tuner, the monitor and the trajectory in two
-    containers: the tuner (0.41 of a robot per robot, 10.25) takes the place of robots."""
+    containers: the tuner (1.03 of a robot per robot, 25.75) takes the place of robots."""
     from formation_broadcast.run_tools import NODE_COST, balanced
     rows = [['formation_monitor', 'pkg', 'formation_monitor', 'm.yaml'],
             *[[f'r{i}', 'pkg', 'robot', 'r.yaml'] for i in range(25)],
@@ -226,9 +226,9 @@ def test_balanced_packing_evens_the_cost_not_the_count():
 
     def cost(part):
         return sum(NODE_COST[row[2]][0] + 25 * NODE_COST[row[2]][1] for row in part)
-    total = 25 * 1.0 + 24 * 0.48 + 25 * 0.41 + 25 * 0.10 + 0.29
+    total = 25 * 1.0 + 24 * 0.85 + 25 * 1.03 + 25 * 0.165 + 0.39
     assert cost(parts[0]) + cost(parts[1]) == pytest.approx(total)
     assert abs(cost(parts[0]) - cost(parts[1])) <= 1.0  # at most one robot apart
     with_tuner = next(part for part in parts if any(row[2] == 'tuner' for row in part))
-    assert sum(row[2] == 'robot' for row in with_tuner) < 12
+    assert sum(row[2] == 'robot' for row in with_tuner) < 5
     assert [row[0] for row in parts[0]] == [row[0] for row in rows if row in parts[0]]
