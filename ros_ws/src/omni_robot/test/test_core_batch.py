@@ -80,3 +80,23 @@ def test_robots_of_another_configuration_or_dt_step_alone_with_the_same_result()
         expected = [core.step(*r) for core, r in zip(alone, requests)]
         assert_same(expected, step_together(together, requests))
     assert_same_state(alone, together)
+
+
+def test_state_names_everything_a_step_changes():
+    """A new per-robot array in a core's parts must join STATE, or batches would drop it."""
+    core = RobotCore(NOISY, np.array(STARTS[1]), np.random.default_rng(1))
+    parts = {'controller': core.controller, 'plant': core.plant, 'filter': core.filter,
+             None: core}
+
+    def arrays():
+        return {(name, field): value for name, part in parts.items()
+                for field, value in vars(part).items() if isinstance(value, np.ndarray)}
+    core.controller.set_gains((6.0, 5.0, 4.0), (0.2, 0.2, 0.2), (0.1, 0.0, 0.1))
+    before = {key: (value, value.copy()) for key, value in arrays().items()}
+    for tick in range(3):
+        core.step(*request(0, 1, tick))
+    changed = {key for key, value in arrays().items() if key not in before
+               or value is not before[key][0] or not np.array_equal(value, before[key][1])}
+    declared = {(name, field) for name, fields in STATE.items() for field in fields}
+    assert changed <= declared, changed - declared
+    assert {('controller', 'integral'), ('plant', 'pose'), ('filter', 'state')} <= changed
