@@ -25,9 +25,12 @@ import numpy as np
 
 from messages import per_call_us  # scripts/bench/messages.py, beside this script
 
+#: The reference every measured step follows: pose, velocity, acceleration.
+POSE, VELOCITY, ACCELERATION = [0.1, 0.2, 0.3], [0.2, 0.1, 0.05], [0.01, 0.0, 0.0]
+
 
 def costs(count):
-    """The three figures of the module docstring."""
+    """The figures of the module docstring."""
     import rclpy
     from omni_robot.log_throttle import WarningThrottle
     from omni_robot.robot_node import RobotNode
@@ -36,9 +39,9 @@ def costs(count):
     robot = RobotNode(context=context)
     try:
         robot.reference_is_fresh = lambda now: True  # as if a reference arrived every tick
-        robot.reference = (np.array([0.1, 0.2, 0.3]), np.array([0.2, 0.1, 0.05]),
+        robot.reference = (np.array(POSE), np.array(VELOCITY),
                            robot.get_clock().now().nanoseconds * 1e-9)
-        robot.reference_acceleration = np.array([0.01, 0.0, 0.0])
+        robot.reference_acceleration = np.array(ACCELERATION)
         logger, throttle = robot.get_logger(), WarningThrottle(robot.get_logger())
         logger.warning('throttled', throttle_duration_sec=3600.0)
         throttle.warning('site', 3600.0, 'throttled')
@@ -60,8 +63,8 @@ def core_step_costs(config, count, sizes=(1, 13)):
     costs = {}
     for size in sizes:
         core = RobotCore(config, np.zeros((size, 3)), np.random.default_rng(0))
-        pose, velocity = np.tile([0.1, 0.2, 0.3], (size, 1)), np.tile([0.2, 0.1, 0.05], (size, 1))
-        acceleration = np.tile([0.01, 0.0, 0.0], (size, 1))
+        pose, velocity, acceleration = (np.tile(v, (size, 1)) for v in (POSE, VELOCITY,
+                                                                        ACCELERATION))
         costs[str(size)] = per_call_us(
             lambda: core.step(pose, velocity, 0.02, acceleration), count)
     return costs
@@ -73,8 +76,7 @@ def together_costs(config, count, robots=13):
     from omni_robot.robot_core import RobotCore
     cores = [RobotCore(config, np.array([0.1 * k, 0.0, 0.0]), np.random.default_rng(k))
              for k in range(robots)]
-    requests = [(np.array([0.1, 0.2, 0.3]), np.array([0.2, 0.1, 0.05]), 0.02,
-                 np.array([0.01, 0.0, 0.0]))] * robots
+    requests = [(np.array(POSE), np.array(VELOCITY), 0.02, np.array(ACCELERATION))] * robots
     step_together(cores, requests)  # every controller past its first step
     return {f'step_together_{robots}_us': per_call_us(lambda: step_together(cores, requests),
                                                       count),

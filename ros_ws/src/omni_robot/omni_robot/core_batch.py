@@ -79,7 +79,7 @@ def _stacked_core(cores, parts):
     batch = copy.copy(cores[0])
     batch.controller, batch.plant, batch.filter = (
         copy.copy(part) for part in parts[0][:3])
-    for target, fields, index in zip(_parts(batch), _FIELDS, range(len(_FIELDS))):
+    for index, (target, fields) in enumerate(zip(_parts(batch), _FIELDS)):
         for field in fields:
             setattr(target, field, np.array([getattr(part[index], field) for part in parts]))
     batch.controller.batch_shape = (len(cores),)
@@ -90,7 +90,7 @@ def _stacked_core(cores, parts):
 
 def _write_back(batch, cores, parts):
     """Each core's rows of the stepped ``batch``."""
-    for source, fields, index in zip(_parts(batch), _FIELDS, range(len(_FIELDS))):
+    for index, (source, fields) in enumerate(zip(_parts(batch), _FIELDS)):
         for field in fields:
             for part, value in zip(parts, getattr(source, field)):
                 setattr(part[index], field, value)

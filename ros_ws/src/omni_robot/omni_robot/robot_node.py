@@ -461,8 +461,9 @@ class RobotNode(Node):
     def tick_steps(self, now):
         """The tick at ``now`` as a generator: yields ``(core, (reference_pose,
         reference_velocity, dt, acceleration))`` unless there is nothing to step, takes the
-        core step's result and publishes it. A container's :class:`~omni_robot.tick_group.
-        TickGroup` steps its robots' cores together between the two."""
+        core step's result and publishes it. A container's tick group
+        (:class:`omni_robot.tick_group.TickGroup`) steps its robots' cores together between
+        the two."""
         dt = self._step_length(now)
         self.ticks += 1
         self._apply_due_plant_changes(now)
