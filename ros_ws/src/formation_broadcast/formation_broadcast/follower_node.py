@@ -44,7 +44,6 @@ from omni_robot.broadcast_hub import broadcast_hub
 from omni_robot.diagnostics import OK, WARN, DiagnosticsReporter, Health, rejected_values
 from omni_robot.log_throttle import WarningThrottle
 from omni_robot.messages import (MessageRejected, float64_array_to_cdr, odometry_to_cdr,
-                                 pose_velocity_from_odometry, position_sigma_from_odometry,
                                  stamp_to_seconds)
 from omni_robot.plausibility import GATE_PARAMETERS, PlausibilityGate, \
     gate_settings_from_parameters
@@ -98,6 +97,7 @@ class FollowerNode(Node):
         self.warnings = WarningThrottle(self.get_logger())
         self.params = declare_all(self, PARAMETERS)
         self._allowed_from, self._allowed_set = None, set()
+        self._used_for, self._used = None, frozenset()
         self.robot_name = self.params['name']
         error = self._configuration_error(self.params)
         if error is not None:
@@ -125,7 +125,7 @@ class FollowerNode(Node):
             Float64MultiArray, f'{self.robot_name}/formation_error', qos_profile_sensor_data)
         # Raw bytes, shared in a container: only the broadcasts used are converted (issue 15).
         self.unused_broadcasts = 0
-        broadcast_hub(self, self, max(len(self._robot_list()), 3))
+        self.hub = broadcast_hub(self, self, max(len(self._robot_list()), 3))
         self.leader_gaps = 0
         self.timer = self.create_timer(1.0 / self.params['rate_hz'], self._on_timer)
         self.diagnostics = DiagnosticsReporter(self, 'follower', self.robot_name, self.health)
@@ -218,19 +218,23 @@ class FollowerNode(Node):
     def _robot_list(self):
         return [n for n in self.params['robots'] if n]
 
-    def _uses(self, name):
-        """Whether this follower needs ``name``'s broadcasts: its leader, itself, and the
-        robots the leader succession may pick."""
-        return name in (self.leader, self.robot_name, self.succession.original) \
-            or name in self.succession.successors
+    def _used_names(self):
+        """The robots whose broadcasts this follower needs: its leader, itself, and the robots
+        the leader succession may pick (kept while the succession and its leader stay)."""
+        succession = self.succession
+        if self._used_for != (succession, succession.leader):
+            self._used_for = (succession, succession.leader)
+            self._used = frozenset((succession.leader, self.robot_name, succession.original,
+                                    *succession.successors))
+        return self._used
 
     def wants_broadcast(self, name):
         """The :class:`~omni_robot.broadcast_hub.BroadcastHub` asks: ``name``'s broadcast is
         converted if this follower uses it, or to be refused as an unknown robot."""
-        if self._allowed(name) and not self._uses(name):
-            self.unused_broadcasts += 1
-            return False
-        return True
+        if name in self._used_names() or not self._allowed(name):
+            return True
+        self.unused_broadcasts += 1
+        return False
 
     def on_broadcast_rejected(self, reason):
         """Broadcast bytes that are no Odometry (counted, never applied)."""
@@ -245,8 +249,7 @@ class FollowerNode(Node):
                                   f'ignoring broadcast from unknown robot {name!r}')
             return
         try:
-            pose, velocity = pose_velocity_from_odometry(msg)
-            sigma = position_sigma_from_odometry(msg)
+            pose, velocity, sigma = self.hub.validated(msg)
         except MessageRejected as error:
             self.rejected[error.reason] += 1
             self.warnings.warning('rejected', 2.0, f'rejected broadcast from {name!r}: {error}')

@@ -75,6 +75,8 @@ def follower_reference(leader_pose, leader_velocity, offset):
     """
     leader_pose = np.asarray(leader_pose, dtype=float)
     leader_velocity = np.asarray(leader_velocity, dtype=float)
+    if leader_pose.shape == (3,) and leader_velocity.shape == (3,):
+        return _one_follower_reference(leader_pose.tolist(), leader_velocity.tolist(), offset)
     pose = leader_pose.copy()
     velocity = leader_velocity.copy()
     if offset.frame == 'leader':
@@ -90,6 +92,23 @@ def follower_reference(leader_pose, leader_velocity, offset):
         pose[..., 1] += offset.dy
     pose[..., 2] = wrap_angle(pose[..., 2] + offset.dtheta)
     return pose, velocity
+
+
+def _one_follower_reference(leader_pose, leader_velocity, offset):
+    """:func:`follower_reference` of one leader pose, in floats (every follower's every
+    tick: three-element arrays cost several times the arithmetic)."""
+    x, y, heading = leader_pose
+    vx, vy, rate = leader_velocity
+    if offset.frame == 'leader':
+        c, s = math.cos(heading), math.sin(heading)
+        x += c * offset.dx - s * offset.dy
+        y += s * offset.dx + c * offset.dy
+        vx += rate * (-s * offset.dx - c * offset.dy)
+        vy += rate * (c * offset.dx - s * offset.dy)
+    else:
+        x += offset.dx
+        y += offset.dy
+    return (np.array([x, y, wrap_angle(heading + offset.dtheta)]), np.array([vx, vy, rate]))
 
 
 def formation_error(follower_pose, reference_pose):

@@ -23,7 +23,7 @@ import math
 
 import numpy as np
 
-from omni_robot.kinematics import predict_pose
+from omni_robot.kinematics import wrap_angle
 
 
 class BroadcastPredictor:
@@ -47,6 +47,7 @@ class BroadcastPredictor:
         self.max_acceleration = float(max_acceleration)
         self.history = deque()
         self.latest = None
+        self._fitted = {}
         self.out_of_order = 0
 
     @property
@@ -62,7 +63,9 @@ class BroadcastPredictor:
         pose = np.asarray(pose, dtype=float)
         velocity = np.asarray(velocity, dtype=float)
         self.latest = (pose, velocity, stamp_s)
-        self.history.append((stamp_s, (float(velocity[0]), float(velocity[1]))))
+        self._fitted = {}  # what acceleration and half_period computed from the history
+        self._latest_floats = (tuple(pose.tolist()), tuple(velocity.tolist()))
+        self.history.append((stamp_s, self._latest_floats[1][:2]))
         while self.history and self.history[0][0] < stamp_s - self.window_s:
             self.history.popleft()
         return True
@@ -70,9 +73,18 @@ class BroadcastPredictor:
     def acceleration(self):
         """Least-squares slope of the linear velocity over the window (m/s^2), shape (2,),
         clipped to ``max_acceleration``; zero over a history shorter than half the window."""
+        return np.array(self._acceleration_xy())
+
+    def _acceleration_xy(self):
+        """:meth:`acceleration` as two floats (fitted once per broadcast)."""
+        if 'acceleration' not in self._fitted:
+            self._fitted['acceleration'] = self._fit_acceleration()
+        return self._fitted['acceleration']
+
+    def _fit_acceleration(self):
         if len(self.history) < 3 or \
                 self.history[-1][0] - self.history[0][0] < 0.5 * self.window_s:
-            return np.zeros(2)
+            return 0.0, 0.0
         # A dozen points a call, for every follower's every tick: Python sums, not numpy.
         count = len(self.history)
         t_mean = sum(h[0] for h in self.history) / count
@@ -84,15 +96,21 @@ class BroadcastPredictor:
             spread += dt * dt
             slope_x += dt * (velocity[0] - vx_mean)
             slope_y += dt * (velocity[1] - vy_mean)
-        slope = np.array([slope_x / spread, slope_y / spread])
-        magnitude = math.hypot(slope[0], slope[1])
+        slope_x, slope_y = slope_x / spread, slope_y / spread
+        magnitude = math.hypot(slope_x, slope_y)
         if magnitude > self.max_acceleration:
-            slope *= self.max_acceleration / magnitude
-        return slope
+            scale = self.max_acceleration / magnitude
+            slope_x, slope_y = slope_x * scale, slope_y * scale
+        return slope_x, slope_y
 
     def half_period(self):
         """Half the broadcaster's step (s): the median stamp spacing of the history / 2, or 0
         with fewer than three broadcasts."""
+        if 'half_period' not in self._fitted:
+            self._fitted['half_period'] = self._median_half_spacing()
+        return self._fitted['half_period']
+
+    def _median_half_spacing(self):
         if len(self.history) < 3:
             return 0.0
         stamps = [h[0] for h in self.history]
@@ -129,13 +147,14 @@ class BroadcastPredictor:
         tuple of numpy.ndarray
             ``(pose, velocity)``, each shape (3,).
         """
-        pose, velocity, stamp = self.latest
+        _, _, stamp = self.latest
+        (x, y, heading), (vx, vy, rate) = self._latest_floats
         tau = min(max(now_s - stamp, 0.0), max_horizon_s)
-        acceleration = self.acceleration() if self.window_s > 0.0 else np.zeros(2)
-        at_stamp = velocity.copy()
-        at_stamp[:2] += acceleration * self.half_step()
-        predicted = predict_pose(pose, at_stamp, tau)
-        predicted[:2] += 0.5 * acceleration * tau * tau
-        moved = at_stamp.copy()
-        moved[:2] += acceleration * tau
-        return predicted, moved
+        # Floats, not three-element arrays: every follower predicts its leader every tick.
+        ax, ay = self._acceleration_xy() if self.window_s > 0.0 else (0.0, 0.0)
+        half_step = self.half_step()
+        vx, vy = vx + ax * half_step, vy + ay * half_step
+        predicted = np.array([x + tau * vx + 0.5 * ax * tau * tau,
+                              y + tau * vy + 0.5 * ay * tau * tau,
+                              wrap_angle(heading + tau * rate)])
+        return predicted, np.array([vx + ax * tau, vy + ay * tau, rate])

@@ -70,3 +70,19 @@ def test_errors_name_the_problem():
         offset_from_list([math.nan, 0.0])
     with pytest.raises(FormationConfigError, match=r'an offset is \[dx, dy\]'):
         offset_from_list([1.0])
+
+
+@pytest.mark.parametrize('frame', ['leader', 'world'])
+def test_one_reference_equals_the_batched_one(frame):
+    # One leader pose takes a float path; a batch takes arrays: the same numbers (cos and
+    # sin of math and numpy may differ in the last bit).
+    rng = np.random.default_rng(5)
+    offset = Offset(-1.0, 0.6, 2.5, frame=frame)
+    poses = rng.uniform(-4.0, 4.0, (50, 3))
+    velocities = rng.normal(size=(50, 3))
+    batch_pose, batch_velocity = follower_reference(poses, velocities, offset)
+    for k in range(50):
+        pose, velocity = follower_reference(poses[k], velocities[k], offset)
+        assert pose.shape == velocity.shape == (3,)
+        np.testing.assert_allclose(pose, batch_pose[k], rtol=1e-15, atol=1e-15)
+        np.testing.assert_allclose(velocity, batch_velocity[k], rtol=1e-15, atol=1e-15)

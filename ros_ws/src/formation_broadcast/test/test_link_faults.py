@@ -155,3 +155,29 @@ def test_horizon_is_clipped_and_reordered_broadcasts_are_ignored():
     np.testing.assert_allclose(pose, (0.4, 0.0, 0.0))
     pose, _ = predictor.predict(0.5, 0.4)  # a clock behind the stamp does not move it back
     np.testing.assert_allclose(pose, (0.0, 0.0, 0.0))
+
+
+def test_prediction_equals_its_array_formula():
+    # predict() works in floats; the same prediction written with arrays, as the module
+    # docstring states it, on a jittering, accelerating, turning broadcaster past a wrap.
+    from omni_robot.kinematics import predict_pose
+    rng = np.random.default_rng(11)
+    predictor = BroadcastPredictor(0.3)
+    stamp = 5.0
+    for k in range(40):
+        stamp += 0.02 + rng.uniform(-0.002, 0.002)
+        predictor.add((0.1 * k, -0.05 * k, 3.0 + 0.02 * k), (1.0 + 0.2 * k, rng.normal(), 0.7),
+                      stamp)
+        for horizon in (0.0, 0.013, 0.1, 0.7):
+            pose, velocity, at = predictor.latest
+            tau = min((at + horizon) - at, 0.5)
+            acceleration = predictor.acceleration()
+            at_stamp = velocity.copy()
+            at_stamp[:2] += acceleration * predictor.half_step()
+            expected_pose = predict_pose(pose, at_stamp, tau)
+            expected_pose[:2] += 0.5 * acceleration * tau * tau
+            expected_velocity = at_stamp.copy()
+            expected_velocity[:2] += acceleration * tau
+            predicted, moved = predictor.predict(at + horizon, 0.5)
+            np.testing.assert_array_equal(predicted, expected_pose)
+            np.testing.assert_array_equal(moved, expected_velocity)

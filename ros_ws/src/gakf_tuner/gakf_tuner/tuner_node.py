@@ -43,9 +43,8 @@ from omni_robot.diagnostics import OK, WARN, DiagnosticsReporter, Health, reject
 from omni_robot.log_throttle import WarningThrottle
 from omni_robot.kinematics import OmniGeometry, predict_pose, wheel_speeds_from_velocity
 from omni_robot.messages import (WORLD_FRAME, MessageRejected, gains_to_cdr,
-                                 odometry_from_cdr, pose_velocity_from_odometry,
-                                 position_sigma_from_odometry, raw_callback, stamp_ns,
-                                 stamp_to_seconds, twist_stamped_from_cdr)
+                                 odometry_from_cdr, raw_callback, stamp_ns, stamp_to_seconds,
+                                 twist_stamped_from_cdr, validated_odometry)
 from omni_robot.node_runner import run_node
 from omni_robot.plausibility import GATE_PARAMETERS, PlausibilityGate, \
     gate_settings_from_parameters
@@ -300,7 +299,7 @@ class TunerNode(Node):
         self.period = 1.0 / self.params['rate_hz']
         self.publishers_ = {r: self.create_publisher(Float64MultiArray, f'{r}/gains',
                                                      RELIABLE_QOS) for r in self.robots}
-        broadcast_hub(self, self, len(self.robots))  # shared in a container
+        self.hub = broadcast_hub(self, self, len(self.robots))  # shared in a container
         # Every robot's command and reference each tick: bytes read without rclpy's
         # conversion (omni_robot.cdr).
         for robot in self.robots:
@@ -330,11 +329,11 @@ class TunerNode(Node):
             self.params[p.name] = p.value
         return SetParametersResult(successful=True)
 
-    def _parse(self, msg, topic):
-        """Validated and gated ``(pose, velocity)`` of an Odometry message, or None."""
+    def _parse(self, msg, topic, validate=validated_odometry):
+        """Validated (by ``validate``, returning pose, velocity and position sigma) and gated
+        ``(pose, velocity)`` of an Odometry message, or None."""
         try:
-            pose, velocity = pose_velocity_from_odometry(msg)
-            sigma = position_sigma_from_odometry(msg)
+            pose, velocity, sigma = validate(msg)
         except MessageRejected as error:
             self.rejected[error.reason] += 1
             self.warnings.warning('rejected', 2.0, f'rejected {topic} message: {error}')
@@ -366,7 +365,7 @@ class TunerNode(Node):
         if tuning is None:
             self.rejected['unknown_robot'] += 1
             return
-        parsed = self._parse(msg, BROADCAST_TOPIC)
+        parsed = self._parse(msg, BROADCAST_TOPIC, self.hub.validated)
         if parsed is not None:
             tuning.estimates.append((stamp_ns(msg.header.stamp), parsed[0]))
 

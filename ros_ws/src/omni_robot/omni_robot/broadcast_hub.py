@@ -8,7 +8,9 @@ A :class:`BroadcastHub` takes each broadcast once, reads its sender's name from 
 (:func:`~omni_robot.messages.child_frame_id_from_cdr`), decodes it once if a node wants that
 sender (:func:`~omni_robot.messages.odometry_from_cdr`, the message's fields read with one
 ``struct`` call: 5 us against 38 for ``deserialize_message``), and hands the same message to
-each such node, as its own subscription would.
+each such node, as its own subscription would. The nodes validate it through the hub
+(:meth:`BroadcastHub.validated`), once for all of them: the leader's broadcast reaches every
+follower of a container.
 
 In a container (:func:`omni_robot.sharing.share_in_container`) the nodes on one context and
 one resolved topic share one hub, whose subscription lives on the first node that asked; a
@@ -17,7 +19,8 @@ node in a process of its own gets a hub of its own, so both layouts run the same
 
 from nav_msgs.msg import Odometry
 
-from omni_robot.messages import MessageRejected, child_frame_id_from_cdr, odometry_from_cdr
+from omni_robot.messages import (MessageRejected, child_frame_id_from_cdr, odometry_from_cdr,
+                                 validated_odometry)
 from omni_robot.robot_node import BROADCAST_TOPIC, broadcast_qos
 from omni_robot.sharing import call_each, shared_registry, sharing
 
@@ -46,12 +49,34 @@ class BroadcastHub:
         self.topic = topic
         self.consumers = []
         self.taken = 0
+        self._validated_msg, self._validated = None, None
         self.subscription = node.create_subscription(
             Odometry, topic, self._on_bytes, broadcast_qos(robot_count), raw=True)
 
     def add(self, consumer):
         """Deliver the broadcasts ``consumer`` wants to it from now on."""
         self.consumers.append(consumer)
+
+    def validated(self, msg):
+        """``(pose, velocity, position_sigma)`` of a broadcast this hub handed out, validated
+        once for all its consumers (:func:`~omni_robot.messages.validated_odometry`; each gets
+        its own arrays).
+
+        Raises
+        ------
+        MessageRejected
+            As those functions do.
+        """
+        if msg is not self._validated_msg:
+            try:
+                self._validated = validated_odometry(msg)
+            except MessageRejected as error:
+                self._validated = error
+            self._validated_msg = msg
+        if isinstance(self._validated, MessageRejected):
+            raise self._validated
+        pose, velocity, sigma = self._validated
+        return pose.copy(), velocity.copy(), sigma
 
     def _on_bytes(self, data):
         self.taken += 1

@@ -44,6 +44,11 @@ class CdrWriter:
         self.parts = [LITTLE_ENDIAN_HEADER]
         self.offset = 0
 
+    def pad_to(self, size):
+        """Append the zeros that align the next field to ``size`` bytes."""
+        self._align(size)
+        return self
+
     def _align(self, size):
         padding = -self.offset % size
         if padding:

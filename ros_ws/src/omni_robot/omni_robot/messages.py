@@ -346,6 +346,19 @@ def float64_array_from_cdr(data):
     return _Float64Array(reader.double_sequence(MAX_ARRAY_VALUES))
 
 
+def validated_odometry(msg):
+    """``(pose, velocity, position_sigma)`` of an Odometry message with the default limits
+    (:func:`pose_velocity_from_odometry`, :func:`position_sigma_from_odometry`).
+
+    Raises
+    ------
+    MessageRejected
+        As those functions do.
+    """
+    pose, velocity = pose_velocity_from_odometry(msg)
+    return pose, velocity, position_sigma_from_odometry(msg)
+
+
 def raw_callback(decode, callback, reject):
     """The callback of a ``raw=True`` subscription: ``callback(decode(data))``, or
     ``reject(error)`` for bytes that ``decode`` refuses (a :class:`MessageRejected`).
@@ -405,17 +418,35 @@ def _gains_dimensions(count):
 def gains_to_cdr(values):
     """The serialized gains message of ``values`` (9, 12 or 15, in the order of
     :func:`make_gains_message`), written directly."""
-    values = [float(v) for v in values]
+    values = np.asarray(values, dtype=float).tolist()
     return float64_array_to_cdr(values, _gains_dimensions(len(values)))
 
 
 def float64_array_to_cdr(values, dimensions=()):
     """A serialized ``std_msgs/Float64MultiArray`` of ``values`` with the layout's
-    ``(label, size, stride)`` dimensions (``data_offset`` 0)."""
+    ``(label, size, stride)`` dimensions (``data_offset`` 0): the bytes before the values are
+    the same for every message of one layout and size, and written once."""
+    values = list(values)
+    prefix = _float64_array_prefix(tuple(map(tuple, dimensions)), len(values))
+    return prefix + _compiled_doubles(len(values)).pack(*values)
+
+
+@functools.lru_cache(maxsize=64)
+def _float64_array_prefix(dimensions, count):
+    """The bytes of a Float64MultiArray up to its ``count`` values (the layout, the count and
+    the padding before the first value)."""
     writer = CdrWriter().uint32(len(dimensions))
     for label, size, stride in dimensions:
         writer.string(label).uint32(size).uint32(stride)
-    return writer.uint32(0).double_sequence(values).to_bytes()
+    writer.uint32(0).uint32(count)
+    if count:
+        writer.pad_to(8)
+    return writer.to_bytes()
+
+
+@functools.lru_cache(maxsize=64)
+def _compiled_doubles(count):
+    return struct.Struct(f'<{count}d')
 
 
 #: Range of an identified plant gain accepted on a gains message.

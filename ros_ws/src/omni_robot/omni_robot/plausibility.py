@@ -34,7 +34,7 @@ import math
 
 import numpy as np
 
-from omni_robot.kinematics import predict_pose, wrap_angle
+from omni_robot.kinematics import wrap_angle
 from omni_robot.ros_params import ParamSpec
 
 
@@ -167,6 +167,10 @@ class Verdict:
     earlier: tuple = ()
 
 
+#: The verdict on a message that fits its sender's track (frozen: one for all).
+_ACCEPTED = Verdict(True)
+
+
 class PlausibilityGate:
     """Per-sender plausibility gate; see the module docstring.
 
@@ -198,9 +202,10 @@ class PlausibilityGate:
         dt = stamp_s - track.stamp_s
         if not 0.0 < dt <= s.track_timeout_s:
             return False
-        expected = predict_pose(track.pose, track.velocity, dt)
-        distance = math.hypot(pose[0] - expected[0], pose[1] - expected[1])
-        turn = abs(wrap_angle(pose[2] - expected[2]))
+        # predict_pose's arithmetic in floats: every message of every sender passes here.
+        (x, y, heading), (vx, vy, rate) = track.pose.tolist(), track.velocity.tolist()
+        distance = math.hypot(pose[0] - (x + dt * vx), pose[1] - (y + dt * vy))
+        turn = abs(wrap_angle(pose[2] - wrap_angle(heading + dt * rate)))
         return (distance <= s.speed_limit * dt + self._margin(position_sigma)
                 and turn <= s.rate_limit * dt + s.heading_margin)
 
@@ -253,7 +258,7 @@ class PlausibilityGate:
             age = stamp_s - track.stamp_s
             if self._fits(track, stamp_s, pose, position_sigma):
                 self.tracks[sender] = _Track(stamp_s, pose, velocity, now_s)
-                return Verdict(True)
+                return _ACCEPTED
             if -s.track_timeout_s <= age <= 0.0:
                 return Verdict(False, 'out_of_order')
         return self._candidate(sender, track, stamp_s, pose, velocity, now_s, position_sigma)

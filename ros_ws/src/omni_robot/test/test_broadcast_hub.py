@@ -9,7 +9,7 @@ from rclpy.qos import qos_profile_sensor_data
 from rclpy.serialization import serialize_message
 
 from omni_robot.broadcast_hub import broadcast_hub
-from omni_robot.messages import make_odometry
+from omni_robot.messages import make_odometry, validated_odometry
 
 pytestmark = pytest.mark.ros
 
@@ -108,3 +108,36 @@ def test_namespaces_get_hubs_of_their_own(ros_context, sharing):
         for node in nodes:
             node.destroy_node()
     assert [h.topic for h in hubs] == ['/team_a/formation/odom', '/team_b/formation/odom']
+
+
+def test_a_broadcast_is_validated_once_for_every_consumer(ros_context, sharing, monkeypatch):
+    import numpy as np
+    from omni_robot import broadcast_hub as hub_module
+    from omni_robot.messages import MessageRejected, odometry_from_cdr
+    calls = []
+    monkeypatch.setattr(hub_module, 'validated_odometry',
+                        lambda msg: calls.append(msg) or validated_odometry(msg))
+    node = Node('n', context=ros_context)
+    try:
+        hub = broadcast_hub(node, Consumer({'a'}), 3)
+        stamp = node.get_clock().now().to_msg()
+        msg = odometry_from_cdr(serialize_message(make_odometry(
+            stamp, 'a', (1.0, 2.0, 0.5), (0.3, 0.0, 0.1), covariance=np.diag([0.04, 0.01, 0.0]))))
+        first, second = hub.validated(msg), hub.validated(msg)
+        bad = odometry_from_cdr(serialize_message(make_odometry(
+            stamp, 'a', (float('nan'), 0.0, 0.0), (0.0, 0.0, 0.0))))
+        reasons = []
+        for _ in range(2):
+            with pytest.raises(MessageRejected) as error:
+                hub.validated(bad)
+            reasons.append(error.value.reason)
+    finally:
+        node.destroy_node()
+    assert calls == [msg, bad]
+    expected_pose, expected_velocity, expected_sigma = validated_odometry(msg)
+    for pose, velocity, sigma in (first, second):
+        np.testing.assert_array_equal(pose, expected_pose)
+        np.testing.assert_array_equal(velocity, expected_velocity)
+        assert sigma == expected_sigma == 0.2
+    assert first[0] is not second[0] and first[1] is not second[1]  # arrays of their own
+    assert reasons == ['non_finite', 'non_finite']
