@@ -7,6 +7,10 @@ rules:
 * SIGINT and SIGTERM only set a flag that the spin loop checks. A
   ``KeyboardInterrupt`` raised while rclpy converts a message in C++ turns into
   a ``RuntimeError`` and a non-zero exit; a flag never interrupts a callback.
+  A timer of the runner's own checks the flag too and completes the future the executor
+  spins on: the events executor's timeout is no bound while callbacks are waiting (its queue
+  runs on past the deadline until it is empty), so a saturated container would otherwise
+  never see the flag (it went on for seconds after SIGINT at 25 robots, 2026-12-21).
 * Exit codes: 2 for a configuration refused while building the node (whatever the
   constructor raised: a core validator's ``ValueError``, rclpy's ``ParameterException``,
   a bad YAML or regular expression in a parameter, a missing file), with a message naming
@@ -33,6 +37,7 @@ import threading
 import traceback
 
 import rclpy
+from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.signals import SignalHandlerOptions
@@ -177,14 +182,13 @@ def run_nodes(node_factories, program, args=None, executor_kind=None, keep_going
             executor = make_executor(executor_kind)
             for node in nodes:
                 executor.add_node(node)
-            # A node that is done (the replayer at the end of its bag) sets ``finished``.
-            while not stop.requested and rclpy.ok() and \
-                    not any(getattr(node, 'finished', False) for node in nodes):
+            stopping = _stop_watch(nodes[0], stop, nodes)
+            while not stopping.done():
                 try:
                     # A slice of every callback due, not one: the events executor's spin_once
                     # runs one, and a container at 25 robots has ~5000 a second, each paying
-                    # this loop's checks. The future is never done: the slice is the timeout.
-                    executor.spin_until_future_complete(Future(), timeout_sec=SPIN_SLICE_S)
+                    # this loop's checks.
+                    executor.spin_until_future_complete(stopping, timeout_sec=SPIN_SLICE_S)
                 except (KeyboardInterrupt, ExternalShutdownException):
                     raise
                 except Exception:  # noqa: BLE001 - one node's bug must not stop the others
@@ -200,6 +204,7 @@ def run_nodes(node_factories, program, args=None, executor_kind=None, keep_going
                     elif failures % 100 == 0:
                         print(f'{program}: {failures} callbacks raised so far; the other '
                               'nodes go on', file=sys.stderr)
+                _check_stop(stopping, stop, nodes)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except Exception:  # noqa: BLE001 - a runtime failure: say where, exit 1
@@ -212,6 +217,23 @@ def run_nodes(node_factories, program, args=None, executor_kind=None, keep_going
     sys.stdout.flush()
     sys.stderr.flush()
     os._exit(code)
+
+
+def _check_stop(stopping, stop, nodes):
+    """Complete ``stopping`` once a signal came, rclpy shut down or a node is done (the
+    replayer at the end of its bag sets ``finished``)."""
+    if not stopping.done() and (stop.requested or not rclpy.ok() or any(
+            getattr(node, 'finished', False) for node in nodes)):
+        stopping.set_result(True)
+
+
+def _stop_watch(node, stop, nodes):
+    """The future the spin loop waits for, checked every :data:`SPIN_SLICE_S` by a timer on
+    ``node`` (steady time: a simulated clock may stand still)."""
+    stopping = Future()
+    node.create_timer(SPIN_SLICE_S, lambda: _check_stop(stopping, stop, nodes),
+                      clock=Clock(clock_type=ClockType.STEADY_TIME))
+    return stopping
 
 
 def _build(node_factory, program):

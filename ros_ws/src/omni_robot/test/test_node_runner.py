@@ -51,6 +51,37 @@ def test_the_nodes_are_not_destroyed_so_a_hanging_destroy_cannot_stop_the_exit()
     assert 'outputs saved' in out and 'teardown hung' not in err
 
 
+SATURATED_NODES = '''
+import time
+from rclpy.node import Node
+from omni_robot.node_runner import run_nodes
+
+class Busy(Node):
+    """A 2 ms timer whose callback takes 3 ms: the executor never runs out of work."""
+    def __init__(self, name):
+        super().__init__(name)
+        self.calls = 0
+        self.create_timer(0.002, self.work)
+    def work(self):
+        self.calls += 1
+        if self.calls == 5 and self.get_name() == 'busy_0':
+            print('spinning', flush=True)
+        end = time.perf_counter() + 0.003
+        while time.perf_counter() < end:
+            pass
+
+run_nodes([lambda: Busy('busy_0'), lambda: Busy('busy_1')], 'busy')
+'''
+
+
+def test_a_saturated_executor_still_stops_on_sigint():
+    # The events executor's timeout does not end its spin while callbacks wait: without the
+    # runner's own timer this process ran on for more than 20 s after SIGINT.
+    code, _, err, elapsed = interrupt_when_spinning(SATURATED_NODES)
+    assert code == 0, err
+    assert elapsed < 2.0
+
+
 GIL_HUNG_NODE = HUNG_NODE.replace('import sys, time', """import ctypes, sys, time
 import rclpy
 # Stands for rclpy's teardown blocking in C++ without releasing the GIL.
