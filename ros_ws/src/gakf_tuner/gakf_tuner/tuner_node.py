@@ -23,6 +23,7 @@ one masked step of the batch, so the adaptation's CPU hardly grows with the numb
 
 from collections import Counter, deque
 from dataclasses import dataclass
+import math
 import os
 import sys
 
@@ -370,14 +371,15 @@ class TunerNode(Node):
             tuning.estimates.append((stamp_ns(msg.header.stamp), parsed[0]))
 
     def _on_command(self, robot, msg):
-        t = msg.twist
-        command = np.array([t.linear.x, t.linear.y, t.angular.z])
         if msg.header.frame_id != WORLD_FRAME:
             self.rejected['wrong_frame'] += 1
             return
-        if not np.all(np.isfinite(command)):
+        t = msg.twist
+        values = (t.linear.x, t.linear.y, t.angular.z)
+        if not all(map(math.isfinite, values)):
             self.rejected['non_finite'] += 1
             return
+        command = np.array(values)
         commands = self.tuning[robot].commands
         commands[stamp_ns(msg.header.stamp)] = command
         while len(commands) > PAIRING_DEPTH:

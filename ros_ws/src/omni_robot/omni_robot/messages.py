@@ -19,7 +19,7 @@ from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
 from omni_robot.cdr import LITTLE_ENDIAN_HEADER, CdrError, CdrReader, CdrWriter
 from omni_robot.controller import GainError, validate_gains, validate_lead
-from omni_robot.kinematics import body_to_world, world_to_body, wrap_angle
+from omni_robot.kinematics import world_to_body, wrap_angle
 
 WORLD_FRAME = 'world'
 #: Frames an Odometry twist may be in: ``'body'`` (``child_frame_id``, as nav_msgs defines it
@@ -211,26 +211,31 @@ def pose_velocity_from_odometry(msg, position_limit=1e3, speed_limit=1e2, rate_l
     p = msg.pose.pose.position
     q = msg.pose.pose.orientation
     t = msg.twist.twist
-    values = (p.x, p.y, q.x, q.y, q.z, q.w, t.linear.x, t.linear.y, t.angular.z)
-    if not all(math.isfinite(v) for v in values):
+    x, y, qx, qy, qz, qw = p.x, p.y, q.x, q.y, q.z, q.w
+    vx, vy, rate = t.linear.x, t.linear.y, t.angular.z
+    # Every message of every robot passes here: one sum stands for nine checks (a NaN or an
+    # infinity makes it one), looked at value by value only when it is not finite.
+    if not math.isfinite(x + y + qx + qy + qz + qw + vx + vy + rate) and not all(
+            math.isfinite(v) for v in (x, y, qx, qy, qz, qw, vx, vy, rate)):
         raise MessageRejected('non_finite', 'pose or twist has a NaN or infinity')
-    norm = math.sqrt(q.x * q.x + q.y * q.y + q.z * q.z + q.w * q.w)
+    norm = math.sqrt(qx * qx + qy * qy + qz * qz + qw * qw)
     if abs(norm - 1.0) > 1e-3:
         raise MessageRejected('bad_quaternion', f'orientation norm {norm:.6g} is not 1')
-    if max(abs(p.x), abs(p.y)) > position_limit:
-        raise MessageRejected('out_of_range', f'position ({p.x:.6g}, {p.y:.6g}) beyond '
+    if max(abs(x), abs(y)) > position_limit:
+        raise MessageRejected('out_of_range', f'position ({x:.6g}, {y:.6g}) beyond '
                               f'{position_limit:g} m')
-    speed = math.hypot(t.linear.x, t.linear.y)
-    if speed > speed_limit or abs(t.angular.z) > rate_limit:
+    speed = math.hypot(vx, vy)
+    if speed > speed_limit or abs(rate) > rate_limit:
         raise MessageRejected('out_of_range', f'velocity ({speed:.6g} m/s, '
-                              f'{t.angular.z:.6g} rad/s) beyond limits')
-    pose = np.array([p.x, p.y, quaternion_to_yaw(q.x, q.y, q.z, q.w)])
-    velocity = np.array([t.linear.x, t.linear.y, t.angular.z])
+                              f'{rate:.6g} rad/s) beyond limits')
+    yaw = quaternion_to_yaw(qx, qy, qz, qw)
     if twist_frame == 'body':
-        velocity = body_to_world(pose[2], velocity)
+        # body_to_world's rotation, in floats.
+        c, s = math.cos(-yaw), math.sin(-yaw)
+        vx, vy = c * vx + s * vy, -s * vx + c * vy
     elif twist_frame != 'world':
         raise ValueError(f'twist_frame must be one of {TWIST_FRAMES}, got {twist_frame!r}')
-    return pose, velocity
+    return np.array([x, y, yaw]), np.array([vx, vy, rate])
 
 
 #: An Odometry's ``child_frame_id`` this long or longer is refused (a robot name is short).

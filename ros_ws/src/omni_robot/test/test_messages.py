@@ -44,6 +44,11 @@ def odom(**changes):
     ({'pose__pose__orientation__w': 0.5}, 'bad_quaternion'),
     ({'pose__pose__position__y': 5000.0}, 'out_of_range'),
     ({'twist__twist__linear__x': 500.0}, 'out_of_range'),
+    # Finite values whose sum overflows (one sum stands for the finiteness checks).
+    ({'pose__pose__position__x': 1.7e308, 'pose__pose__position__y': 1.7e308},
+     'out_of_range'),
+    ({'pose__pose__position__x': 1.7e308, 'pose__pose__position__y': -math.inf},
+     'non_finite'),
 ])
 def test_bad_odometry_is_rejected_with_its_reason(changes, reason):
     with pytest.raises(MessageRejected) as info:
@@ -173,3 +178,15 @@ def test_malformed_bytes_are_rejected_not_a_crash(data, why):
     from omni_robot.messages import child_frame_id_from_cdr
     with pytest.raises(MessageRejected, match=f'malformed: {why}'):
         child_frame_id_from_cdr(data)
+
+
+def test_the_body_twist_is_turned_as_body_to_world_turns_it():
+    from omni_robot.kinematics import body_to_world
+    rng = np.random.default_rng(2)
+    for yaw, body in zip(rng.uniform(-3.1, 3.1, 30), rng.normal(size=(30, 3))):
+        msg = odom()
+        msg.pose.pose.orientation.z, msg.pose.pose.orientation.w = yaw_to_quaternion(yaw)[2:]
+        (msg.twist.twist.linear.x, msg.twist.twist.linear.y,
+         msg.twist.twist.angular.z) = body.tolist()
+        pose, velocity = pose_velocity_from_odometry(msg)
+        np.testing.assert_array_equal(velocity, body_to_world(pose[2], body))
