@@ -143,17 +143,19 @@ def odometry_to_cdr(stamp, child_frame_id, pose, velocity, covariance=None,
     """The serialized :func:`make_odometry` message, written without building it: what a node
     publishes every tick (rclpy's conversion of the message costs twice the publish itself,
     :mod:`omni_robot.cdr`)."""
-    theta = float(pose[2])
+    x, y, theta = (float(v) for v in pose)
     _, _, qz, qw = yaw_to_quaternion(theta)
-    body = world_to_body(theta, velocity)
+    # world_to_body's rotation, in floats (every robot writes two of these a tick).
+    vx, vy, rate = (float(v) for v in velocity)
+    c, s = math.cos(theta), math.sin(theta)
     pose_covariance = _ZERO_COVARIANCE if covariance is None else \
         pose_covariance_6x6(covariance)
     return b''.join((
         LITTLE_ENDIAN_HEADER, _STAMP.pack(stamp.sec, stamp.nanosec),
         _odometry_frames(frame_id, child_frame_id),
-        _ODOMETRY_VALUES.pack(float(pose[0]), float(pose[1]), 0.0, 0.0, 0.0, qz, qw,
-                              *pose_covariance, float(body[0]), float(body[1]), 0.0, 0.0, 0.0,
-                              float(body[2]), *_ZERO_COVARIANCE)))
+        _ODOMETRY_VALUES.pack(x, y, 0.0, 0.0, 0.0, qz, qw, *pose_covariance,
+                              c * vx + s * vy, -s * vx + c * vy, 0.0, 0.0, 0.0, rate,
+                              *_ZERO_COVARIANCE)))
 
 
 _STAMP = struct.Struct('<iI')
@@ -506,10 +508,19 @@ def make_twist_stamped(stamp, velocity):
 def twist_stamped_to_cdr(stamp, velocity, frame_id=WORLD_FRAME):
     """The serialized :func:`make_twist_stamped` message (``frame_id`` as in
     :func:`make_body_twist_stamped`), written directly."""
-    return (CdrWriter().stamp(stamp).string(frame_id)
-            .doubles((float(velocity[0]), float(velocity[1]), 0.0, 0.0, 0.0,
-                      float(velocity[2])))
-            .to_bytes())
+    vx, vy, rate = (float(v) for v in velocity)
+    return b''.join((LITTLE_ENDIAN_HEADER, _STAMP.pack(stamp.sec, stamp.nanosec),
+                     _twist_frame(frame_id), _TWIST_VALUES.pack(vx, vy, 0.0, 0.0, 0.0, rate)))
+
+
+_TWIST_VALUES = struct.Struct('<6d')
+
+
+@functools.lru_cache(maxsize=256)
+def _twist_frame(frame_id):
+    """The bytes of a TwistStamped between its stamp and its doubles (the frame and the
+    padding after it: the same for every message of a publisher)."""
+    return CdrWriter().stamp(_Time(0, 0)).string(frame_id).doubles([0.0]).to_bytes()[4 + 8:-8]
 
 
 def make_body_twist_stamped(stamp, frame_id, body_velocity):

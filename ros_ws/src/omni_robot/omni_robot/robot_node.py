@@ -434,7 +434,8 @@ class RobotNode(Node):
         if self.last_tick_time is None:
             elapsed = self.period
         else:
-            elapsed = (now - self.last_tick_time).nanoseconds * 1e-9
+            # Nanoseconds, not rclpy's Time difference (a Duration built for every robot's tick).
+            elapsed = (now.nanoseconds - self.last_tick_time.nanoseconds) * 1e-9
         self.last_tick_time = now
         if elapsed > 1.5 * self.period:
             self.missed_ticks += int(round(elapsed / self.period)) - 1
