@@ -42,7 +42,7 @@ from omni_robot.broadcast_hub import broadcast_hub
 from omni_robot.controller import acceleration_between_references
 from omni_robot.diagnostics import OK, WARN, DiagnosticsReporter, Health, rejected_values
 from omni_robot.log_throttle import WarningThrottle
-from omni_robot.kinematics import OmniGeometry, predict_pose, wheel_speeds_from_velocity
+from omni_robot.kinematics import OmniGeometry, peak_wheel_speed, predict_pose
 from omni_robot.messages import (WORLD_FRAME, MessageRejected, gains_to_cdr,
                                  odometry_from_cdr, raw_callback, stamp_ns, stamp_to_seconds,
                                  twist_stamped_from_cdr, validated_odometry)
@@ -199,7 +199,7 @@ class RobotTuning:
         gap = None if self.sample_stamp is None else (stamp - self.sample_stamp) * 1e-9
         self.sample_stamp = stamp
         continuous = gap is not None and gap <= MAX_PAIR_GAP_S
-        peak = np.max(np.abs(wheel_speeds_from_velocity(pose[2], command, NOMINAL_GEOMETRY)))
+        peak = peak_wheel_speed(pose[2], command, NOMINAL_GEOMETRY)
         return PairStep(pose, command, predict_pose(ref_pose, ref_velocity, age),
                         gap if continuous else MAX_PAIR_GAP_S,
                         bool(peak >= max_wheel_speed * (1.0 - 1e-9)), ref_velocity,
@@ -403,11 +403,12 @@ class TunerNode(Node):
             self.tuning[robot].last_step_ns = now_ns
         rows = self.gains_messages()
         finite = np.all(np.isfinite(rows), axis=1)
-        for robot, values, publishable in zip(self.robots, rows, finite):
+        for robot, row, publishable in zip(self.robots, rows, finite):
             tuning = self.tuning[robot]
             if not publishable:
                 continue
-            unchanged = tuning.published is not None and np.array_equal(values, tuning.published)
+            values = row.tolist()  # finite: list equality is the arrays' equality
+            unchanged = values == tuning.published
             if unchanged and tuning.published_ns is not None \
                     and now_ns - tuning.published_ns < UNCHANGED_REPUBLISH_S * 1e9:
                 continue

@@ -138,6 +138,31 @@ def wheel_speeds_from_velocity(theta, velocity, geometry=OmniGeometry()):
     return linear / geometry.wheel_radius
 
 
+def peak_wheel_speed(theta, velocity, geometry=OmniGeometry()):
+    """``max_i |omega_i|`` of :func:`wheel_speeds_from_velocity` for one heading and velocity,
+    in floats: the rows of ``T(theta)`` pair up as ``+-p + L theta_dot`` and
+    ``+-q + L theta_dot``, so the peak is ``(max(|p|, |q|) + |L theta_dot|) / r``.
+
+    Parameters
+    ----------
+    theta : float
+        Heading in rad.
+    velocity : array_like, shape (3,)
+        World-frame velocity ``(x_dot, y_dot, theta_dot)``.
+    geometry : OmniGeometry
+
+    Returns
+    -------
+    float
+        The largest wheel angular speed magnitude in rad/s.
+    """
+    x_dot, y_dot, theta_dot = (float(v) for v in velocity)
+    angle = geometry.delta + float(theta)
+    s, c = math.sin(angle), math.cos(angle)
+    p, q = -s * x_dot + c * y_dot, c * x_dot + s * y_dot
+    return (max(abs(p), abs(q)) + abs(geometry.half_length * theta_dot)) / geometry.wheel_radius
+
+
 def velocity_from_wheel_speeds(theta, wheel_speeds, geometry=OmniGeometry()):
     """World-frame velocity ``s_dot = T#(theta) r omega`` (eq. 14).
 

@@ -87,3 +87,15 @@ def test_compose_and_relative_pose_are_inverses():
     np.testing.assert_allclose(compose_pose(origin, relative_pose(origin, pose)), pose,
                                atol=1e-12)
     np.testing.assert_allclose(relative_pose(origin, origin), 0.0, atol=1e-12)
+
+
+def test_peak_wheel_speed_is_the_largest_of_the_four():
+    from omni_robot.kinematics import peak_wheel_speed
+    rng = np.random.default_rng(4)
+    geometry = OmniGeometry(wheel_radius=0.06, half_length=0.3, delta=0.7)
+    for theta, velocity in zip(rng.uniform(-4.0, 4.0, 200), rng.normal(size=(200, 3))):
+        expected = np.max(np.abs(wheel_speeds_from_velocity(theta, velocity, geometry)))
+        assert peak_wheel_speed(theta, velocity, geometry) == pytest.approx(expected,
+                                                                            rel=1e-13)
+    # Pure x at theta = 0 on the paper's robot: every wheel at |sin(pi/4)| / r.
+    assert peak_wheel_speed(0.0, (1.0, 0.0, 0.0)) == pytest.approx(S / R, rel=1e-15)
