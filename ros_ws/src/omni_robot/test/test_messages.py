@@ -190,3 +190,25 @@ def test_the_body_twist_is_turned_as_body_to_world_turns_it():
          msg.twist.twist.angular.z) = body.tolist()
         pose, velocity = pose_velocity_from_odometry(msg)
         np.testing.assert_array_equal(velocity, body_to_world(pose[2], body))
+
+
+@pytest.mark.parametrize('count', [9, 12, 15])
+def test_accepted_gains_take_the_float_path_with_the_same_result(count, monkeypatch):
+    from omni_robot import messages
+    accepted = messages._accepted_gains
+    rng = np.random.default_rng(count)
+    blocks = [rng.uniform(0.5, 2.0, 3), rng.uniform(0.0, 0.5, 3), rng.uniform(0.0, 0.5, 3),
+              rng.uniform(0.5, 1.5, 3), rng.uniform(0.0, 0.1, 3)]
+    msg = Float64MultiArray(data=np.concatenate(blocks)[:count].tolist())
+    fast = gains_from_message(msg, max_gain=10.0, max_kd=0.9, default_lead=(0.01, 0.0, 0.0))
+    monkeypatch.setattr(messages, '_accepted_gains', lambda *args: None)
+    slow = gains_from_message(msg, max_gain=10.0, max_kd=0.9, default_lead=(0.01, 0.0, 0.0))
+    for a, b in zip(fast, slow):
+        assert a.dtype == b.dtype == float
+        np.testing.assert_array_equal(a, b)
+    # On the edges of every rule the float path accepts what the arrays accept.
+    edges = [10.0] * 3 + [0.0] * 3 + [0.9] * 3 + [0.1, 10.0, 1.0] + [0.0, 1.0, 0.5]
+    assert accepted(edges, 10.0, 0.9) is not None
+    for index, value in [(0, 0.0), (3, -1e-12), (6, 0.9 + 1e-12), (9, 0.0999), (14, 1.01),
+                         (2, math.nan), (1, 10.000001)]:
+        assert accepted(edges[:index] + [value] + edges[index + 1:], 10.0, 0.9) is None
