@@ -49,7 +49,7 @@ from omni_robot.plausibility import GATE_PARAMETERS, PlausibilityGate, \
     gate_settings_from_parameters
 from omni_robot.node_runner import run_node
 from omni_robot.ros_params import ParamSpec, declare_all
-from omni_robot.sim_time import ClockJumpDetector, clock_started, now_ns
+from omni_robot.sim_time import ClockJumpDetector, clock_started, read_clock_ns
 
 PARAMETERS = [
     ParamSpec('name', 'follower_1', 'Follower robot name', read_only=True),
@@ -256,7 +256,7 @@ class FollowerNode(Node):
             return
         stamp_s = stamp_to_seconds(msg.header.stamp)
         verdict = self.gate.check(name, stamp_s, pose, velocity,
-                                  now_ns(self.get_clock()) * 1e-9, sigma)
+                                  read_clock_ns(self.get_clock()) * 1e-9, sigma)
         if not verdict.accepted:
             self.warnings.warning('gated', 2.0,
                                   f'gated broadcast from {name!r}: {verdict.reason}')

@@ -36,7 +36,7 @@ from omni_robot.node_runner import run_node
 from omni_robot.plausibility import GATE_PARAMETERS, PlausibilityGate, \
     gate_settings_from_parameters
 from omni_robot.ros_params import ParamSpec, declare_all
-from omni_robot.sim_time import ClockJumpDetector, now_ns
+from omni_robot.sim_time import ClockJumpDetector, read_clock_ns
 
 #: Relative, like every topic of a formation (it moves with --namespace).
 MARKERS_TOPIC = 'formation/markers'
@@ -150,7 +150,7 @@ class MonitorNode(Node):
 
     def _check_clock(self):
         """Start the metrics again when the clock jumped back (a replayed bag looped)."""
-        now_s = now_ns(self.get_clock()) * 1e-9
+        now_s = read_clock_ns(self.get_clock()) * 1e-9
         jump = self.clock_jump.jumped_back(now_s)
         if jump:
             self.metrics = self._new_metrics()

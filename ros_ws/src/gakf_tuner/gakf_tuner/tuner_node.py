@@ -51,7 +51,7 @@ from omni_robot.plausibility import GATE_PARAMETERS, PlausibilityGate, \
     gate_settings_from_parameters
 from omni_robot.robot_node import BROADCAST_TOPIC
 from omni_robot.ros_params import ParamSpec, declare_all
-from omni_robot.sim_time import ClockJumpDetector, clock_started, now_ns
+from omni_robot.sim_time import ClockJumpDetector, clock_started, read_clock_ns
 
 RELIABLE_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 #: The robots' geometry the tuner maps a command to wheel speeds with (saturation check).
@@ -341,7 +341,7 @@ class TunerNode(Node):
             return None
         verdict = self.gate.check(f'{topic}:{msg.child_frame_id}',
                                   stamp_to_seconds(msg.header.stamp), pose, velocity,
-                                  now_ns(self.get_clock()) * 1e-9, sigma)
+                                  read_clock_ns(self.get_clock()) * 1e-9, sigma)
         if not verdict.accepted:
             self.warnings.warning('gated', 2.0, f'gated {topic} message of '
                                   f'{msg.child_frame_id!r}: {verdict.reason}')

@@ -58,7 +58,7 @@ from omni_robot.robot_core import (DEFAULT_KD, DEFAULT_KI, DEFAULT_KP, ExternalB
                                    NoiseRestart, RobotConfig, RobotCore)
 from omni_robot.ros_params import ParamSpec, declare_all
 from omni_robot.sensor import PoseSensor
-from omni_robot.sim_time import now_ns
+from omni_robot.sim_time import read_clock_ns
 from omni_robot.tick_group import periodic_tick, run_alone
 
 BROADCAST_TOPIC = 'formation/odom'
@@ -324,7 +324,7 @@ class RobotNode(Node):
             return
         stamp_s = stamp_to_seconds(msg.header.stamp)
         verdict = self.gate.check(self.robot_name, stamp_s, pose, velocity,
-                                  now_ns(self.get_clock()) * 1e-9)
+                                  read_clock_ns(self.get_clock()) * 1e-9)
         if not verdict.accepted:
             self.warnings.warning(
                 'gated', 2.0, f'gated reference ({verdict.reason}); '

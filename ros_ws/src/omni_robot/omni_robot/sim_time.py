@@ -1,4 +1,4 @@
-"""Simulated time: a clock that has not started, and a clock that jumped back.
+"""Simulated time: a clock that has not started, a clock that jumped back, and a cheap reading.
 
 Pure core. Under ``use_sim_time:=true`` a node's clock reads 0 until the first ``/clock``
 message, and a replayed bag that loops makes it jump back by the bag's length. Every node
@@ -38,7 +38,7 @@ def clock_started(now_ns):
     return now_ns > 0
 
 
-def now_ns(clock):
+def read_clock_ns(clock):
     """``clock.now().nanoseconds`` of an ``rclpy.clock.Clock`` without building its ``Time``
     (2 us against 6 in a tight loop): what a node reads for every message it gates. Simulated
     time included: the clock's handle is what ``Clock.now`` itself reads."""
