@@ -103,7 +103,9 @@ def leader_robot_last(rows):
     last one's tick. Every follower waits for the leader's broadcast: built last, the leader
     ticks last, and its broadcast is not held up by the other robots' ticks (at 3 robots in
     one container the hop from it to the followers' references was 1.2-1.9 times the one across
-    processes with the leader ticking first, 2026-12-17)."""
+    processes with the leader ticking first, 2026-12-17). Since 2026-12-21 the group reads one
+    clock a tick and the scenario's leader ticks after the group's batch, with its own clock
+    reading (the robot's ``tick_last``); this order still serves a leader robot without it."""
     leader = [row for row in rows if row[0] == LEADER and row[2] == 'robot']
     others = [row for row in rows if row not in leader]
     robots = [i for i, row in enumerate(others) if row[2] == 'robot']

@@ -382,6 +382,8 @@ def node_plan(scenario, output_dir, seed=0, tuner='on', artifact='', record=True
     for index, name in enumerate(robots):
         params = {'name': name, 'initial_pose': scenario.initial_poses[name],
                   'rate_hz': scenario.rate_hz, 'seed': seed + index}
+        if name == LEADER:
+            params['tick_last'] = True  # every follower waits for its broadcast
         if faults.active:
             params['broadcast_topic'] = SENT_TOPIC
         params.update(scenario.noise)

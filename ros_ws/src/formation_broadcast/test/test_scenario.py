@@ -45,6 +45,9 @@ def test_node_plan_and_parameter_files(tmp_path):
     # Relative names: they resolve in the formation's namespace (run_formation --namespace).
     assert 'leader/gains std_msgs/msg/Float64MultiArray' in plan[0].parameters['expected_topics']
     assert [s.parameters.get('seed') for s in plan[2:5]] == [5, 6, 7]
+    # The leader's robot ticks after its container's batch (omni_robot.tick_group).
+    assert [s.parameters.get('tick_last', False) for s in plan[2:5]] == [True, False, False]
+    assert plan[2].node_name == 'leader'
     # The formation starts together: t = 0 a start delay after every robot (3), follower (2)
     # and the recorder subscribed to the trajectory clock; the followers wait for it.
     trajectory = plan[5].parameters

@@ -116,6 +116,10 @@ PARAMETERS = [
     ParamSpec('base_frame', '', "The base's body frame: odom's child_frame_id and cmd_vel's "
               "frame_id ('': <name>/base_link)", read_only=True),
     ParamSpec('rate_hz', 50.0, 'Control and publish rate', (1.0, 1000.0), read_only=True),
+    ParamSpec('tick_last', False, "In a container, tick after the batch of the container's "
+              'robots, with a clock reading and a step of its own: for the robot every '
+              'follower waits for, whose broadcast then carries the latest state',
+              read_only=True),
     ParamSpec('wheel_radius', 0.0508, 'Nominal wheel radius r (m)', (1e-3, 1.0), read_only=True),
     ParamSpec('half_length', 0.25, 'Wheel-to-centre distance L (m)', (1e-3, 10.0),
               read_only=True),
@@ -295,7 +299,8 @@ class RobotNode(Node):
                                      self._on_trajectory_clock, LATCHED_QOS)
         if not self.external:
             # In a container, the timer of a group that steps its robots together.
-            self.timer = periodic_tick(self, self.period, self._on_tick, self.tick_steps)
+            self.timer = periodic_tick(self, self.period, self._on_tick, self.tick_steps,
+                                       last=self.params['tick_last'])
         self.diagnostics = DiagnosticsReporter(self, 'robot', self.robot_name, self.health)
         driver = (f'driving the base on {self.cmd_vel_pub.topic_name} at each odom message'
                   if self.external else f'running at {self.params["rate_hz"]:g} Hz')

@@ -18,8 +18,15 @@ core and the step's inputs and gets the result back: the group steps its robots'
 together (:func:`omni_robot.core_batch.step_together`: robots of one configuration, ``dt``
 and hold as one batch), then each robot publishes. Each robot steps by its own time since its
 last tick, on the group's clock reading. What the group's ticks publish is taken only after
-its last tick, so the run script builds the leader's robot last
-(``formation_broadcast.run_tools.leader_robot_last``): every follower waits for its broadcast.
+its last tick, and every robot's state is that of the group's one clock reading. So the
+robot every follower waits for, the leader, ticks after the batch with a clock reading and a
+step of its own (the robot node's ``tick_last``, which the run script sets for it): its
+broadcast then carries the latest state of the container's robots. In the batch, stamped at
+the start of the group's tick, the hop from its broadcast to the followers' references inside
+one container was 1.24-1.72 times the one across processes at the median (2026-12-21,
+``scripts/bench/formation_hop.py``); after it, 0.75-0.94 times. On a timer of its own the
+hop was short too, but at 25 robots its broadcast, and the followers' work it starts, then
+fell at any point of the group's period: 10.7-18.7 % of the ticks were missed (one-off runs).
 Elsewhere a node gets a timer of its own.
 """
 
@@ -36,6 +43,7 @@ class TickGroup:
     def __init__(self, node, period):
         self.node = node
         self.members = []
+        self.after = []  # ticks run after the batch, each with its own clock reading and step
         self.timer = node.create_timer(period, self._on_timer)
 
     def _on_timer(self):
@@ -57,6 +65,11 @@ class TickGroup:
                     finish(generator, result)
                 except Exception as error:  # noqa: BLE001 - re-raised below
                     failure = failure or error
+        for tick in self.after:
+            try:
+                tick()
+            except Exception as error:  # noqa: BLE001 - re-raised below
+                failure = failure or error
         if failure is not None:
             raise failure
 
@@ -88,11 +101,12 @@ def _plain(tick):
     return steps
 
 
-def periodic_tick(node, period, tick, steps=None):
+def periodic_tick(node, period, tick, steps=None, last=False):
     """Call ``tick()`` every ``period`` s on ``node``'s clock; returns the rclpy timer.
 
     In a container the timer is the one of ``node``'s group (see the module docstring), which
-    runs ``steps(now)`` instead of ``tick`` when it is given; else the node's own.
+    runs ``steps(now)`` instead of ``tick`` when it is given, or with ``last`` runs ``tick()``
+    after the group's batch; else the node's own.
     """
     if not sharing():
         return node.create_timer(period, tick)
@@ -100,5 +114,8 @@ def periodic_tick(node, period, tick, steps=None):
     group = _GROUPS.get(key)
     if group is None:
         group = _GROUPS[key] = TickGroup(node, period)
-    group.members.append(steps or _plain(tick))
+    if last:
+        group.after.append(tick)
+    else:
+        group.members.append(steps or _plain(tick))
     return group.timer

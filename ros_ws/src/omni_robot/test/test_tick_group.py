@@ -51,6 +51,17 @@ def test_a_raising_tick_does_not_keep_the_others_from_theirs(ros_context, sharin
     assert calls == ['failing', 'other']
 
 
+def count_core_steps(monkeypatch):
+    """The batch shape of every RobotCore step from now on (``()``: one robot alone)."""
+    shapes, step = [], RobotCore.step
+
+    def counted(core, *args):
+        shapes.append(np.shape(core.plant.pose)[:-1])
+        return step(core, *args)
+    monkeypatch.setattr(RobotCore, 'step', counted)
+    return shapes
+
+
 def robots(context, *names):
     return [RobotNode(context=context, parameter_overrides=[Parameter('name', value=name)])
             for name in names]
@@ -65,6 +76,27 @@ def test_robot_nodes_in_a_container_share_their_timer(ros_context, sharing):
             node.destroy_node()
 
 
+def test_a_robot_that_ticks_last_steps_after_the_batch_with_its_own_clock(ros_context, sharing,
+                                                                          monkeypatch):
+    # The leader's robot (tick_last, set by the run script): its broadcast carries the state
+    # of a clock reading after the container's other robots have stepped, not before.
+    nodes = robots(ros_context, 'r1', 'r2') + [RobotNode(
+        context=ros_context, parameter_overrides=[Parameter('name', value='leader'),
+                                                  Parameter('tick_last', value=True)])]
+    shapes = count_core_steps(monkeypatch)
+    try:
+        assert nodes[0].timer is nodes[1].timer is nodes[2].timer  # one timer
+        for _ in range(2):
+            nodes[0].timer.callback()
+    finally:
+        for node in nodes:
+            node.destroy_node()
+    assert shapes == [(2,), (), (2,), ()]  # the batch of two, then the leader's own step
+    assert [node.published for node in nodes] == [2, 2, 2]
+    assert nodes[0].last_tick_time.nanoseconds == nodes[1].last_tick_time.nanoseconds \
+        < nodes[2].last_tick_time.nanoseconds
+
+
 def test_robot_nodes_elsewhere_have_timers_of_their_own(ros_context):
     nodes = robots(ros_context, 'r1', 'r2')
     try:
@@ -77,12 +109,7 @@ def test_robot_nodes_elsewhere_have_timers_of_their_own(ros_context):
 def test_robots_of_a_container_step_their_cores_as_one_batch(ros_context, sharing,
                                                               monkeypatch):
     nodes = robots(ros_context, 'r1', 'r2', 'r3')
-    shapes, step = [], RobotCore.step
-
-    def counted(core, *args):
-        shapes.append(np.shape(core.plant.pose)[:-1])
-        return step(core, *args)
-    monkeypatch.setattr(RobotCore, 'step', counted)
+    shapes = count_core_steps(monkeypatch)
     try:
         for _ in range(3):
             nodes[0].timer.callback()
