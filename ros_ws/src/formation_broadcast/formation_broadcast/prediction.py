@@ -47,7 +47,7 @@ class BroadcastPredictor:
         self.max_acceleration = float(max_acceleration)
         self.history = deque()
         self.latest = None
-        self._fitted = {}
+        self._acceleration = self._half_period = None  # fitted from the history, once
         self.out_of_order = 0
 
     @property
@@ -63,7 +63,7 @@ class BroadcastPredictor:
         pose = np.asarray(pose, dtype=float)
         velocity = np.asarray(velocity, dtype=float)
         self.latest = (pose, velocity, stamp_s)
-        self._fitted = {}  # what acceleration and half_period computed from the history
+        self._acceleration = self._half_period = None
         self._latest_floats = (tuple(pose.tolist()), tuple(velocity.tolist()))
         self.history.append((stamp_s, self._latest_floats[1][:2]))
         while self.history and self.history[0][0] < stamp_s - self.window_s:
@@ -77,9 +77,9 @@ class BroadcastPredictor:
 
     def _acceleration_xy(self):
         """:meth:`acceleration` as two floats (fitted once per broadcast)."""
-        if 'acceleration' not in self._fitted:
-            self._fitted['acceleration'] = self._fit_acceleration()
-        return self._fitted['acceleration']
+        if self._acceleration is None:
+            self._acceleration = self._fit_acceleration()
+        return self._acceleration
 
     def _fit_acceleration(self):
         if len(self.history) < 3 or \
@@ -106,9 +106,9 @@ class BroadcastPredictor:
     def half_period(self):
         """Half the broadcaster's step (s): the median stamp spacing of the history / 2, or 0
         with fewer than three broadcasts."""
-        if 'half_period' not in self._fitted:
-            self._fitted['half_period'] = self._median_half_spacing()
-        return self._fitted['half_period']
+        if self._half_period is None:
+            self._half_period = self._median_half_spacing()
+        return self._half_period
 
     def _median_half_spacing(self):
         if len(self.history) < 3:

@@ -62,6 +62,15 @@ class ControlOutput:
     expected_velocity: np.ndarray = None
 
 
+def gains_within_limits(kp, ki, kd, max_gain=math.inf, max_kd=math.inf):
+    """Whether floats ``kp``, ``ki``, ``kd`` pass :func:`validate_gains`' rules, in one pass (a
+    NaN or an infinity fails): ``0 < kp``, ``0 <= ki``, ``0 <= kd``, all at most ``max_gain``,
+    ``kd`` at most ``max_kd``."""
+    limit = min(max_gain, sys.float_info.max)
+    return all(0.0 < v <= limit for v in kp) and all(0.0 <= v <= limit for v in ki) \
+        and all(0.0 <= v <= min(limit, max_kd) for v in kd)
+
+
 def validate_gains(kp, ki, kd, max_gain=math.inf, max_kd=math.inf):
     """Check gains of eq. 17 and return them as float arrays: the one validator of the gain
     parameters and of the gains topic.
@@ -90,10 +99,8 @@ def validate_gains(kp, ki, kd, max_gain=math.inf, max_kd=math.inf):
     if len(shapes) == 1 and arrays[0].shape[-1:] == (3,):
         # Every check in one pass (a robot validates its gains every tick); a NaN or an
         # infinity fails it too, and the checks below say which rule a gain broke.
-        limit = min(max_gain, sys.float_info.max)
-        kp_, ki_, kd_ = (array.ravel().tolist() for array in arrays)
-        if all(0.0 < v <= limit for v in kp_) and all(0.0 <= v <= limit for v in ki_) \
-                and all(0.0 <= v <= min(limit, max_kd) for v in kd_):
+        if gains_within_limits(*(array.ravel().tolist() for array in arrays), max_gain,
+                               max_kd):
             return tuple(arrays)
     for name, array in zip(('kp', 'ki', 'kd'), arrays):
         if array.shape[-1:] != (3,):

@@ -10,7 +10,6 @@ from collections import namedtuple
 import functools
 import math
 import struct
-import sys
 
 import numpy as np
 from geometry_msgs.msg import TwistStamped
@@ -19,7 +18,8 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
 from omni_robot.cdr import LITTLE_ENDIAN_HEADER, CdrError, CdrReader, CdrWriter
-from omni_robot.controller import MAX_LEAD, GainError, validate_gains, validate_lead
+from omni_robot.controller import (MAX_LEAD, GainError, gains_within_limits, validate_gains,
+                                   validate_lead)
 from omni_robot.kinematics import world_to_body, wrap_angle
 
 WORLD_FRAME = 'world'
@@ -510,13 +510,10 @@ def _accepted_gains(data, max_gain, max_kd):
     if count not in (9, 12, 15):
         return None
     values = [float(v) for v in data]
-    limit = min(max_gain, sys.float_info.max)
-    kd_limit = min(limit, max_kd)
     low, high = PLANT_GAIN_RANGE
     blocks = [values[i:i + 3] for i in range(0, count, 3)] + [None] * ((15 - count) // 3)
     kp, ki, kd, plant_gain, lead = blocks
-    if all(0.0 < v <= limit for v in kp) and all(0.0 <= v <= limit for v in ki) \
-            and all(0.0 <= v <= kd_limit for v in kd) \
+    if gains_within_limits(kp, ki, kd, max_gain, max_kd) \
             and (plant_gain is None or all(low <= v <= high for v in plant_gain)) \
             and (lead is None or all(0.0 <= v <= MAX_LEAD for v in lead)):
         return blocks

@@ -30,8 +30,10 @@ fell at any point of the group's period: 10.7-18.7 % of the ticks were missed (o
 Elsewhere a node gets a timer of its own.
 """
 
+import functools
+
 from omni_robot.core_batch import step_together
-from omni_robot.sharing import shared_registry, sharing
+from omni_robot.sharing import call_each, shared_registry, sharing
 
 #: ``(id(context), period, use_sim_time) -> TickGroup`` of this process, while sharing is on.
 _GROUPS = shared_registry()
@@ -57,19 +59,13 @@ class TickGroup:
                 pass
             except Exception as error:  # noqa: BLE001 - re-raised below
                 failure = failure or error
-        if pending:
-            results = step_together([core for _, core, _ in pending],
-                                    [request for _, _, request in pending])
-            for (generator, _, _), result in zip(pending, results):
-                try:
-                    finish(generator, result)
-                except Exception as error:  # noqa: BLE001 - re-raised below
-                    failure = failure or error
-        for tick in self.after:
-            try:
-                tick()
-            except Exception as error:  # noqa: BLE001 - re-raised below
-                failure = failure or error
+        results = step_together([core for _, core, _ in pending],
+                                [request for _, _, request in pending])
+        try:
+            call_each([functools.partial(finish, generator, result)
+                       for (generator, _, _), result in zip(pending, results)] + self.after)
+        except Exception as error:  # noqa: BLE001 - the first failure of the tick is raised
+            failure = failure or error
         if failure is not None:
             raise failure
 
