@@ -25,6 +25,24 @@ import numpy as np
 
 from omni_robot.kinematics import wrap_angle
 
+#: Fits of a velocity history, shared by the predictors of a process: the followers of a
+#: container predict one leader from the same broadcasts, and fitting each one's copy of the
+#: history cost a sixth of their broadcast hub's time (py-spy, 12 followers, 2026-12-21).
+#: ``(kind, settings, history) -> fit``; emptied when full (a dozen entries are in use).
+_SHARED_FITS = {}
+SHARED_FITS_LIMIT = 256
+
+
+def _shared_fit(key, fit):
+    """``fit()``, computed once for every predictor whose ``key`` (its history and the
+    settings the fit reads) is equal."""
+    value = _SHARED_FITS.get(key)
+    if value is None:
+        if len(_SHARED_FITS) >= SHARED_FITS_LIMIT:
+            _SHARED_FITS.clear()
+        value = _SHARED_FITS[key] = fit()
+    return value
+
 
 class BroadcastPredictor:
     """One robot's latest broadcast, with its velocity history for the acceleration.
@@ -78,7 +96,9 @@ class BroadcastPredictor:
     def _acceleration_xy(self):
         """:meth:`acceleration` as two floats (fitted once per broadcast)."""
         if self._acceleration is None:
-            self._acceleration = self._fit_acceleration()
+            self._acceleration = _shared_fit(
+                ('acceleration', self.window_s, self.max_acceleration, tuple(self.history)),
+                self._fit_acceleration)
         return self._acceleration
 
     def _fit_acceleration(self):
@@ -107,7 +127,8 @@ class BroadcastPredictor:
         """Half the broadcaster's step (s): the median stamp spacing of the history / 2, or 0
         with fewer than three broadcasts."""
         if self._half_period is None:
-            self._half_period = self._median_half_spacing()
+            self._half_period = _shared_fit(('half_period', tuple(self.history)),
+                                            self._median_half_spacing)
         return self._half_period
 
     def _median_half_spacing(self):

@@ -146,6 +146,33 @@ def test_acceleration_needs_half_a_window_of_history_and_is_clipped():
     np.testing.assert_allclose(predictor.acceleration(), (3.0, 0.0))  # 50 m/s^2 clipped
 
 
+def test_predictors_of_the_same_broadcasts_fit_them_once(monkeypatch):
+    # The followers of a container predict one leader from the same broadcasts: one fit for
+    # all of them, equal to each one's own; other settings or another history fit anew.
+    from formation_broadcast import prediction
+    monkeypatch.setattr(prediction, '_SHARED_FITS', {})  # no fit of an earlier test
+    fits = []
+    fit = BroadcastPredictor._fit_acceleration
+    monkeypatch.setattr(BroadcastPredictor, '_fit_acceleration',
+                        lambda self: fits.append(self) or fit(self))
+    first, second = BroadcastPredictor(0.3), BroadcastPredictor(0.3)
+    clipped, faster = BroadcastPredictor(0.3, max_acceleration=0.1), BroadcastPredictor(0.3)
+    for k in range(1, 30):
+        pose, velocity, stamp = broadcast(k)
+        for predictor in (first, second, clipped):
+            predictor.add(pose, velocity, stamp)
+        faster.add(pose, 2.0 * velocity, stamp)
+        fits.clear()
+        accelerations = [p.acceleration() for p in (first, second, clipped, faster)]
+        assert fits == [first, clipped, faster]
+        np.testing.assert_array_equal(accelerations[1], fit(second))
+        np.testing.assert_array_equal(accelerations[2], fit(clipped))
+        np.testing.assert_array_equal(accelerations[3], fit(faster))
+        assert second.half_period() == first.half_period() == second._median_half_spacing()
+    assert np.linalg.norm(accelerations[0]) == pytest.approx(1.75 * 0.35 ** 2, rel=0.01)
+    assert np.linalg.norm(accelerations[2]) == pytest.approx(0.1)
+
+
 def test_horizon_is_clipped_and_reordered_broadcasts_are_ignored():
     predictor = BroadcastPredictor(0.0)
     assert predictor.add((0.0, 0.0, 0.0), (1.0, 0.0, 0.0), 1.0)
