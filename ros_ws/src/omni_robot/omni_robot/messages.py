@@ -47,7 +47,29 @@ _Pose = namedtuple('Pose', 'position orientation')
 _PoseWithCovariance = namedtuple('PoseWithCovariance', 'pose covariance')
 _Twist = namedtuple('Twist', 'linear angular')
 _TwistWithCovariance = namedtuple('TwistWithCovariance', 'twist covariance')
-_Odometry = namedtuple('Odometry', 'header child_frame_id pose twist')
+
+
+class _Odometry(namedtuple('Odometry', 'header child_frame_id values')):
+    """An Odometry read from bytes: its header, ``child_frame_id`` and its 85 doubles in
+    their order (pose, pose covariance, twist, twist covariance), with ``pose`` and ``twist``
+    built when they are read. Building them costs more than reading the bytes (10 of 19 us
+    for every field on 2026-12-21), and a reader that validates the message reads the doubles
+    (:func:`pose_velocity_from_odometry`, :func:`position_sigma_from_odometry`)."""
+
+    __slots__ = ()
+
+    @property
+    def pose(self):
+        v = self.values
+        return _PoseWithCovariance(_Pose(_Vector3(*v[0:3]), _Quaternion(*v[3:7])), v[7:43])
+
+    @property
+    def twist(self):
+        v = self.values
+        return _TwistWithCovariance(_Twist(_Vector3(*v[43:46]), _Vector3(*v[46:49])),
+                                    v[49:85])
+
+
 _TwistStamped = namedtuple('TwistStamped', 'header twist')
 _Float64Array = namedtuple('Float64MultiArray', 'data')
 
@@ -71,6 +93,13 @@ def stamp_to_seconds(stamp):
 def stamp_ns(stamp):
     """``builtin_interfaces/Time`` as integer nanoseconds."""
     return stamp.sec * 1_000_000_000 + stamp.nanosec
+
+
+def stamp_from_ns(nanoseconds):
+    """The ``builtin_interfaces/Time`` of a time in integer nanoseconds, as the ``*_to_cdr``
+    writers read it (``sec``, ``nanosec``; what rclpy's ``Time.to_msg`` gives, without
+    building a message object)."""
+    return _Time(*divmod(nanoseconds, 1_000_000_000))
 
 
 def clock_origin_ns(msg):
@@ -126,17 +155,29 @@ def fill_odometry(msg, stamp, child_frame_id, pose, velocity, covariance=None,
 
 #: The (x, y, yaw) rows and columns of a 6x6 pose covariance (x, y, z, roll, pitch, yaw).
 _PLANAR_INDEX = (0, 1, 5)
+#: Where the entries of a row-major 3x3 ``(x, y, theta)`` covariance go in the 6x6 one.
+_PLANAR_ENTRIES = tuple(6 * i + j for i in _PLANAR_INDEX for j in _PLANAR_INDEX)
 _ZERO_COVARIANCE = (0.0,) * 36
 
 
 def pose_covariance_6x6(covariance):
     """The 36 row-major entries of a 6x6 pose covariance holding the 3x3 covariance of
     ``(x, y, theta)`` in its (x, y, yaw) entries, zeros elsewhere."""
+    values = np.asarray(covariance, dtype=float)
+    if values.shape != (3, 3):
+        raise ValueError(f'a pose covariance must be 3x3, got shape {values.shape}')
     full = [0.0] * 36
-    for row, i in zip(np.asarray(covariance, dtype=float).tolist(), _PLANAR_INDEX):
-        for value, j in zip(row, _PLANAR_INDEX):
-            full[6 * i + j] = value
+    for entry, value in zip(_PLANAR_ENTRIES, values.ravel().tolist()):
+        full[entry] = value
     return full
+
+
+def _floats(values):
+    """The entries of a vector as Python floats (an array's ``tolist``: a generator of
+    ``float`` costs more, and every robot writes three messages a tick)."""
+    if type(values) is np.ndarray and values.dtype == np.float64:
+        return values.tolist()
+    return [float(v) for v in values]
 
 
 def odometry_to_cdr(stamp, child_frame_id, pose, velocity, covariance=None,
@@ -144,10 +185,10 @@ def odometry_to_cdr(stamp, child_frame_id, pose, velocity, covariance=None,
     """The serialized :func:`make_odometry` message, written without building it: what a node
     publishes every tick (rclpy's conversion of the message costs twice the publish itself,
     :mod:`omni_robot.cdr`)."""
-    x, y, theta = (float(v) for v in pose)
+    x, y, theta = _floats(pose)
     _, _, qz, qw = yaw_to_quaternion(theta)
     # world_to_body's rotation, in floats (every robot writes two of these a tick).
-    vx, vy, rate = (float(v) for v in velocity)
+    vx, vy, rate = _floats(velocity)
     c, s = math.cos(theta), math.sin(theta)
     pose_covariance = _ZERO_COVARIANCE if covariance is None else \
         pose_covariance_6x6(covariance)
@@ -211,11 +252,16 @@ def pose_velocity_from_odometry(msg, position_limit=1e3, speed_limit=1e2, rate_l
     if msg.header.frame_id != frame_id:
         raise MessageRejected('wrong_frame',
                               f'frame_id {msg.header.frame_id!r} is not {frame_id!r}')
-    p = msg.pose.pose.position
-    q = msg.pose.pose.orientation
-    t = msg.twist.twist
-    x, y, qx, qy, qz, qw = p.x, p.y, q.x, q.y, q.z, q.w
-    vx, vy, rate = t.linear.x, t.linear.y, t.angular.z
+    if type(msg) is _Odometry:  # read from bytes: the doubles, without the message's tree
+        v = msg.values
+        x, y, qx, qy, qz, qw, vx, vy, rate = (
+            v[0], v[1], v[3], v[4], v[5], v[6], v[43], v[44], v[48])
+    else:
+        p = msg.pose.pose.position
+        q = msg.pose.pose.orientation
+        t = msg.twist.twist
+        x, y, qx, qy, qz, qw = p.x, p.y, q.x, q.y, q.z, q.w
+        vx, vy, rate = t.linear.x, t.linear.y, t.angular.z
     # Every message of every robot passes here: one sum stands for nine checks (a NaN or an
     # infinity makes it one), looked at value by value only when it is not finite.
     if not math.isfinite(x + y + qx + qy + qz + qw + vx + vy + rate) and not all(
@@ -291,9 +337,10 @@ _ODOMETRY_DOUBLES = 85
 def odometry_from_cdr(data):
     """A serialized ``nav_msgs/Odometry`` read with one ``struct`` call: every field, as a
     tree of named tuples with the message's attribute names (``msg.pose.pose.position.x``,
-    ``msg.header.stamp.sec``, ``msg.pose.covariance`` a tuple of 36), about seven times cheaper
-    than ``rclpy.serialization.deserialize_message`` (what the broadcast hub hands its nodes;
-    equal to it field by field, ``test_messages.py``).
+    ``msg.header.stamp.sec``, ``msg.pose.covariance`` a tuple of 36; ``pose`` and ``twist``
+    built when read, see :class:`_Odometry`), about seven times cheaper than
+    ``rclpy.serialization.deserialize_message`` (what the broadcast hub hands its nodes; equal
+    to it field by field, ``test_messages.py``).
 
     Raises
     ------
@@ -303,11 +350,7 @@ def odometry_from_cdr(data):
     reader = CdrReader(data)
     header = _header(reader)
     child_frame_id = reader.string(MAX_NAME_BYTES)
-    v = reader.doubles(_ODOMETRY_DOUBLES)
-    return _Odometry(
-        header, child_frame_id,
-        _PoseWithCovariance(_Pose(_Vector3(*v[0:3]), _Quaternion(*v[3:7])), v[7:43]),
-        _TwistWithCovariance(_Twist(_Vector3(*v[43:46]), _Vector3(*v[46:49])), v[49:85]))
+    return _Odometry(header, child_frame_id, reader.doubles(_ODOMETRY_DOUBLES))
 
 
 @_reading
@@ -395,7 +438,10 @@ def position_sigma_from_odometry(msg):
     MessageRejected
         ``bad_covariance`` for a NaN, infinite or negative variance.
     """
-    variances = (msg.pose.covariance[0], msg.pose.covariance[7])
+    if type(msg) is _Odometry:  # the pose covariance is values[7:43]
+        variances = (msg.values[7], msg.values[14])
+    else:
+        variances = (msg.pose.covariance[0], msg.pose.covariance[7])
     if not all(math.isfinite(v) and v >= 0.0 for v in variances):
         raise MessageRejected('bad_covariance', 'position variance is negative or not finite')
     return math.sqrt(max(variances))
@@ -534,7 +580,7 @@ def make_twist_stamped(stamp, velocity):
 def twist_stamped_to_cdr(stamp, velocity, frame_id=WORLD_FRAME):
     """The serialized :func:`make_twist_stamped` message (``frame_id`` as in
     :func:`make_body_twist_stamped`), written directly."""
-    vx, vy, rate = (float(v) for v in velocity)
+    vx, vy, rate = _floats(velocity)
     return b''.join((LITTLE_ENDIAN_HEADER, _STAMP.pack(stamp.sec, stamp.nanosec),
                      _twist_frame(frame_id), _TWIST_VALUES.pack(vx, vy, 0.0, 0.0, 0.0, rate)))
 

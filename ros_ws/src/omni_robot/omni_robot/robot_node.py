@@ -42,13 +42,13 @@ from std_msgs.msg import Float64MultiArray, Header
 from omni_robot.controller import acceleration_between_references, validate_gains
 from omni_robot.diagnostics import OK, WARN, DiagnosticsReporter, Health, rejected_values
 from omni_robot.kinematics import OmniGeometry
-from omni_robot.kinematics import compose_pose, predict_pose, world_to_body
+from omni_robot.kinematics import compose_pose, world_to_body, wrap_angle
 from omni_robot.log_throttle import WarningThrottle
 from omni_robot.messages import (MessageRejected, clock_origin_ns, float64_array_from_cdr,
                                  gains_from_message,
                                  odometry_from_cdr, odometry_to_cdr,
-                                 pose_velocity_from_odometry, raw_callback, stamp_to_seconds,
-                                 twist_stamped_to_cdr, wheel_state_to_cdr)
+                                 pose_velocity_from_odometry, raw_callback, stamp_from_ns,
+                                 stamp_to_seconds, twist_stamped_to_cdr, wheel_state_to_cdr)
 from omni_robot.naming import robot_names
 from omni_robot.node_runner import run_node
 from omni_robot.plant import PLANT_CHANGE_FIELDS, PlantConfig, changed_plant
@@ -429,11 +429,17 @@ class RobotNode(Node):
         limit = self.params['reference_timeout']
         age = min(max(now.nanoseconds * 1e-9 - stamp, -limit), limit)
         phase = min(max(age, -self.period), self.period)
-        acceleration = self.reference_acceleration
+        # Floats, not three-element arrays (every robot's every tick): the same operations as
+        # predict_pose(pose, mean_velocity, age) and velocity + phase * acceleration.
+        (x, y, heading), (vx, vy, rate) = pose.tolist(), velocity.tolist()
+        ax, ay, angular = self.reference_acceleration.tolist()
         # The mean velocity over the age: v + a phase (1 - phase / (2 age)).
-        mean_velocity = velocity if age == 0.0 else \
-            velocity + (phase - 0.5 * phase * phase / age) * acceleration
-        return predict_pose(pose, mean_velocity, age), velocity + phase * acceleration
+        mean = 0.0 if age == 0.0 else phase - 0.5 * phase * phase / age
+        mean_x, mean_y, mean_rate = (vx, vy, rate) if age == 0.0 else \
+            (vx + mean * ax, vy + mean * ay, rate + mean * angular)
+        return (np.array([x + age * mean_x, y + age * mean_y,
+                          wrap_angle(heading + age * mean_rate)]),
+                np.array([vx + phase * ax, vy + phase * ay, rate + phase * angular]))
 
     def _step_length(self, now):
         """Time since the last tick, clipped to ``MAX_STEP_S``; counts missed ticks."""
@@ -485,7 +491,7 @@ class RobotNode(Node):
         self._apply_gains(gains)
         result = yield self.core, (reference_pose, reference_velocity, dt, acceleration)
         self.was_holding = result.holding
-        self._publish(now.to_msg(), result, dt)
+        self._publish(stamp_from_ns(now.nanoseconds), result, dt)
 
     def _on_odom(self, msg):
         """External base: fuse its pose, answer with the command (see the module docstring)."""

@@ -212,3 +212,26 @@ def test_accepted_gains_take_the_float_path_with_the_same_result(count, monkeypa
     for index, value in [(0, 0.0), (3, -1e-12), (6, 0.9 + 1e-12), (9, 0.0999), (14, 1.01),
                          (2, math.nan), (1, 10.000001)]:
         assert accepted(edges[:index] + [value] + edges[index + 1:], 10.0, 0.9) is None
+
+
+@pytest.mark.parametrize('nanoseconds', [0, 999_999_999, 1_000_000_000, 1797466649_123456789])
+def test_stamp_from_ns_is_rclpys_stamp(nanoseconds):
+    from rclpy.time import Time
+    from omni_robot.messages import stamp_from_ns
+    stamp, expected = stamp_from_ns(nanoseconds), Time(nanoseconds=nanoseconds).to_msg()
+    assert (stamp.sec, stamp.nanosec) == (expected.sec, expected.nanosec)
+
+
+def test_an_odometry_is_written_alike_from_arrays_lists_and_float32():
+    from omni_robot.messages import odometry_to_cdr, pose_covariance_6x6, stamp_from_ns
+    stamp = stamp_from_ns(1797466649_123456789)
+    pose, velocity = np.array([1.25, -0.5, 3.1]), np.array([0.3, -0.2, 0.05])
+    covariance = np.diag([0.04, 0.01, 0.002])
+    written = odometry_to_cdr(stamp, 'r', pose, velocity, covariance)
+    assert odometry_to_cdr(stamp, 'r', pose.tolist(), tuple(velocity), covariance.tolist()) \
+        == written
+    narrow = odometry_to_cdr(stamp, 'r', pose.astype(np.float32), velocity.astype(np.float32))
+    assert narrow == odometry_to_cdr(stamp, 'r', [float(v) for v in pose.astype(np.float32)],
+                                     [float(v) for v in velocity.astype(np.float32)])
+    with pytest.raises(ValueError, match=r'must be 3x3, got shape \(2, 2\)'):
+        pose_covariance_6x6(np.eye(2))

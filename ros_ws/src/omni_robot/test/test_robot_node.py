@@ -249,6 +249,27 @@ def test_the_reference_moves_to_the_robots_tick_velocity_by_at_most_a_period(har
     np.testing.assert_allclose(velocity, (0.1, 0.0, 0.0), atol=1e-12)
 
 
+def test_the_moved_reference_equals_its_array_formula(harness):
+    # current_reference works in floats; the docstring's formula with arrays, bit for bit,
+    # over ages before, within and beyond a period and headings across the wrap.
+    from rclpy.time import Time
+    from omni_robot.kinematics import predict_pose
+    robot, rng = harness.robot, np.random.default_rng(5)
+    for heading in (0.3, 3.1, -3.13):
+        pose, velocity = np.array([1.0, -2.0, heading]), rng.normal(size=3)
+        acceleration = rng.normal(size=3)
+        robot.reference, robot.reference_acceleration = (pose, velocity, 10.0), acceleration
+        for age in (-0.013, 0.0, 0.007, 0.02, 0.19, 0.9):
+            moved, moved_velocity = robot.current_reference(
+                Time(nanoseconds=round((10.0 + age) * 1e9)))
+            age = min(max(round((10.0 + age) * 1e9) * 1e-9 - 10.0, -0.5), 0.5)
+            phase = min(max(age, -0.02), 0.02)
+            mean = velocity if age == 0.0 else \
+                velocity + (phase - 0.5 * phase * phase / age) * acceleration
+            np.testing.assert_array_equal(moved, predict_pose(pose, mean, age))
+            np.testing.assert_array_equal(moved_velocity, velocity + phase * acceleration)
+
+
 def test_gain_parameters_are_initial_gains_checked_like_the_topic(harness, ros_context):
     # One truth: the parameters are the initial gains, read-only after the start; the gains
     # topic changes the gains; both go through validate_gains with the same limits.
