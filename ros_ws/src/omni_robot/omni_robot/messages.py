@@ -386,6 +386,10 @@ def float64_array_from_cdr(data):
         ``malformed`` for bytes that are not such a message, or more than
         :data:`MAX_ARRAY_VALUES` values.
     """
+    known = _ARRAY_LAYOUTS.get(len(data))
+    if known is not None and data.startswith(known[0]):
+        prefix, values = known
+        return _Float64Array(values.unpack_from(data, len(prefix)))
     reader = CdrReader(data)
     dimensions = reader.uint32()
     if dimensions > MAX_ARRAY_DIMENSIONS:
@@ -394,7 +398,19 @@ def float64_array_from_cdr(data):
         reader.string(MAX_NAME_BYTES)  # label
         reader.unpack('II', 4)  # size, stride
     reader.uint32()  # data_offset
-    return _Float64Array(reader.double_sequence(MAX_ARRAY_VALUES))
+    values = reader.double_sequence(MAX_ARRAY_VALUES)
+    if values and len(_ARRAY_LAYOUTS) < MAX_ARRAY_LAYOUTS:
+        start = reader.offset - 8 * len(values)
+        _ARRAY_LAYOUTS[len(data)] = (reader.data[:start],
+                                     struct.Struct(f'{reader.order}{len(values)}d'))
+    return _Float64Array(values)
+
+
+#: ``len(bytes) -> (the bytes before the values, their struct)`` of arrays read so far: a
+#: message of that length that starts with the same bytes has the same layout, and its values
+#: are read with one call (a robot reads a gains message of one layout every tick).
+_ARRAY_LAYOUTS = {}
+MAX_ARRAY_LAYOUTS = 16
 
 
 def validated_odometry(msg):

@@ -91,6 +91,26 @@ def test_gains_both_ways(extra):
         == tuple(deserialize_message(data, Float64MultiArray).data)
 
 
+def test_an_array_of_a_layout_read_before_is_read_alike(monkeypatch):
+    # After one message the values of the next of that length and layout are read with one
+    # call; a message of the same length with other layout bytes is read field by field.
+    from omni_robot import messages
+    monkeypatch.setattr(messages, '_ARRAY_LAYOUTS', {})
+    first = serialize_message(make_gains_message([1.0] * 3, [0.5] * 3, [0.25] * 3))
+    second = serialize_message(make_gains_message([2.0] * 3, [0.1] * 3, [0.0, 0.2, 0.3]))
+    assert float64_array_from_cdr(first).data == (1.0,) * 3 + (0.5,) * 3 + (0.25,) * 3
+    assert list(messages._ARRAY_LAYOUTS) == [len(first)]
+    assert float64_array_from_cdr(second).data == \
+        tuple(deserialize_message(second, Float64MultiArray).data)
+    relabelled = Float64MultiArray(data=[3.0] * 9)
+    relabelled.layout.dim = make_gains_message([1.0] * 3, [0.5] * 3, [0.25] * 3).layout.dim
+    relabelled.layout.dim[0].label = 'gaiN'  # as long as 'gain': the same length
+    other = serialize_message(relabelled)
+    assert len(other) == len(first) and float64_array_from_cdr(other).data == (3.0,) * 9
+    with pytest.raises(MessageRejected, match='malformed: truncated'):
+        float64_array_from_cdr(second[:-8])
+
+
 @pytest.mark.parametrize('values', [[], [1.0], [math.pi, -2.0, 1e300]])
 def test_float64_array_without_layout(values):
     assert same_message(float64_array_to_cdr(values), Float64MultiArray(data=values))
