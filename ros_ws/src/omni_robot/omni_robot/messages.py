@@ -52,8 +52,8 @@ _TwistWithCovariance = namedtuple('TwistWithCovariance', 'twist covariance')
 class _Odometry(namedtuple('Odometry', 'header child_frame_id values')):
     """An Odometry read from bytes: its header, ``child_frame_id`` and its 85 doubles in
     their order (pose, pose covariance, twist, twist covariance), with ``pose`` and ``twist``
-    built when they are read. Building them costs more than reading the bytes (10 of 19 us
-    for every field on 2026-12-21), and a reader that validates the message reads the doubles
+    built when they are read: building them had been half of the read (10 of 19 us,
+    2026-12-21), and a reader that validates the message reads the doubles
     (:func:`pose_velocity_from_odometry`, :func:`position_sigma_from_odometry`)."""
 
     __slots__ = ()
@@ -386,6 +386,7 @@ def float64_array_from_cdr(data):
         ``malformed`` for bytes that are not such a message, or more than
         :data:`MAX_ARRAY_VALUES` values.
     """
+    data = data if isinstance(data, bytes) else bytes(data)
     known = _ARRAY_LAYOUTS.get(len(data))
     if known is not None and data.startswith(known[0]):
         prefix, values = known

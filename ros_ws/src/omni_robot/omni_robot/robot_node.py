@@ -434,9 +434,11 @@ class RobotNode(Node):
         (x, y, heading), (vx, vy, rate) = pose.tolist(), velocity.tolist()
         ax, ay, angular = self.reference_acceleration.tolist()
         # The mean velocity over the age: v + a phase (1 - phase / (2 age)).
-        mean = 0.0 if age == 0.0 else phase - 0.5 * phase * phase / age
-        mean_x, mean_y, mean_rate = (vx, vy, rate) if age == 0.0 else \
-            (vx + mean * ax, vy + mean * ay, rate + mean * angular)
+        if age == 0.0:
+            mean_x, mean_y, mean_rate = vx, vy, rate
+        else:
+            mean = phase - 0.5 * phase * phase / age
+            mean_x, mean_y, mean_rate = vx + mean * ax, vy + mean * ay, rate + mean * angular
         return (np.array([x + age * mean_x, y + age * mean_y,
                           wrap_angle(heading + age * mean_rate)]),
                 np.array([vx + phase * ax, vy + phase * ay, rate + phase * angular]))
