@@ -26,8 +26,9 @@ import numpy as np
 from omni_robot.kinematics import wrap_angle
 
 #: Fits of a velocity history, shared by the predictors of a process: the followers of a
-#: container predict one leader from the same broadcasts, and fitting each one's copy of the
-#: history cost a sixth of their broadcast hub's time (py-spy, 12 followers, 2026-12-21).
+#: container predict one leader from the same broadcasts, each from its own copy of the
+#: history (12 predictors adding and predicting one broadcast of a 16-entry history: 250 us
+#: with a fit each, 164-169 us sharing them; one-off timeit, 2026-12-21).
 #: ``(kind, settings, history) -> fit``; emptied when full (a dozen entries are in use).
 _SHARED_FITS = {}
 SHARED_FITS_LIMIT = 256
