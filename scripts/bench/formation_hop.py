@@ -12,8 +12,9 @@ publish, the transport, the follower's wait for its executor and its work up to 
 With ``--containers 1`` the leader robot and the followers share one process and executor,
 so the hop never leaves it; ``scripts/bench/latency.py`` cannot show that, as its broadcaster
 is the bench's own process. The JSON has every run's p50/p99 (ms, all followers' hops
-pooled) and, per repeat, each container layout's p50 and p99 over the one-process-per-node
-run's.
+pooled, and each follower's in ``per_follower``: in one container the followers take the
+leader's broadcast one after the other) and, per repeat, each container layout's p50 and p99
+over the one-process-per-node run's.
 """
 
 import argparse
@@ -32,14 +33,20 @@ ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)
 
 
 def run_hops(folder, scenario, duration, containers):
-    """One recorded run into ``folder`` (replaced); its followers' hops (s) pooled."""
+    """One recorded run into ``folder`` (replaced); ``{follower: its hops (s)}``."""
     shutil.rmtree(folder, ignore_errors=True)
     layout = [] if containers is None else ['--containers', str(containers)]
     subprocess.run([os.path.join(ROOT, 'scripts', 'run_formation.sh'), '--scenario', scenario,
                     '--duration', str(duration), '--noise', 'on', '--record', 'on',
                     *layout, '--out', folder], check=True, stdout=subprocess.DEVNULL)
     leader, references = stamps_from_bag(os.path.join(folder, 'bag'))
-    return np.concatenate([hop_latencies(leader, stamps) for stamps in references.values()])
+    return {name: hop_latencies(leader, stamps) for name, stamps in sorted(references.items())}
+
+
+def run_summary(hops):
+    """The pooled p50/p99 of every follower's hops, and each follower's own."""
+    return {**summary(np.concatenate(list(hops.values()))),
+            'per_follower': {name: summary(values) for name, values in hops.items()}}
 
 
 def main():
@@ -54,8 +61,8 @@ def main():
     layouts = [('processes', None)] + [(f'containers_{k}', k) for k in args.containers]
     repeats = []
     for repeat in range(1, args.repeats + 1):
-        runs = {name: summary(run_hops(os.path.join(args.out, f'{name}-{repeat}'),
-                                              args.scenario, args.duration, containers))
+        runs = {name: run_summary(run_hops(os.path.join(args.out, f'{name}-{repeat}'),
+                                           args.scenario, args.duration, containers))
                 for name, containers in layouts}
         ratios = {f'{name}_vs_processes_{q}': runs[name][f'{q}_ms'] /
                   runs['processes'][f'{q}_ms'] for name, _ in layouts[1:] for q in ('p50', 'p99')}
