@@ -24,7 +24,9 @@ step of its own (the robot node's ``tick_last``, which the run script sets for i
 broadcast then carries the latest state of the container's robots. In the batch, stamped at
 the start of the group's tick, the hop from its broadcast to the followers' references inside
 one container was 1.24-1.72 times the one across processes at the median (2026-12-21,
-``scripts/bench/formation_hop.py``); after it, 0.75-0.94 times. On a timer of its own the
+``scripts/bench/formation_hop.py``); after it, 0.75-0.94 times in two repeats, and 0.84-1.31
+times in six on a calmer machine that evening (no slower at p99 in all: docs/RESULTS.md,
+"Containers ... ninth session"). On a timer of its own the
 hop was short too, but at 25 robots its broadcast, and the followers' work it starts, then
 fell at any point of the group's period: 10.7-18.7 % of the ticks were missed (one-off runs).
 Elsewhere a node gets a timer of its own.

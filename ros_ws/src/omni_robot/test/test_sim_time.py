@@ -6,7 +6,7 @@ from rclpy.time import Time
 from omni_robot.sim_time import read_clock_ns
 
 
-def test_now_ns_reads_what_now_reads():
+def test_read_clock_ns_reads_what_now_reads():
     for clock in (Clock(clock_type=ClockType.STEADY_TIME), ROSClock()):
         before = clock.now().nanoseconds
         reading = read_clock_ns(clock)
@@ -14,7 +14,7 @@ def test_now_ns_reads_what_now_reads():
         assert isinstance(reading, int) and before <= reading <= after
 
 
-def test_now_ns_follows_simulated_time():
+def test_read_clock_ns_follows_simulated_time():
     clock = ROSClock()
     clock._set_ros_time_is_active(True)
     assert read_clock_ns(clock) == clock.now().nanoseconds == 0  # before the first /clock
