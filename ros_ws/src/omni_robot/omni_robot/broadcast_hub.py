@@ -15,17 +15,32 @@ follower of a container.
 In a container (:func:`omni_robot.sharing.share_in_container`) the nodes on one context and
 one resolved topic share one hub, whose subscription lives on the first node that asked; a
 node in a process of its own gets a hub of its own, so both layouts run the same code.
+
+A container's hub also reads the broadcasts of the container's own robots in process
+(:func:`omni_robot.sharing.read_in_process`): within the robot's ``publish``, not after every
+event the executor queued before the message's DDS copy (the other robots' messages of the
+tick). Each DDS copy of such a message is then taken and dropped, counted in
+``in_process_copies``. Inside one container the hop from the leader's broadcast to the
+followers' references was 1.9-2.2 ms at the median through DDS, against 1.6-2.5 ms across
+processes (2026-12-21, docs/RESULTS.md).
 """
+
+from collections import OrderedDict
 
 from nav_msgs.msg import Odometry
 
 from omni_robot.messages import (MessageRejected, child_frame_id_from_cdr, odometry_from_cdr,
                                  validated_odometry)
 from omni_robot.robot_node import BROADCAST_TOPIC, broadcast_qos
-from omni_robot.sharing import call_each, shared_registry, sharing
+from omni_robot.sharing import call_each, read_in_process, shared_registry, sharing
 
 #: ``(id(context), resolved topic) -> BroadcastHub`` of this process, while sharing is on.
 _SHARED_HUBS = shared_registry()
+
+#: Broadcasts read in process kept to recognise their DDS copies, per robot: the queue holds
+#: two per robot (:func:`~omni_robot.robot_node.broadcast_qos`), so an older copy is dropped
+#: by DDS before it could come.
+COPIES_KEPT_PER_ROBOT = 4
 
 
 class BroadcastHub:
@@ -43,15 +58,24 @@ class BroadcastHub:
         The resolved broadcast topic.
     robot_count : int
         Robots of the formation: sizes the queue (:func:`~omni_robot.robot_node.broadcast_qos`).
+    in_process : bool
+        Also read the broadcasts published in this process
+        (:func:`omni_robot.sharing.read_in_process`) and drop their DDS copies.
     """
 
-    def __init__(self, node, topic, robot_count):
+    def __init__(self, node, topic, robot_count, in_process=False):
         self.topic = topic
         self.consumers = []
         self.taken = 0
+        self.read_in_process = 0
+        self.in_process_copies = 0
+        self._awaiting_copy = OrderedDict()  # bytes read in process -> True, oldest first
+        self._copies_kept = COPIES_KEPT_PER_ROBOT * robot_count
         self._validated_msg, self._validated = None, None
         self.subscription = node.create_subscription(
             Odometry, topic, self._on_bytes, broadcast_qos(robot_count), raw=True)
+        if in_process:
+            read_in_process(node.context, topic, self._on_bytes_in_process)
 
     def add(self, consumer):
         """Deliver the broadcasts ``consumer`` wants to it from now on."""
@@ -80,6 +104,19 @@ class BroadcastHub:
 
     def _on_bytes(self, data):
         self.taken += 1
+        if self._awaiting_copy.pop(data, False):  # its DDS copy
+            self.in_process_copies += 1
+            return
+        self._dispatch(data)
+
+    def _on_bytes_in_process(self, data):
+        self.read_in_process += 1
+        self._awaiting_copy[data] = True
+        if len(self._awaiting_copy) > self._copies_kept:
+            self._awaiting_copy.popitem(last=False)
+        self._dispatch(data)
+
+    def _dispatch(self, data):
         try:
             name = child_frame_id_from_cdr(data)
         except MessageRejected as error:
@@ -112,7 +149,7 @@ def broadcast_hub(node, consumer, robot_count, topic=BROADCAST_TOPIC):
     key = (id(node.context), resolved)
     hub = _SHARED_HUBS.get(key) if sharing() else None
     if hub is None:
-        hub = BroadcastHub(node, resolved, robot_count)
+        hub = BroadcastHub(node, resolved, robot_count, in_process=sharing())
         if sharing():
             _SHARED_HUBS[key] = hub
     hub.add(consumer)

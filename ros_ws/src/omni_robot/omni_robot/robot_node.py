@@ -58,6 +58,7 @@ from omni_robot.robot_core import (DEFAULT_KD, DEFAULT_KI, DEFAULT_KP, ExternalB
                                    NoiseRestart, RobotConfig, RobotCore)
 from omni_robot.ros_params import ParamSpec, declare_all
 from omni_robot.sensor import PoseSensor
+from omni_robot.sharing import in_process
 from omni_robot.sim_time import read_clock_ns
 from omni_robot.tick_group import periodic_tick, run_alone
 
@@ -258,8 +259,9 @@ class RobotNode(Node):
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
         own, shared = self.names.own, self.names.shared
-        self.odom_pub = self.create_publisher(Odometry, shared(self.params['broadcast_topic']),
-                                              qos_profile_sensor_data)
+        # In a container its followers and tuner read the broadcast in process (issue 15).
+        self.odom_pub = in_process(self, self.create_publisher(
+            Odometry, shared(self.params['broadcast_topic']), qos_profile_sensor_data))
         self.cmd_pub = self.create_publisher(TwistStamped, own('cmd'), qos_profile_sensor_data)
         if self.external:
             # Reliable: matches a ros2_control base's reliable subscription and a best-effort one.
@@ -531,13 +533,15 @@ class RobotNode(Node):
         # the pairs the tuner identifies the plant from; the base gets the new command u(k).
         applied, expected = self.previous_command
         stamp = msg.header.stamp
-        self.odom_pub.publish(odometry_to_cdr(stamp, self.robot_name, estimate, expected,
-                                              self.core.filter.covariance))
-        self.cmd_pub.publish(twist_stamped_to_cdr(stamp, applied))
-        self.cmd_vel_pub.publish(twist_stamped_to_cdr(
-            stamp, world_to_body(estimate[2], command.velocity), self.base_frame))
-        self.previous_command = (command.velocity, command.expected)
-        self.published += 1
+        try:
+            self.odom_pub.publish(odometry_to_cdr(stamp, self.robot_name, estimate, expected,
+                                                  self.core.filter.covariance))
+        finally:  # an in-process reader that raised does not cost the tick's other messages
+            self.cmd_pub.publish(twist_stamped_to_cdr(stamp, applied))
+            self.cmd_vel_pub.publish(twist_stamped_to_cdr(
+                stamp, world_to_body(estimate[2], command.velocity), self.base_frame))
+            self.previous_command = (command.velocity, command.expected)
+            self.published += 1
 
     def health(self):
         """Tracking or holding, reference age, ticks, rejected inputs, current gains."""
@@ -568,16 +572,18 @@ class RobotNode(Node):
     def _publish(self, stamp, result, dt):
         # The broadcast velocity is what the filter predicted with: the command times the
         # identified plant gain (the command itself on a nominal robot).
-        self.odom_pub.publish(odometry_to_cdr(stamp, self.robot_name, result.estimate,
-                                              result.expected_velocity, result.covariance))
-        self.cmd_pub.publish(twist_stamped_to_cdr(stamp, result.velocity_command))
-        self.truth_pub.publish(odometry_to_cdr(stamp, self.robot_name, result.true_pose,
-                                               result.true_velocity))
-        self.wheel_angles += dt * result.applied_wheel_speeds
-        if self.wheel_pub.get_subscription_count() > 0:  # for observers only
-            self.wheel_pub.publish(wheel_state_to_cdr(stamp, self.wheel_angles,
-                                                      result.applied_wheel_speeds))
-        self.published += 1
+        try:
+            self.odom_pub.publish(odometry_to_cdr(stamp, self.robot_name, result.estimate,
+                                                  result.expected_velocity, result.covariance))
+        finally:  # an in-process reader that raised does not cost the tick's other messages
+            self.cmd_pub.publish(twist_stamped_to_cdr(stamp, result.velocity_command))
+            self.truth_pub.publish(odometry_to_cdr(stamp, self.robot_name, result.true_pose,
+                                                   result.true_velocity))
+            self.wheel_angles += dt * result.applied_wheel_speeds
+            if self.wheel_pub.get_subscription_count() > 0:  # for observers only
+                self.wheel_pub.publish(wheel_state_to_cdr(stamp, self.wheel_angles,
+                                                          result.applied_wheel_speeds))
+            self.published += 1
 
 
 def rclpy_time_from_seconds(seconds, clock_type):

@@ -3,8 +3,10 @@
 A container (:mod:`omni_robot.container`) turns sharing on before it builds its nodes; from
 then on the nodes of one context share the broadcast's subscription
 (:mod:`omni_robot.broadcast_hub`) and the simulated robots of one rate share one timer
-(:mod:`omni_robot.tick_group`). A node in a process of its own shares nothing, so both
-layouts run the same node code.
+(:mod:`omni_robot.tick_group`), and a message published through :func:`in_process` also goes
+at once to the readers of its topic in the process (:func:`read_in_process`), as rclcpp's
+intra-process communication does for components. A node in a process of its own shares
+nothing, so both layouts run the same node code.
 """
 
 #: The registries of shared things (dicts), emptied when sharing is turned off.
@@ -32,6 +34,44 @@ def shared_registry():
     registry = {}
     _REGISTRIES.append(registry)
     return registry
+
+
+#: ``(id(context), resolved topic) -> [callback(data)]``: this process's in-process readers.
+_IN_PROCESS_READERS = shared_registry()
+
+
+def read_in_process(context, topic, callback):
+    """Call ``callback(data)`` with every message that a node of ``context`` publishes on the
+    resolved ``topic`` through :func:`in_process`, within that ``publish``."""
+    _IN_PROCESS_READERS.setdefault((id(context), topic), []).append(callback)
+
+
+class InProcessPublisher:
+    """A publisher that also hands each message to the process's readers of its topic.
+
+    The message still goes out over DDS, so other processes (the recorder, nodes elsewhere)
+    get it as before; a reader in the process gets that copy too and is to drop it
+    (:class:`~omni_robot.broadcast_hub.BroadcastHub` does).
+    """
+
+    def __init__(self, publisher, context):
+        self.publisher = publisher
+        self.topic_name = publisher.topic_name
+        self._key = (id(context), publisher.topic_name)
+
+    def publish(self, data):
+        """Publish ``data``, then call the in-process readers of the topic (the first
+        exception of one is raised after all have been called: :func:`call_each`)."""
+        self.publisher.publish(data)
+        readers = _IN_PROCESS_READERS.get(self._key)
+        if readers:
+            call_each(readers, data)
+
+
+def in_process(node, publisher):
+    """``publisher`` of ``node``, or while sharing is on an :class:`InProcessPublisher` of
+    it."""
+    return InProcessPublisher(publisher, node.context) if sharing() else publisher
 
 
 def call_each(callbacks, *args):

@@ -1,5 +1,6 @@
 """The shared broadcast subscription: one per context and topic in a container, the messages
-each consumer wants decoded once, garbage counted by every consumer."""
+each consumer wants decoded once, garbage counted by every consumer, the container's own
+broadcasts read in process and their DDS copies dropped."""
 
 import pytest
 from nav_msgs.msg import Odometry
@@ -8,8 +9,9 @@ from rclpy.node import Node
 from rclpy.qos import qos_profile_sensor_data
 from rclpy.serialization import serialize_message
 
-from omni_robot.broadcast_hub import broadcast_hub
+from omni_robot.broadcast_hub import COPIES_KEPT_PER_ROBOT, broadcast_hub
 from omni_robot.messages import make_odometry, validated_odometry
+from omni_robot.sharing import in_process
 
 pytestmark = pytest.mark.ros
 
@@ -141,3 +143,102 @@ def test_a_broadcast_is_validated_once_for_every_consumer(ros_context, sharing, 
         assert sigma == expected_sigma == 0.2
     assert first[0] is not second[0] and first[1] is not second[1]  # arrays of their own
     assert reasons == ['non_finite', 'non_finite']
+
+
+def odometry_bytes(node, name, x=0.0):
+    return serialize_message(make_odometry(node.get_clock().now().to_msg(), name,
+                                           (x, 0.0, 0.0), (0.0, 0.0, 0.0)))
+
+
+def test_a_container_reads_its_own_broadcasts_in_process_and_drops_their_copies(
+        ros_context, spin, sharing):
+    # In a container the consumers get a broadcast within its publish; its DDS copy is taken
+    # and dropped. A message from elsewhere, or the same sender's other bytes, is read as ever.
+    node, peer = Node('n', context=ros_context), Node('peer', context=ros_context)
+    consumer = Consumer({'a'})
+    executor = SingleThreadedExecutor(context=ros_context)
+    try:
+        hub = broadcast_hub(node, consumer, 3)
+        local = in_process(node, node.create_publisher(Odometry, '/formation/odom',
+                                                       qos_profile_sensor_data))
+        remote = peer.create_publisher(Odometry, '/formation/odom', qos_profile_sensor_data)
+        for spinning in (node, peer):
+            executor.add_node(spinning)
+        assert spin(executor, lambda: remote.get_subscription_count() > 0, 5.0)
+        mine = odometry_bytes(node, 'a', 1.0)
+        local.publish(mine)
+        read_at_publish = [m.child_frame_id for m in consumer.messages]
+        remote.publish(odometry_bytes(peer, 'a', 2.0))  # the same sender's name, other bytes
+        assert spin(executor, lambda: hub.taken == 2, 5.0)
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+        peer.destroy_node()
+    assert read_at_publish == ['a']
+    assert (hub.read_in_process, hub.taken, hub.in_process_copies) == (1, 2, 1)
+    assert [m.pose.pose.position.x for m in consumer.messages] == [1.0, 2.0]
+
+
+def test_a_hub_keeps_four_broadcasts_a_robot_to_recognise_their_copies(ros_context, sharing):
+    node = Node('n', context=ros_context)
+    consumer = Consumer({'a'})
+    try:
+        hub = broadcast_hub(node, consumer, 2)
+        published = [odometry_bytes(node, 'a', float(k)) for k in range(9)]
+        for data in published:
+            hub._on_bytes_in_process(data)
+        for data in published:  # the copies, late: the first one is forgotten
+            hub._on_bytes(data)
+    finally:
+        node.destroy_node()
+    assert COPIES_KEPT_PER_ROBOT * 2 == 8
+    assert hub.in_process_copies == 8
+    assert [m.pose.pose.position.x for m in consumer.messages] == [*map(float, range(9)), 0.0]
+
+
+def test_without_sharing_a_publisher_is_left_as_it_is(ros_context):
+    node = Node('n', context=ros_context)
+    try:
+        publisher = node.create_publisher(Odometry, '/formation/odom', qos_profile_sensor_data)
+        assert in_process(node, publisher) is publisher
+        hub = broadcast_hub(node, Consumer({'a'}), 3)
+        publisher.publish(odometry_bytes(node, 'a'))
+    finally:
+        node.destroy_node()
+    assert hub.read_in_process == 0
+
+
+def test_robots_of_a_container_hand_their_broadcasts_to_its_readers_within_the_tick(
+        ros_context, sharing):
+    # A reader that raises does not cost a robot its other messages of the tick.
+    from rclpy.parameter import Parameter
+    from omni_robot.robot_node import RobotNode
+    robots = [RobotNode(context=ros_context, parameter_overrides=[Parameter('name', value=n)])
+              for n in ('r1', 'r2')]
+    fine, failing = Consumer({'r1', 'r2'}), Consumer({'r2'}, fail=True)
+    sent = []
+    try:
+        hub = broadcast_hub(robots[0], fine, 2)
+        broadcast_hub(robots[1], failing, 2)
+        for robot in robots:
+            robot.cmd_pub = robot.truth_pub = RecordingPublisher(robot.robot_name, sent)
+        with pytest.raises(RuntimeError, match='a consumer bug'):
+            robots[0].timer.callback()
+    finally:
+        for robot in robots:
+            robot.destroy_node()
+    assert [m.child_frame_id for m in fine.messages] == ['r1', 'r2']
+    assert [m.child_frame_id for m in failing.messages] == ['r2']
+    assert hub.read_in_process == 2
+    assert sent == ['r1', 'r1', 'r2', 'r2']  # each robot's command and ground truth
+    assert [robot.published for robot in robots] == [1, 1]
+
+
+class RecordingPublisher:
+    """Stands for a publisher: notes its robot's name for each message."""
+
+    def __init__(self, name, sent):
+        self.name, self.sent = name, sent
+
+    def publish(self, _data):
+        self.sent.append(self.name)
