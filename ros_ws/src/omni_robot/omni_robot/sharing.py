@@ -9,6 +9,9 @@ intra-process communication does for components. A node in a process of its own 
 nothing, so both layouts run the same node code.
 """
 
+import contextlib
+import functools
+
 #: The registries of shared things (dicts), emptied when sharing is turned off.
 _REGISTRIES = []
 _state = {'on': False}
@@ -61,11 +64,45 @@ class InProcessPublisher:
 
     def publish(self, data):
         """Publish ``data``, then call the in-process readers of the topic (the first
-        exception of one is raised after all have been called: :func:`call_each`)."""
+        exception of one is raised after all have been called: :func:`call_each`), or
+        queue the call while :func:`in_process_held` is on."""
         self.publisher.publish(data)
         readers = _IN_PROCESS_READERS.get(self._key)
-        if readers:
+        if not readers:
+            return
+        if _held['calls'] is None:
             call_each(readers, data)
+        else:
+            _held['calls'].extend(functools.partial(reader, data) for reader in readers)
+
+
+_held = {'calls': None}
+
+
+@contextlib.contextmanager
+def in_process_held():
+    """Queue the in-process readers' calls of the messages published within, and make them,
+    in order, on leaving (the first exception, of the block or of a call, raised after all).
+
+    A container's tick group holds them while its robots publish, so that the publishes run
+    together and then the reads, as they did through DDS. Read within each publish, 25 robots
+    in two containers used 0.07-0.08 cores more than through DDS in three interleaved pairs of
+    runs (scripts/bench/scale.py, 2026-12-21); held, 0.00-0.10 more, which three pairs do not
+    tell from none.
+    """
+    outer, _held['calls'] = _held['calls'], []
+    failure = None
+    try:
+        yield
+    except Exception as error:  # noqa: BLE001 - raised after the held calls
+        failure = error
+    calls, _held['calls'] = _held['calls'], outer
+    try:
+        call_each(calls)
+    except Exception as error:  # noqa: BLE001 - the first failure is raised
+        failure = failure or error
+    if failure is not None:
+        raise failure
 
 
 def in_process(node, publisher):

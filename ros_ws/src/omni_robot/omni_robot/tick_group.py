@@ -35,7 +35,7 @@ Elsewhere a node gets a timer of its own.
 import functools
 
 from omni_robot.core_batch import step_together
-from omni_robot.sharing import call_each, shared_registry, sharing
+from omni_robot.sharing import call_each, in_process_held, shared_registry, sharing
 
 #: ``(id(context), period, use_sim_time) -> TickGroup`` of this process, while sharing is on.
 _GROUPS = shared_registry()
@@ -63,13 +63,21 @@ class TickGroup:
                 failure = failure or error
         results = step_together([core for _, core, _ in pending],
                                 [request for _, _, request in pending])
+        finishes = [functools.partial(finish, generator, result)
+                    for (generator, _, _), result in zip(pending, results)]
         try:
-            call_each([functools.partial(finish, generator, result)
-                       for (generator, _, _), result in zip(pending, results)] + self.after)
+            call_each([functools.partial(publish_then_read, finishes), *self.after])
         except Exception as error:  # noqa: BLE001 - the first failure of the tick is raised
             failure = failure or error
         if failure is not None:
             raise failure
+
+
+def publish_then_read(finishes):
+    """Run the batch's ``finishes`` (their robots publish), then the in-process reads of what
+    they published (:func:`omni_robot.sharing.in_process_held`)."""
+    with in_process_held():
+        call_each(finishes)
 
 
 def finish(generator, result):

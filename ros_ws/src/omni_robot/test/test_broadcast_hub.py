@@ -11,7 +11,7 @@ from rclpy.serialization import serialize_message
 
 from omni_robot.broadcast_hub import COPIES_KEPT_PER_ROBOT, broadcast_hub
 from omni_robot.messages import make_odometry, validated_odometry
-from omni_robot.sharing import in_process
+from omni_robot.sharing import InProcessPublisher, in_process, in_process_held, read_in_process
 
 pytestmark = pytest.mark.ros
 
@@ -19,8 +19,8 @@ pytestmark = pytest.mark.ros
 class Consumer:
     """Wants the robots in ``names``; keeps what it gets."""
 
-    def __init__(self, names, fail=False):
-        self.names, self.fail = names, fail
+    def __init__(self, names, fail=False, events=None):
+        self.names, self.fail, self.events = names, fail, events
         self.messages, self.rejected, self.skipped = [], [], 0
 
     def wants_broadcast(self, name):
@@ -29,6 +29,8 @@ class Consumer:
 
     def on_broadcast(self, msg):
         self.messages.append(msg)
+        if self.events is not None:
+            self.events.append(f'read {msg.child_frame_id}')
         if self.fail:
             raise RuntimeError('a consumer bug')
 
@@ -210,35 +212,75 @@ def test_without_sharing_a_publisher_is_left_as_it_is(ros_context):
 
 def test_robots_of_a_container_hand_their_broadcasts_to_its_readers_within_the_tick(
         ros_context, sharing):
-    # A reader that raises does not cost a robot its other messages of the tick.
+    # The batch's broadcasts are read after all its robots have published, the leader's (it
+    # ticks after the batch) within its publish; a reader that raises does not cost a robot
+    # its other messages of the tick.
     from rclpy.parameter import Parameter
     from omni_robot.robot_node import RobotNode
-    robots = [RobotNode(context=ros_context, parameter_overrides=[Parameter('name', value=n)])
-              for n in ('r1', 'r2')]
-    fine, failing = Consumer({'r1', 'r2'}), Consumer({'r2'}, fail=True)
-    sent = []
+    robots = [RobotNode(context=ros_context, parameter_overrides=[
+        Parameter('name', value=name), Parameter('tick_last', value=name == 'leader')])
+        for name in ('r1', 'r2', 'leader')]
+    events = []
+    fine = Consumer({'r1', 'r2', 'leader'}, events=events)
+    failing = Consumer({'r2'}, fail=True, events=events)
     try:
-        hub = broadcast_hub(robots[0], fine, 2)
-        broadcast_hub(robots[1], failing, 2)
+        hub = broadcast_hub(robots[0], fine, 3)
+        broadcast_hub(robots[1], failing, 3)
         for robot in robots:
-            robot.cmd_pub = robot.truth_pub = RecordingPublisher(robot.robot_name, sent)
+            robot.cmd_pub = RecordingPublisher(f'{robot.robot_name} cmd', events)
+            robot.truth_pub = RecordingPublisher(f'{robot.robot_name} truth', events)
         with pytest.raises(RuntimeError, match='a consumer bug'):
             robots[0].timer.callback()
     finally:
         for robot in robots:
             robot.destroy_node()
-    assert [m.child_frame_id for m in fine.messages] == ['r1', 'r2']
-    assert [m.child_frame_id for m in failing.messages] == ['r2']
-    assert hub.read_in_process == 2
-    assert sent == ['r1', 'r1', 'r2', 'r2']  # each robot's command and ground truth
-    assert [robot.published for robot in robots] == [1, 1]
+    assert events == ['r1 cmd', 'r1 truth', 'r2 cmd', 'r2 truth', 'read r1', 'read r2',
+                      'read r2', 'read leader', 'leader cmd', 'leader truth']
+    assert hub.read_in_process == 3
+    assert [robot.published for robot in robots] == [1, 1, 1]
 
 
 class RecordingPublisher:
-    """Stands for a publisher: notes its robot's name for each message."""
+    """Stands for a publisher: notes ``label`` for each message."""
 
-    def __init__(self, name, sent):
-        self.name, self.sent = name, sent
+    def __init__(self, label, events):
+        self.label, self.events = label, events
 
     def publish(self, _data):
-        self.sent.append(self.name)
+        self.events.append(self.label)
+
+
+def test_held_reads_are_made_in_order_on_leaving_and_the_first_failure_raised(sharing):
+    calls = []
+
+    def reader(data):
+        calls.append(data)
+        if data == b'bad':
+            raise RuntimeError('a reader bug')
+
+    class Publisher:
+        topic_name = '/t'
+
+        def publish(self, data):
+            calls.append(b'sent ' + data)
+
+    class Context:
+        pass
+
+    context = Context()
+    read_in_process(context, '/t', reader)
+    publisher = InProcessPublisher(Publisher(), context)
+    with pytest.raises(ValueError, match='the block'):
+        with in_process_held():
+            for data in (b'one', b'bad', b'two'):
+                publisher.publish(data)
+            assert calls == [b'sent one', b'sent bad', b'sent two']
+            raise ValueError('the block')
+    assert calls[3:] == [b'one', b'bad', b'two']
+    with pytest.raises(RuntimeError, match='a reader bug'):
+        with in_process_held():
+            publisher.publish(b'bad')
+            publisher.publish(b'three')
+    assert calls[-2:] == [b'bad', b'three']
+    publisher.publish(b'four')  # not held: read within the publish
+    assert calls[-2:] == [b'sent four', b'four']
