@@ -17,12 +17,15 @@ one resolved topic share one hub, whose subscription lives on the first node tha
 node in a process of its own gets a hub of its own, so both layouts run the same code.
 
 A container's hub also reads the broadcasts of the container's own robots in process
-(:func:`omni_robot.sharing.read_in_process`): within the robot's ``publish``, not after every
-event the executor queued before the message's DDS copy (the other robots' messages of the
-tick). Each DDS copy of such a message is then taken and dropped, counted in
-``in_process_copies``. Inside one container the hop from the leader's broadcast to the
-followers' references was 1.9-2.2 ms at the median through DDS, against 1.6-2.5 ms across
-processes (2026-12-21, docs/RESULTS.md).
+(:func:`omni_robot.sharing.read_in_process`): within the robot's ``publish``, or for the
+robots of a tick group's batch once all of them have published (:mod:`omni_robot.tick_group`),
+not after every event the executor queued before the message's DDS copy. Each DDS copy of
+such a message is then taken and dropped (4-5 us of the callback's CPU), counted in
+``in_process_copies``; a message of another process that carries a local robot's name has
+other bytes and is read as ever. Inside one container the hop from the leader's broadcast to
+the followers' references was 1.29 ms at the median through DDS against 1.42 ms across
+processes, and 0.68-0.74 ms read in process against 1.26-1.54 ms (2026-12-21,
+``scripts/bench/formation_hop.py``, docs/RESULTS.md).
 """
 
 from collections import OrderedDict

@@ -7,8 +7,9 @@ PARAMS_FILE`` (the run script's ``nodes.tsv`` format; ``PARAMS_FILE`` is a ``--p
 YAML with a ``/**`` section). Each node is built from the class of its executable
 (:data:`NODE_CLASSES`) with its own name and parameters, so it keeps its topics, parameters and
 diagnostics; all of them spin on one executor, the nodes that read the broadcast share one
-subscription of it (:mod:`omni_robot.broadcast_hub`) and the simulated robots of one rate
-one timer (:mod:`omni_robot.tick_group`). A callback that raises is printed
+subscription of it (:mod:`omni_robot.broadcast_hub`), which also reads the container's robots'
+broadcasts in process, and the simulated robots of one rate share one timer
+(:mod:`omni_robot.tick_group`). A callback that raises is printed
 and counted and the other nodes go on; SIGINT/SIGTERM stop them all (each one's outputs
 saved, as a single node's are). Exit codes as for every node: 2 for a table or a node
 configuration refused (naming it), 1 for a failure while stopping.

@@ -16,20 +16,20 @@ keep the others from theirs (the first error is raised after them all). A robot'
 as ``steps`` (a generator, :meth:`omni_robot.robot_node.RobotNode.tick_steps`) yields its
 core and the step's inputs and gets the result back: the group steps its robots' cores
 together (:func:`omni_robot.core_batch.step_together`: robots of one configuration, ``dt``
-and hold as one batch), then each robot publishes. Each robot steps by its own time since its
-last tick, on the group's clock reading. What the group's ticks publish is taken only after
-its last tick, and every robot's state is that of the group's one clock reading. So the
-robot every follower waits for, the leader, ticks after the batch with a clock reading and a
-step of its own (the robot node's ``tick_last``, which the run script sets for it): its
-broadcast then carries the latest state of the container's robots. In the batch, stamped at
-the start of the group's tick, the hop from its broadcast to the followers' references inside
-one container was 1.24-1.72 times the one across processes at the median (2026-12-21,
-``scripts/bench/formation_hop.py``); after it, 0.75-0.94 times in two repeats, and 0.84-1.31
-times in six on a calmer machine that evening (no slower at p99 in all: docs/RESULTS.md,
-"Containers ... ninth session"). On a timer of its own the
-hop was short too, but at 25 robots its broadcast, and the followers' work it starts, then
-fell at any point of the group's period: 10.7-18.7 % of the ticks were missed (one-off runs).
-Elsewhere a node gets a timer of its own.
+and hold as one batch), then each robot publishes; the container's in-process readers of
+what they published (its broadcast hub: :mod:`omni_robot.broadcast_hub`) read it once they all
+have. Each robot steps by its own time since its last tick, on the group's clock reading.
+Every robot's state is that of the group's one clock reading. So the robot every follower
+waits for, the leader, ticks after the batch with a clock reading and a step of its own (the
+robot node's ``tick_last``, which the run script sets for it): its broadcast then carries the
+latest state of the container's robots, and is read within its publish. In the batch, stamped
+at the start of the group's tick, the hop from its broadcast to the followers' references
+inside one container was 1.24-1.72 times the one across processes at the median (2026-12-21,
+``scripts/bench/formation_hop.py``, all through DDS); after it, 0.84-1.31 times in six
+repeats; read in process, 0.48-0.54 times in three (docs/RESULTS.md, "Containers ... tenth
+session"). On a timer of its own the hop was short too, but at 25 robots its broadcast, and
+the followers' work it starts, then fell at any point of the group's period: 10.7-18.7 % of
+the ticks were missed (one-off runs). Elsewhere a node gets a timer of its own.
 """
 
 import functools
