@@ -113,6 +113,8 @@ class BroadcastHub:
         self._dispatch(data)
 
     def _on_bytes_in_process(self, data):
+        # Its DDS copy is taken after the callback that published it: a container's executor
+        # is single-threaded (omni_robot.node_runner.make_executor).
         self.read_in_process += 1
         self._awaiting_copy[data] = True
         if len(self._awaiting_copy) > self._copies_kept:

@@ -41,11 +41,14 @@ def shared_registry():
 
 #: ``(id(context), resolved topic) -> [callback(data)]``: this process's in-process readers.
 _IN_PROCESS_READERS = shared_registry()
+#: The in-process reads queued by the innermost :func:`in_process_held` block, or None.
+_held = {'calls': None}
 
 
 def read_in_process(context, topic, callback):
     """Call ``callback(data)`` with every message that a node of ``context`` publishes on the
-    resolved ``topic`` through :func:`in_process`, within that ``publish``."""
+    resolved ``topic`` through :func:`in_process`: within that ``publish``, or at the end of
+    the :func:`in_process_held` block it is in."""
     _IN_PROCESS_READERS.setdefault((id(context), topic), []).append(callback)
 
 
@@ -74,9 +77,6 @@ class InProcessPublisher:
             call_each(readers, data)
         else:
             _held['calls'].extend(functools.partial(reader, data) for reader in readers)
-
-
-_held = {'calls': None}
 
 
 @contextlib.contextmanager

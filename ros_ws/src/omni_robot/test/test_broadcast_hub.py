@@ -105,13 +105,20 @@ def test_a_raising_consumer_does_not_keep_the_message_from_the_others(ros_contex
 
 
 def test_namespaces_get_hubs_of_their_own(ros_context, sharing):
+    # Each reads in process only what its own namespace's robots publish.
     nodes = [Node('n', namespace=ns, context=ros_context) for ns in ('/team_a', '/team_b')]
+    consumers = [Consumer({'a'}), Consumer({'a'})]
     try:
-        hubs = [broadcast_hub(node, Consumer(set()), 3) for node in nodes]
+        hubs = [broadcast_hub(node, c, 3) for node, c in zip(nodes, consumers)]
+        publisher = in_process(nodes[0], nodes[0].create_publisher(
+            Odometry, 'formation/odom', qos_profile_sensor_data))
+        publisher.publish(odometry_bytes(nodes[0], 'a'))
     finally:
         for node in nodes:
             node.destroy_node()
     assert [h.topic for h in hubs] == ['/team_a/formation/odom', '/team_b/formation/odom']
+    assert [h.read_in_process for h in hubs] == [1, 0]
+    assert [len(c.messages) for c in consumers] == [1, 0]
 
 
 def test_a_broadcast_is_validated_once_for_every_consumer(ros_context, sharing, monkeypatch):
