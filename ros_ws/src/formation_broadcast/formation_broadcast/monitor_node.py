@@ -36,10 +36,14 @@ from omni_robot.node_runner import run_node
 from omni_robot.plausibility import GATE_PARAMETERS, PlausibilityGate, \
     gate_settings_from_parameters
 from omni_robot.ros_params import ParamSpec, declare_all
+from omni_robot.sharing import raw_subscription
 from omni_robot.sim_time import ClockJumpDetector, read_clock_ns
 
 #: Relative, like every topic of a formation (it moves with --namespace).
 MARKERS_TOPIC = 'formation/markers'
+#: Ground-truth messages read in process remembered per robot to drop their DDS copies: the
+#: sensor-data queue holds 5.
+TRUTH_COPIES_KEPT = 8
 #: Marker colours (r, g, b): the leader, the followers, the leader's reference, the polygon.
 LEADER_COLOUR, FOLLOWER_COLOUR = (0.85, 0.2, 0.15), (0.15, 0.45, 0.85)
 REFERENCE_COLOUR, POLYGON_COLOUR = (0.1, 0.7, 0.2), (0.6, 0.6, 0.6)
@@ -99,13 +103,14 @@ class MonitorNode(Node):
         self.start_s = None
         self.last_reference_s = None
         self.truth_topics = {}
-        # Every robot's ground truth each tick: bytes read without rclpy's conversion.
+        # Every robot's ground truth each tick: bytes read without rclpy's conversion, in a
+        # container those of its robots in process (omni_robot.sharing.raw_subscription).
         for robot in [LEADER] + list(offsets):
-            self.truth_topics[robot] = self.create_subscription(
-                Odometry, f'{robot}/ground_truth',
+            self.truth_topics[robot] = raw_subscription(
+                self, Odometry, f'{robot}/ground_truth',
                 raw_callback(odometry_from_cdr, lambda msg, r=robot: self._on_truth(r, msg),
                              self._on_malformed),
-                qos_profile_sensor_data, raw=True).topic_name
+                qos_profile_sensor_data, TRUTH_COPIES_KEPT).topic_name
         self.create_subscription(
             Odometry, f'{LEADER}/reference',
             raw_callback(odometry_from_cdr, self._on_reference, self._on_malformed),

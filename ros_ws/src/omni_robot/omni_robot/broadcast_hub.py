@@ -19,23 +19,22 @@ node in a process of its own gets a hub of its own, so both layouts run the same
 A container's hub also reads the broadcasts of the container's own robots in process
 (:func:`omni_robot.sharing.read_in_process`): within the robot's ``publish``, or for the
 robots of a tick group's batch once all of them have published (:mod:`omni_robot.tick_group`),
-not after every event the executor queued before the message's DDS copy. Each DDS copy of
-such a message is then taken and dropped (4-5 us of the callback's CPU), counted in
-``in_process_copies``; a message of another process that carries a local robot's name has
-other bytes and is read as ever. Inside one container the hop from the leader's broadcast to
+not after every event the executor queued before the message's DDS copy. Such a message goes
+out over DDS only while someone else subscribes (another container, the recorder:
+:class:`omni_robot.sharing.InProcessPublisher`); its DDS copy is then taken and dropped (4-5 us
+of the callback's CPU), counted in ``in_process_copies``. A message of another process that
+carries a local robot's name has other bytes and is read as ever. Inside one container the hop from the leader's broadcast to
 the followers' references was 1.29 ms at the median through DDS against 1.42 ms across
 processes, and 0.60-0.74 ms read in process against 1.11-1.54 ms (2026-12-21,
 ``scripts/bench/formation_hop.py``, docs/RESULTS.md).
 """
-
-from collections import OrderedDict
 
 from nav_msgs.msg import Odometry
 
 from omni_robot.messages import (MessageRejected, child_frame_id_from_cdr, odometry_from_cdr,
                                  validated_odometry)
 from omni_robot.robot_node import BROADCAST_TOPIC, broadcast_qos
-from omni_robot.sharing import call_each, read_in_process, shared_registry, sharing
+from omni_robot.sharing import CopyFilter, call_each, read_in_process, shared_registry, sharing
 
 #: ``(id(context), resolved topic) -> BroadcastHub`` of this process, while sharing is on.
 _SHARED_HUBS = shared_registry()
@@ -71,14 +70,17 @@ class BroadcastHub:
         self.consumers = []
         self.taken = 0
         self.read_in_process = 0
-        self.in_process_copies = 0
-        self._awaiting_copy = OrderedDict()  # bytes read in process -> True, oldest first
-        self._copies_kept = COPIES_KEPT_PER_ROBOT * robot_count
+        self._copies = CopyFilter(COPIES_KEPT_PER_ROBOT * robot_count)
         self._validated_msg, self._validated = None, None
         self.subscription = node.create_subscription(
             Odometry, topic, self._on_bytes, broadcast_qos(robot_count), raw=True)
         if in_process:
             read_in_process(node.context, topic, self._on_bytes_in_process)
+
+    @property
+    def in_process_copies(self):
+        """DDS copies of broadcasts read in process, taken and dropped."""
+        return self._copies.copies
 
     def add(self, consumer):
         """Deliver the broadcasts ``consumer`` wants to it from now on."""
@@ -107,18 +109,14 @@ class BroadcastHub:
 
     def _on_bytes(self, data):
         self.taken += 1
-        if self._awaiting_copy.pop(data, False):  # its DDS copy
-            self.in_process_copies += 1
-            return
-        self._dispatch(data)
+        if not self._copies.is_copy(data):
+            self._dispatch(data)
 
     def _on_bytes_in_process(self, data):
         # Its DDS copy is taken after the callback that published it: a container's executor
         # is single-threaded (omni_robot.node_runner.make_executor).
         self.read_in_process += 1
-        self._awaiting_copy[data] = True
-        if len(self._awaiting_copy) > self._copies_kept:
-            self._awaiting_copy.popitem(last=False)
+        self._copies.read(data)
         self._dispatch(data)
 
     def _dispatch(self, data):

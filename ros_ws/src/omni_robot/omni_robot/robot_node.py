@@ -259,7 +259,8 @@ class RobotNode(Node):
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
         own, shared = self.names.own, self.names.shared
-        # In a container its followers and tuner read the broadcast in process (issue 15).
+        # In a container its followers and tuner read the broadcast in process, and its
+        # monitor the ground truth (issue 15).
         self.odom_pub = in_process(self, self.create_publisher(
             Odometry, shared(self.params['broadcast_topic']), qos_profile_sensor_data))
         self.cmd_pub = self.create_publisher(TwistStamped, own('cmd'), qos_profile_sensor_data)
@@ -276,8 +277,8 @@ class RobotNode(Node):
         else:
             self.wheel_pub = self.create_publisher(JointState, own('wheel_speeds'),
                                                    qos_profile_sensor_data)
-            self.truth_pub = self.create_publisher(Odometry, own('ground_truth'),
-                                                   qos_profile_sensor_data)
+            self.truth_pub = in_process(self, self.create_publisher(
+                Odometry, own('ground_truth'), qos_profile_sensor_data))
         # Taken and published as bytes, read and written without rclpy's conversions
         # (omni_robot.cdr): these are a robot's messages of every tick.
         reference = self.create_subscription(

@@ -4,11 +4,15 @@ A container (:mod:`omni_robot.container`) turns sharing on before it builds its 
 then on the nodes of one context share the broadcast's subscription
 (:mod:`omni_robot.broadcast_hub`) and the simulated robots of one rate share one timer
 (:mod:`omni_robot.tick_group`), and a message published through :func:`in_process` also goes
-at once to the readers of its topic in the process (:func:`read_in_process`), as rclcpp's
-intra-process communication does for components. A node in a process of its own shares
-nothing, so both layouts run the same node code.
+at once to the readers of its topic in the process (:func:`read_in_process`,
+:func:`raw_subscription`), as rclcpp's intra-process communication does for components: over
+DDS only while someone else subscribes, and each reader drops the DDS copies of what it read in
+process. A robot's broadcast and ground truth go so (the followers' and tuner's hub, the
+monitor). A node in a process of its own shares nothing, so both layouts run the same node
+code.
 """
 
+from collections import OrderedDict
 import contextlib
 import functools
 
@@ -55,9 +59,9 @@ def read_in_process(context, topic, callback):
 class InProcessPublisher:
     """A publisher that also hands each message to the process's readers of its topic.
 
-    The message still goes out over DDS, so other processes (the recorder, nodes elsewhere)
-    get it as before; a reader in the process gets that copy too and is to drop it
-    (:class:`~omni_robot.broadcast_hub.BroadcastHub` does).
+    The message still goes out over DDS while anyone else subscribes (the recorder, nodes of
+    other processes); a reader in the process then gets that copy too and drops it
+    (:class:`CopyFilter`).
     """
 
     def __init__(self, publisher, context):
@@ -66,13 +70,17 @@ class InProcessPublisher:
         self._key = (id(context), publisher.topic_name)
 
     def publish(self, data):
-        """Publish ``data``, then call the in-process readers of the topic (the first
-        exception of one is raised after all have been called: :func:`call_each`), or
-        queue the call while :func:`in_process_held` is on."""
-        self.publisher.publish(data)
+        """Publish ``data`` over DDS unless every subscription it would reach is one of the
+        process's in-process readers (rclcpp's rule: its ``get_subscription_count()`` against
+        its intra-process subscriptions), then call those readers (the first exception of
+        one is raised after all have been called: :func:`call_each`), or queue the calls
+        while :func:`in_process_held` is on."""
         readers = _IN_PROCESS_READERS.get(self._key)
         if not readers:
+            self.publisher.publish(data)
             return
+        if self.publisher.get_subscription_count() > len(readers):
+            self.publisher.publish(data)
         if _held['calls'] is None:
             call_each(readers, data)
         else:
@@ -103,6 +111,57 @@ def in_process_held():
         failure = failure or error
     if failure is not None:
         raise failure
+
+
+class CopyFilter:
+    """Recognises the DDS copies of the messages a reader read in process, by their bytes.
+
+    Parameters
+    ----------
+    kept : int
+        Messages remembered, the oldest forgotten first: at least the subscription's queue
+        depth, since DDS drops an older copy before it could come.
+    """
+
+    def __init__(self, kept):
+        self.kept = kept
+        self.copies = 0
+        self._awaiting = OrderedDict()  # bytes read in process -> True, oldest first
+
+    def read(self, data):
+        """Note ``data``, just read in process."""
+        self._awaiting[data] = True
+        if len(self._awaiting) > self.kept:
+            self._awaiting.popitem(last=False)
+
+    def is_copy(self, data):
+        """Whether ``data``, taken from DDS, is the copy of a message read in process (counted
+        in ``copies``, and forgotten)."""
+        if self._awaiting.pop(data, False):
+            self.copies += 1
+            return True
+        return False
+
+
+def raw_subscription(node, msg_type, topic, on_bytes, qos, kept):
+    """A ``raw=True`` subscription of ``node`` calling ``on_bytes(data)``; while sharing is on
+    it also reads what this process publishes on the topic through :func:`in_process`, and
+    drops those messages' DDS copies (a :class:`CopyFilter` of ``kept`` messages)."""
+    if not sharing():
+        return node.create_subscription(msg_type, topic, on_bytes, qos, raw=True)
+    copies = CopyFilter(kept)
+
+    def from_dds(data):
+        if not copies.is_copy(data):
+            on_bytes(data)
+
+    def in_process_read(data):
+        copies.read(data)
+        on_bytes(data)
+
+    subscription = node.create_subscription(msg_type, topic, from_dds, qos, raw=True)
+    read_in_process(node.context, subscription.topic_name, in_process_read)
+    return subscription
 
 
 def in_process(node, publisher):

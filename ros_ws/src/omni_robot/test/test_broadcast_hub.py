@@ -1,6 +1,7 @@
 """The shared broadcast subscription: one per context and topic in a container, the messages
 each consumer wants decoded once, garbage counted by every consumer, the container's own
-broadcasts read in process and their DDS copies dropped."""
+broadcasts read in process and their DDS copies dropped; the same for any raw subscription
+(the monitor's ground truth)."""
 
 import pytest
 from nav_msgs.msg import Odometry
@@ -11,7 +12,8 @@ from rclpy.serialization import serialize_message
 
 from omni_robot.broadcast_hub import COPIES_KEPT_PER_ROBOT, broadcast_hub
 from omni_robot.messages import make_odometry, validated_odometry
-from omni_robot.sharing import InProcessPublisher, in_process, in_process_held, read_in_process
+from omni_robot.sharing import (CopyFilter, InProcessPublisher, in_process, in_process_held,
+                                raw_subscription, read_in_process)
 
 pytestmark = pytest.mark.ros
 
@@ -159,32 +161,39 @@ def odometry_bytes(node, name, x=0.0):
                                            (x, 0.0, 0.0), (0.0, 0.0, 0.0)))
 
 
+@pytest.mark.parametrize('outside_reader', [False, True])
 def test_a_container_reads_its_own_broadcasts_in_process_and_drops_their_copies(
-        ros_context, spin, sharing):
-    # In a container the consumers get a broadcast within its publish; its DDS copy is taken
-    # and dropped. A message from elsewhere, or the same sender's other bytes, is read as ever.
+        ros_context, spin, sharing, outside_reader):
+    # In a container the consumers get a broadcast within its publish. It goes out over DDS
+    # only while someone else subscribes (here a plain subscription standing for another
+    # process), and then its copy is taken and dropped. A message from elsewhere, or the same
+    # sender's other bytes, is read as ever.
     node, peer = Node('n', context=ros_context), Node('peer', context=ros_context)
-    consumer = Consumer({'a'})
+    consumer, outside = Consumer({'a'}), []
     executor = SingleThreadedExecutor(context=ros_context)
     try:
         hub = broadcast_hub(node, consumer, 3)
         local = in_process(node, node.create_publisher(Odometry, '/formation/odom',
                                                        qos_profile_sensor_data))
         remote = peer.create_publisher(Odometry, '/formation/odom', qos_profile_sensor_data)
+        if outside_reader:
+            peer.create_subscription(Odometry, '/formation/odom', outside.append,
+                                     qos_profile_sensor_data, raw=True)
         for spinning in (node, peer):
             executor.add_node(spinning)
-        assert spin(executor, lambda: remote.get_subscription_count() > 0, 5.0)
-        mine = odometry_bytes(node, 'a', 1.0)
-        local.publish(mine)
+        readers = 1 + outside_reader
+        assert spin(executor, lambda: local.publisher.get_subscription_count() == readers, 5.0)
+        local.publish(odometry_bytes(node, 'a', 1.0))
         read_at_publish = [m.child_frame_id for m in consumer.messages]
         remote.publish(odometry_bytes(peer, 'a', 2.0))  # the same sender's name, other bytes
-        assert spin(executor, lambda: hub.taken == 2, 5.0)
+        assert spin(executor, lambda: hub.taken == 1 + outside_reader
+                    and len(outside) == 2 * outside_reader, 5.0)
     finally:
         executor.shutdown()
         node.destroy_node()
         peer.destroy_node()
     assert read_at_publish == ['a']
-    assert (hub.read_in_process, hub.taken, hub.in_process_copies) == (1, 2, 1)
+    assert (hub.read_in_process, hub.in_process_copies) == (1, int(outside_reader))
     assert [m.pose.pose.position.x for m in consumer.messages] == [1.0, 2.0]
 
 
@@ -271,6 +280,9 @@ def test_held_reads_are_made_in_order_on_leaving_and_the_first_failure_raised(sh
         def publish(self, data):
             calls.append(b'sent ' + data)
 
+        def get_subscription_count(self):
+            return 2  # the reader's and one elsewhere
+
     class Context:
         pass
 
@@ -291,3 +303,60 @@ def test_held_reads_are_made_in_order_on_leaving_and_the_first_failure_raised(sh
     assert calls[-2:] == [b'bad', b'three']
     publisher.publish(b'four')  # not held: read within the publish
     assert calls[-2:] == [b'sent four', b'four']
+
+
+def test_a_raw_subscription_reads_in_process_and_drops_the_copies(ros_context, spin, sharing):
+    # The monitor's ground truth in a container: read within the robot's publish; over DDS
+    # only while someone else subscribes, and then the copy is dropped.
+    node, peer = Node('n', context=ros_context), Node('peer', context=ros_context)
+    read, outside = [], []
+    executor = SingleThreadedExecutor(context=ros_context)
+    try:
+        subscription = raw_subscription(node, Odometry, '/r1/ground_truth', read.append,
+                                        qos_profile_sensor_data, kept=8)
+        publisher = in_process(node, node.create_publisher(Odometry, '/r1/ground_truth',
+                                                           qos_profile_sensor_data))
+        executor.add_node(node)
+        executor.add_node(peer)
+        assert spin(executor, lambda: publisher.publisher.get_subscription_count() == 1, 5.0)
+        alone = odometry_bytes(node, 'r1', 1.0)
+        publisher.publish(alone)  # only the in-process reader: not sent over DDS
+        assert read == [alone]
+        peer.create_subscription(Odometry, '/r1/ground_truth', outside.append,
+                                 qos_profile_sensor_data, raw=True)
+        assert spin(executor, lambda: publisher.publisher.get_subscription_count() == 2, 5.0)
+        watched = odometry_bytes(node, 'r1', 2.0)
+        publisher.publish(watched)
+        assert read == [alone, watched]
+        assert spin(executor, lambda: outside == [watched], 5.0)
+        spin(executor, lambda: len(read) > 2, 0.5)  # the local copy comes too: dropped
+        topic = subscription.topic_name
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+        peer.destroy_node()
+    assert topic == '/r1/ground_truth'
+    assert read == [alone, watched]
+
+
+def test_a_copy_filter_forgets_the_oldest_beyond_what_it_keeps():
+    copies = CopyFilter(kept=2)
+    for data in (b'one', b'two', b'three'):
+        copies.read(data)
+    assert [copies.is_copy(d) for d in (b'one', b'two', b'three', b'three')] == \
+        [False, True, True, False]
+    assert copies.copies == 2
+
+
+def test_without_sharing_a_raw_subscription_is_a_plain_one(ros_context):
+    node = Node('n', context=ros_context)
+    read = []
+    try:
+        raw_subscription(node, Odometry, '/r1/ground_truth', read.append,
+                         qos_profile_sensor_data, kept=8)
+        publisher = in_process(node, node.create_publisher(Odometry, '/r1/ground_truth',
+                                                           qos_profile_sensor_data))
+        publisher.publish(odometry_bytes(node, 'r1'))
+    finally:
+        node.destroy_node()
+    assert read == []  # only through DDS, when spun
