@@ -26,7 +26,7 @@ latest state of the container's robots, and is read within its publish. In the b
 at the start of the group's tick, the hop from its broadcast to the followers' references
 inside one container was 1.24-1.72 times the one across processes at the median (2026-12-21,
 ``scripts/bench/formation_hop.py``, all through DDS); after it, 0.84-1.31 times in six
-repeats; read in process, 0.40-0.54 times in six (docs/RESULTS.md, "Containers ... tenth
+repeats; read in process, 0.40-0.67 times in nine (docs/RESULTS.md, "Containers ... tenth
 session"). On a timer of its own the hop was short too, but at 25 robots its broadcast, and
 the followers' work it starts, then fell at any point of the group's period: 10.7-18.7 % of
 the ticks were missed (one-off runs). Elsewhere a node gets a timer of its own.
