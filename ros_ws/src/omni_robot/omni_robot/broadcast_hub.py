@@ -23,10 +23,10 @@ not after every event the executor queued before the message's DDS copy. Such a 
 out over DDS only while someone else subscribes (another container, the recorder:
 :class:`omni_robot.sharing.InProcessPublisher`); its DDS copy is then taken and dropped (4-5 us
 of the callback's CPU), counted in ``in_process_copies``. A message of another process that
-carries a local robot's name has other bytes and is read as ever. Inside one container the hop from the leader's broadcast to
-the followers' references was 1.29 ms at the median through DDS against 1.42 ms across
-processes, and 0.60-0.74 ms read in process against 1.01-1.54 ms (2026-12-21,
-``scripts/bench/formation_hop.py``, docs/RESULTS.md).
+carries a local robot's name has other bytes and is read as ever. Inside one container the
+hop from the leader's broadcast to the followers' references was 1.29 ms at the median
+through DDS against 1.42 ms across processes, and 0.60-0.74 ms read in process against
+1.01-1.54 ms (2026-12-21, ``scripts/bench/formation_hop.py``, docs/RESULTS.md).
 """
 
 from nav_msgs.msg import Odometry
