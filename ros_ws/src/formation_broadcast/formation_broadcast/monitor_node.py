@@ -36,7 +36,7 @@ from omni_robot.node_runner import run_node
 from omni_robot.plausibility import GATE_PARAMETERS, PlausibilityGate, \
     gate_settings_from_parameters
 from omni_robot.ros_params import ParamSpec, declare_all
-from omni_robot.sharing import raw_subscription
+from omni_robot.sharing import RawSubscription
 from omni_robot.sim_time import ClockJumpDetector, read_clock_ns
 
 #: Relative, like every topic of a formation (it moves with --namespace).
@@ -104,9 +104,9 @@ class MonitorNode(Node):
         self.last_reference_s = None
         self.truth_topics = {}
         # Every robot's ground truth each tick: bytes read without rclpy's conversion, in a
-        # container those of its robots in process (omni_robot.sharing.raw_subscription).
+        # container those of its robots in process (omni_robot.sharing.RawSubscription).
         for robot in [LEADER] + list(offsets):
-            self.truth_topics[robot] = raw_subscription(
+            self.truth_topics[robot] = RawSubscription(
                 self, Odometry, f'{robot}/ground_truth',
                 raw_callback(odometry_from_cdr, lambda msg, r=robot: self._on_truth(r, msg),
                              self._on_malformed),

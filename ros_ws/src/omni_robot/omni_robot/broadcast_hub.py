@@ -17,7 +17,7 @@ one resolved topic share one hub, whose subscription lives on the first node tha
 node in a process of its own gets a hub of its own, so both layouts run the same code.
 
 A container's hub also reads the broadcasts of the container's own robots in process
-(:func:`omni_robot.sharing.read_in_process`): within the robot's ``publish``, or for the
+(:class:`omni_robot.sharing.RawSubscription`): within the robot's ``publish``, or for the
 robots of a tick group's batch once all of them have published (:mod:`omni_robot.tick_group`),
 not after every event the executor queued before the message's DDS copy. Such a message goes
 out over DDS only while someone else subscribes (another container, the recorder:
@@ -34,7 +34,7 @@ from nav_msgs.msg import Odometry
 from omni_robot.messages import (MessageRejected, child_frame_id_from_cdr, odometry_from_cdr,
                                  validated_odometry)
 from omni_robot.robot_node import BROADCAST_TOPIC, broadcast_qos
-from omni_robot.sharing import CopyFilter, call_each, read_in_process, shared_registry, sharing
+from omni_robot.sharing import RawSubscription, call_each, shared_registry, sharing
 
 #: ``(id(context), resolved topic) -> BroadcastHub`` of this process, while sharing is on.
 _SHARED_HUBS = shared_registry()
@@ -60,27 +60,32 @@ class BroadcastHub:
         The resolved broadcast topic.
     robot_count : int
         Robots of the formation: sizes the queue (:func:`~omni_robot.robot_node.broadcast_qos`).
-    in_process : bool
-        Also read the broadcasts published in this process
-        (:func:`omni_robot.sharing.read_in_process`) and drop their DDS copies.
     """
 
-    def __init__(self, node, topic, robot_count, in_process=False):
+    def __init__(self, node, topic, robot_count):
         self.topic = topic
         self.consumers = []
-        self.taken = 0
-        self.read_in_process = 0
-        self._copies = CopyFilter(COPIES_KEPT_PER_ROBOT * robot_count)
         self._validated_msg, self._validated = None, None
-        self.subscription = node.create_subscription(
-            Odometry, topic, self._on_bytes, broadcast_qos(robot_count), raw=True)
-        if in_process:
-            read_in_process(node.context, topic, self._on_bytes_in_process)
+        # In a container it also reads the container's robots' broadcasts in process.
+        self.reader = RawSubscription(node, Odometry, topic, self._dispatch,
+                                      broadcast_qos(robot_count),
+                                      COPIES_KEPT_PER_ROBOT * robot_count)
+        self.subscription = self.reader.subscription
+
+    @property
+    def taken(self):
+        """Broadcasts taken from DDS (with the copies of those read in process)."""
+        return self.reader.taken
+
+    @property
+    def read_in_process(self):
+        """Broadcasts of this process's robots read in process."""
+        return self.reader.read_in_process
 
     @property
     def in_process_copies(self):
         """DDS copies of broadcasts read in process, taken and dropped."""
-        return self._copies.copies
+        return self.reader.copies.copies
 
     def add(self, consumer):
         """Deliver the broadcasts ``consumer`` wants to it from now on."""
@@ -106,18 +111,6 @@ class BroadcastHub:
             raise self._validated
         pose, velocity, sigma = self._validated
         return pose.copy(), velocity.copy(), sigma
-
-    def _on_bytes(self, data):
-        self.taken += 1
-        if not self._copies.is_copy(data):
-            self._dispatch(data)
-
-    def _on_bytes_in_process(self, data):
-        # Its DDS copy is taken after the callback that published it: a container's executor
-        # is single-threaded (omni_robot.node_runner.make_executor).
-        self.read_in_process += 1
-        self._copies.read(data)
-        self._dispatch(data)
 
     def _dispatch(self, data):
         try:
@@ -152,7 +145,7 @@ def broadcast_hub(node, consumer, robot_count, topic=BROADCAST_TOPIC):
     key = (id(node.context), resolved)
     hub = _SHARED_HUBS.get(key) if sharing() else None
     if hub is None:
-        hub = BroadcastHub(node, resolved, robot_count, in_process=sharing())
+        hub = BroadcastHub(node, resolved, robot_count)
         if sharing():
             _SHARED_HUBS[key] = hub
     hub.add(consumer)

@@ -5,7 +5,7 @@ then on the nodes of one context share the broadcast's subscription
 (:mod:`omni_robot.broadcast_hub`) and the simulated robots of one rate share one timer
 (:mod:`omni_robot.tick_group`), and a message published through :func:`in_process` also goes
 at once to the readers of its topic in the process (:func:`read_in_process`,
-:func:`raw_subscription`), as rclcpp's intra-process communication does for components: over
+:class:`RawSubscription`), as rclcpp's intra-process communication does for components: over
 DDS only while someone else subscribes, and each reader drops the DDS copies of what it read in
 process. A robot's broadcast and ground truth go so (the followers' and tuner's hub, the
 monitor). A node in a process of its own shares nothing, so both layouts run the same node
@@ -66,7 +66,6 @@ class InProcessPublisher:
 
     def __init__(self, publisher, context):
         self.publisher = publisher
-        self.topic_name = publisher.topic_name
         self._key = (id(context), publisher.topic_name)
 
     def publish(self, data):
@@ -143,25 +142,39 @@ class CopyFilter:
         return False
 
 
-def raw_subscription(node, msg_type, topic, on_bytes, qos, kept):
+class RawSubscription:
     """A ``raw=True`` subscription of ``node`` calling ``on_bytes(data)``; while sharing is on
     it also reads what this process publishes on the topic through :func:`in_process`, and
-    drops those messages' DDS copies (a :class:`CopyFilter` of ``kept`` messages)."""
-    if not sharing():
-        return node.create_subscription(msg_type, topic, on_bytes, qos, raw=True)
-    copies = CopyFilter(kept)
+    drops those messages' DDS copies (a :class:`CopyFilter` of ``kept`` messages).
 
-    def from_dds(data):
-        if not copies.is_copy(data):
-            on_bytes(data)
+    ``taken`` counts the messages taken from DDS (copies included), ``read_in_process`` those
+    read in process, ``copies.copies`` the copies dropped.
+    """
 
-    def in_process_read(data):
-        copies.read(data)
-        on_bytes(data)
+    def __init__(self, node, msg_type, topic, on_bytes, qos, kept):
+        self.on_bytes = on_bytes
+        self.taken = 0
+        self.read_in_process = 0
+        self.copies = CopyFilter(kept)
+        self.subscription = node.create_subscription(msg_type, topic, self.on_dds_bytes, qos,
+                                                     raw=True)
+        self.topic_name = self.subscription.topic_name
+        if sharing():
+            read_in_process(node.context, self.topic_name, self.on_in_process_bytes)
 
-    subscription = node.create_subscription(msg_type, topic, from_dds, qos, raw=True)
-    read_in_process(node.context, subscription.topic_name, in_process_read)
-    return subscription
+    def on_dds_bytes(self, data):
+        """A message taken from DDS: read unless it is the copy of one read in process."""
+        self.taken += 1
+        if not self.copies.is_copy(data):
+            self.on_bytes(data)
+
+    def on_in_process_bytes(self, data):
+        """A message published in this process: read now. Its DDS copy is taken after the
+        callback that published it, since a container's executor is single-threaded
+        (:func:`omni_robot.node_runner.make_executor`)."""
+        self.read_in_process += 1
+        self.copies.read(data)
+        self.on_bytes(data)
 
 
 def in_process(node, publisher):

@@ -13,7 +13,7 @@ from rclpy.serialization import serialize_message
 from omni_robot.broadcast_hub import COPIES_KEPT_PER_ROBOT, broadcast_hub
 from omni_robot.messages import make_odometry, validated_odometry
 from omni_robot.sharing import (CopyFilter, InProcessPublisher, in_process, in_process_held,
-                                raw_subscription, read_in_process)
+                                RawSubscription, read_in_process)
 
 pytestmark = pytest.mark.ros
 
@@ -100,7 +100,7 @@ def test_a_raising_consumer_does_not_keep_the_message_from_the_others(ros_contex
         data = serialize_message(make_odometry(node.get_clock().now().to_msg(), 'a',
                                                (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)))
         with pytest.raises(RuntimeError, match='a consumer bug'):
-            hub._on_bytes(data)
+            hub.reader.on_dds_bytes(data)
     finally:
         node.destroy_node()
     assert len(failing.messages) == len(other.messages) == 1
@@ -204,9 +204,9 @@ def test_a_hub_keeps_four_broadcasts_a_robot_to_recognise_their_copies(ros_conte
         hub = broadcast_hub(node, consumer, 2)
         published = [odometry_bytes(node, 'a', float(k)) for k in range(9)]
         for data in published:
-            hub._on_bytes_in_process(data)
+            hub.reader.on_in_process_bytes(data)
         for data in published:  # the copies, late: the first one is forgotten
-            hub._on_bytes(data)
+            hub.reader.on_dds_bytes(data)
     finally:
         node.destroy_node()
     assert COPIES_KEPT_PER_ROBOT * 2 == 8
@@ -312,7 +312,7 @@ def test_a_raw_subscription_reads_in_process_and_drops_the_copies(ros_context, s
     read, outside = [], []
     executor = SingleThreadedExecutor(context=ros_context)
     try:
-        subscription = raw_subscription(node, Odometry, '/r1/ground_truth', read.append,
+        subscription = RawSubscription(node, Odometry, '/r1/ground_truth', read.append,
                                         qos_profile_sensor_data, kept=8)
         publisher = in_process(node, node.create_publisher(Odometry, '/r1/ground_truth',
                                                            qos_profile_sensor_data))
@@ -352,7 +352,7 @@ def test_without_sharing_a_raw_subscription_is_a_plain_one(ros_context):
     node = Node('n', context=ros_context)
     read = []
     try:
-        raw_subscription(node, Odometry, '/r1/ground_truth', read.append,
+        RawSubscription(node, Odometry, '/r1/ground_truth', read.append,
                          qos_profile_sensor_data, kept=8)
         publisher = in_process(node, node.create_publisher(Odometry, '/r1/ground_truth',
                                                            qos_profile_sensor_data))
