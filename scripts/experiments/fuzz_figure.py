@@ -1,6 +1,6 @@
 """Before/after figure of two fuzz runs: each follower's distance to its slot over time.
 
-``python scripts/experiments/fuzz_figure.py BEFORE_DIR AFTER_DIR --out docs/results/fuzz``
+``python scripts/experiments/fuzz_figure.py BEFORE_DIR AFTER_DIR --out runs/fuzz_figure``
 
 BEFORE_DIR and AFTER_DIR are ``scripts/fuzz.sh --out`` folders (the "before" run made with
 the nodes of a commit without the plausibility gate, see docs/RELIABILITY.md). Writes

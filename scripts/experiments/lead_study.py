@@ -1,7 +1,7 @@
 """Diagnostic study of the feedforward lead (issue 12): which change wins which controller-study cell.
 
 ``python scripts/experiments/lead_study.py [--lead-artifact FILE] [--replications 3]
---out docs/results/lead_study``
+--out runs/lead_study``
 
 Runs the controller study's 16 cells (circle and daisy, noise off and on, four plants; the
 offline three-robot formation of :mod:`gakf_tuner.formation_sim`) for the study's fixed PID and

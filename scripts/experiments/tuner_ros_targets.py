@@ -2,7 +2,8 @@
 """Issue 12's two ROS comparisons, run and written to JSON.
 
     scripts/experiments/tuner_ros_targets.py [--seeds 1 2 3] [--out runs/tuner_ros_targets]
-                                             [--daisy-json FILE] [--wear-json FILE]
+                                             [--daisy-json FILE] [--daisy-duration S]
+                                             [--wear-json FILE]
 
 1. The paper's noisy daisy (``scripts/run_formation.sh --scenario daisy --noise on --seed N``)
    with ``--tuner on`` and ``--tuner off`` for each seed: mean leader and follower RMS
@@ -10,6 +11,8 @@
 2. ``circle_wear`` (every wheel radius -20 % at trajectory time 20 s), noise off, ``--tuner on``
    and ``--tuner fixed``: leader and follower RMS over trajectory time 10-20, 22-30 and 32-40 s
    (``window_rms.py``); the target is the leader's 32-40 s RMS adapting at most 30 % of fixed.
+
+Each comparison runs when its file is given (``--daisy-json``, ``--wear-json``).
 """
 
 import argparse
@@ -27,14 +30,14 @@ from window_rms import window_rms  # noqa: E402
 WINDOWS = ((10.0, 20.0), (22.0, 30.0), (32.0, 40.0))
 
 
-def daisy(seeds, out):
+def daisy(seeds, out, duration=None):
     """The noisy daisy, tuner on and off per seed, and the means."""
     runs, means = {}, {}
     for mode in ('on', 'off'):
         leader, followers = [], []
         for seed in seeds:
             arguments = ('--scenario', 'daisy', '--noise', 'on', '--seed', str(seed),
-                         '--tuner', mode)
+                         '--tuner', mode) + (('--duration', f'{duration:g}') if duration else ())
             metrics = run(os.path.join(out, f'daisy-seed{seed}-tuner-{mode}'), *arguments)
             follower = {name: f['rms_formation_error_m']
                         for name, f in metrics['followers'].items()}
@@ -70,18 +73,23 @@ def main(argv=None):
     parser.add_argument('--seeds', type=int, nargs='+', default=[1, 2, 3])
     parser.add_argument('--out', default=os.path.join('runs', 'tuner_ros_targets'))
     parser.add_argument('--daisy-json', help='write the daisy comparison here')
+    parser.add_argument('--daisy-duration', type=float,
+                        help="seconds of each daisy run (default: the scenario's 40)")
     parser.add_argument('--wear-json', help='write the circle_wear comparison here')
     args = parser.parse_args(argv)
-    machine = '2-core development machine'
-    result = daisy(args.seeds, args.out)
-    on, off = result['means']['tuner_on'], result['means']['tuner_off']
-    print(f"noisy daisy, seeds {args.seeds}: tuner on {on['leader_rms_m'] * 1e3:.2f} / "
-          f"{on['follower_rms_m'] * 1e3:.2f} mm, off {off['leader_rms_m'] * 1e3:.2f} / "
-          f"{off['follower_rms_m'] * 1e3:.2f} mm (leader / follower)")
-    emit_json({'machine': machine, **result}, args.daisy_json)
-    worn = wear(args.out)
-    print(f"circle_wear leader 32-40 s: adapting / fixed = {worn['leader_32_40_ratio']:.2f}")
-    emit_json({'machine': machine, **worn}, args.wear_json)
+    if not (args.daisy_json or args.wear_json):
+        parser.error('give --daisy-json, --wear-json or both: each names the comparison to run')
+    if args.daisy_json:
+        result = daisy(args.seeds, args.out, args.daisy_duration)
+        on, off = result['means']['tuner_on'], result['means']['tuner_off']
+        print(f"noisy daisy, seeds {args.seeds}: tuner on {on['leader_rms_m'] * 1e3:.2f} / "
+              f"{on['follower_rms_m'] * 1e3:.2f} mm, off {off['leader_rms_m'] * 1e3:.2f} / "
+              f"{off['follower_rms_m'] * 1e3:.2f} mm (leader / follower)")
+        emit_json(result, args.daisy_json)
+    if args.wear_json:
+        worn = wear(args.out)
+        print(f"circle_wear leader 32-40 s: adapting / fixed = {worn['leader_32_40_ratio']:.2f}")
+        emit_json(worn, args.wear_json)
     return 0
 
 

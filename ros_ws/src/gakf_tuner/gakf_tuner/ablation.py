@@ -1,6 +1,6 @@
 """Ablation of the robust adaptation law (issue 12): each option of the artifact on and off.
 
-``python -m gakf_tuner.ablation --out docs/results [--quick]``
+``python -m gakf_tuner.ablation [--out DIR] [--quick]`` (``scripts/results.sh --only ablation``)
 
 Runs the controller study's offline formation (:mod:`gakf_tuner.formation_sim`) with the
 shipped artifact and with one change at a time to its ``adaptation`` block:
@@ -114,7 +114,7 @@ def write(rows, meta, out_dir):
         json.dump({'meta': meta, 'rows': rows}, stream, indent=2)
     names = list(dict.fromkeys(r['variant'] for r in rows))
     lines = ['# Ablation of the robust adaptation law', '',
-             f"Command: `python -m gakf_tuner.ablation --out docs/results"
+             f"Command: `scripts/results.sh --only ablation"
              f"{' --quick' if meta['quick'] else ''}` ({meta['replications']} replications "
              f"per cell, {meta['duration_s']:g} s, wall {meta['wall_s']:.0f} s with "
              f"{meta.get('jobs', 1)} worker process(es) on the 2-core development machine). "
@@ -141,7 +141,7 @@ def write(rows, meta, out_dir):
 def main(argv=None):
     """Command-line entry point."""
     parser = argparse.ArgumentParser(prog='ablation', description=__doc__.split('\n')[0])
-    parser.add_argument('--out', default='docs/results')
+    parser.add_argument('--out', default=os.path.join('runs', 'studies'))
     parser.add_argument('--quick', action='store_true', help='3 replications, 20 s')
     parser.add_argument('--artifact', help='GA artifact (default: the shipped one)')
     parser.add_argument('--seed', type=int, default=0)

@@ -1,7 +1,7 @@
 """Consensus study (issue 13): broadcast leader-follower (fixed gains, GA-KF-RBFNN tuner) vs
 first-order consensus over a delayed, lossy network — the paper's last claim.
 
-``python -m gakf_tuner.consensus_study --out docs/results [--quick]``
+``python -m gakf_tuner.consensus_study [--out DIR] [--quick]`` (``scripts/results.sh --only consensus``)
 
 Conditions: N in {3, 5, 10} robots in a single file, per-link delay tau in
 {0, 20, 60, 100, 200} ms, 20 % of every link's messages lost, noise off and on
@@ -119,7 +119,7 @@ def write(rows, meta, out_dir):
     plot(rows, os.path.join(out_dir, 'consensus.png'))
     names = list(CONTROLLERS)
     lines = ['# Consensus study: broadcast leader-follower vs first-order consensus', '',
-             f"Command: `scripts/experiments.sh{' --quick' if meta['quick'] else ''}` — offline "
+             f"Command: `scripts/results.sh{' --quick' if meta['quick'] else ''} --only consensus` — offline "
              f"single file on the circle, {meta['duration_s']:g} s, {meta['loss']:.0%} of every "
              f"link's messages lost, {meta['replications']} runs per cell; wall "
              f"{meta['wall_s']:.0f} s. Worst follower's RMS formation error (ground truth, "
@@ -171,7 +171,7 @@ def plot(rows, path):
 def main(argv=None):
     """Command-line entry point."""
     parser = argparse.ArgumentParser(prog='consensus_study', description=__doc__.split('\n')[0])
-    parser.add_argument('--out', default='docs/results')
+    parser.add_argument('--out', default=os.path.join('runs', 'studies'))
     parser.add_argument('--quick', action='store_true', help='N 3 and 5, 2 delays, 12 s runs')
     parser.add_argument('--artifact', default=None, help='tuner artifact (default: shipped)')
     args = parser.parse_args(argv)

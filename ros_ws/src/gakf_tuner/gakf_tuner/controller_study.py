@@ -1,13 +1,13 @@
 """Controller study (issue 6): fixed PID vs RBF-PID (gradient) vs KF-RBFNN vs GA-KF-RBFNN.
 
-``python -m gakf_tuner.controller_study --out docs/results [--quick]``
+``python -m gakf_tuner.controller_study [--out DIR] [--quick]`` (``scripts/results.sh --only controllers``)
 
 For the circle and the daisy, noise off and on, the nominal plant and three
 mismatched ones, runs an offline three-robot formation (:mod:`gakf_tuner.formation_sim`,
 the nodes' cores) with each controller over independent noisy replications, and
 writes ``controllers.md`` (mean ± 95 % CI), ``controllers.csv`` and ``controllers.json``.
 
-Controllers (docs/results/controllers.md states the same):
+Controllers (docs/RESULTS.md, "Controller study", states the same):
 
 1. ``pid`` — fixed eq. 17 gains from a grid search (the same for the three axes) that
    minimises the GA's own fitness on the GA's own scenario set and noise draws: same data, same
@@ -175,7 +175,7 @@ def write_results(rows, meta, out_dir):
         writer.writeheader()
         writer.writerows(rows)
     lines = ['# Controller study', '',
-             f"Command: `scripts/experiments.sh{' --quick' if meta['quick'] else ''}` "
+             f"Command: `scripts/results.sh{' --quick' if meta['quick'] else ''} --only controllers` "
              f"({meta['replications']} noisy replications per cell, {meta['duration_s']:g} s, "
              f"wall {meta['wall_s']:.0f} s on the 2-core development machine). "
              'Offline three-robot triangle formation built from the nodes\' cores. '
@@ -203,7 +203,7 @@ def write_results(rows, meta, out_dir):
 def main(argv=None):
     """Command-line entry point."""
     parser = argparse.ArgumentParser(prog='controller_study', description=__doc__.split('\n')[0])
-    parser.add_argument('--out', default='docs/results')
+    parser.add_argument('--out', default=os.path.join('runs', 'studies'))
     parser.add_argument('--quick', action='store_true', help='3 replications, 20 s, 2 plants')
     parser.add_argument('--artifact', help='GA artifact (default: the shipped one)')
     parser.add_argument('--seed', type=int, default=0)

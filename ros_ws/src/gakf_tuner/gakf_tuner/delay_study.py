@@ -1,6 +1,6 @@
 """Delay study (issue 6): broadcast leader-follower vs a consensus-style directed chain.
 
-``python -m gakf_tuner.delay_study --out docs/results [--quick]``
+``python -m gakf_tuner.delay_study [--out DIR] [--quick]`` (``scripts/results.sh --only delay``)
 
 A single file of N robots on the paper's circle; every robot hears its target's broadcast
 ``tau`` late (per hop). Broadcast: every follower targets the leader (one hop). Chain: follower
@@ -66,7 +66,7 @@ def write(rows, meta, out_dir):
     figure.savefig(os.path.join(out_dir, 'delay_study.png'), dpi=110)
     plt.close(figure)
     lines = ['# Delay study: broadcast leader-follower vs directed chain', '',
-             f"Command: `scripts/experiments.sh{' --quick' if meta['quick'] else ''}` — offline "
+             f"Command: `scripts/results.sh{' --quick' if meta['quick'] else ''} --only delay` — offline "
              f"single-file formation on the circle, {meta['duration_s']:g} s, noise off, fixed "
              f"gains; wall {meta['wall_s']:.0f} s. Worst follower RMS formation error "
              '(ground truth, t ≥ 10 s), in mm.', '',
@@ -87,7 +87,7 @@ def write(rows, meta, out_dir):
 def main(argv=None):
     """Command-line entry point."""
     parser = argparse.ArgumentParser(prog='delay_study', description=__doc__.split('\n')[0])
-    parser.add_argument('--out', default='docs/results')
+    parser.add_argument('--out', default=os.path.join('runs', 'studies'))
     parser.add_argument('--quick', action='store_true')
     args = parser.parse_args(argv)
     rows, meta = run(args.quick, args.out)

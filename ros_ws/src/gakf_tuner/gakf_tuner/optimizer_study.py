@@ -1,7 +1,8 @@
 """Optimiser study (issue 13): the paper's GA against its variants and two reference optimisers
 on the same fitness at the same budget.
 
-``python -m gakf_tuner.optimizer_study --out docs/results [--quick] [--fitness paper|default]``
+``python -m gakf_tuner.optimizer_study [--out DIR] [--quick] [--fitness paper|default]``
+(``scripts/results.sh --only optimizers optimizers_default``)
 
 Variants (:data:`VARIANTS`), every one for every seed, ``generations + 1`` batches of
 ``population`` evaluations each (:mod:`gakf_tuner.optimizers`):
@@ -173,10 +174,8 @@ def plot(summary, path):
 def table(summary):
     """The markdown report."""
     s = summary
-    command = ('scripts/experiments.sh' + (' --quick' if s['quick'] else '')
-               if s['fitness'] == 'paper' else
-               f"python -m gakf_tuner.optimizer_study --fitness {s['fitness']}"
-               + (' --quick' if s['quick'] else '') + f" --out {s['out']}")
+    stage = 'optimizers' if s['fitness'] == 'paper' else f"optimizers_{s['fitness']}"
+    command = f"scripts/results.sh{' --quick' if s['quick'] else ''} --only {stage}"
     lines = [f"# Optimiser study ({s['fitness']} fitness)", '',
              f"Command: `{command}` — {len(s['seeds'])} seeds, "
              f"{s['generations'] + 1} batches of {s['population']} evaluations per run, "
@@ -205,7 +204,7 @@ def table(summary):
 def main(argv=None):
     """Command-line entry point."""
     parser = argparse.ArgumentParser(prog='optimizer_study', description=__doc__.split('\n')[0])
-    parser.add_argument('--out', default='docs/results')
+    parser.add_argument('--out', default=os.path.join('runs', 'studies'))
     parser.add_argument('--quick', action='store_true', help='2 seeds, 4 x 6, 5 s horizon')
     parser.add_argument('--fitness', choices=tuple(FITNESSES), default='paper')
     parser.add_argument('--seeds', type=int, default=None, help='number of seeds (default 10)')

@@ -1,4 +1,5 @@
-"""scripts/experiments.sh --quick: the studies run end to end and their numbers hang together."""
+"""scripts/results.sh --quick over the offline studies: they run end to end, into a scratch
+folder, and their numbers hang together."""
 
 import json
 import os
@@ -12,27 +13,33 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 
 COMMITTED = os.path.join(ROOT, 'docs', 'results')
+STUDIES = ('controllers', 'ablation', 'optimizers', 'delay', 'consensus')
 
 
 @pytest.fixture(scope='module')
 def quick_run(tmp_path_factory):
-    """``experiments.sh --quick`` without ``--out``: it must pick a scratch folder."""
+    """``results.sh --quick --only <the studies>`` without ``--out``: a scratch folder."""
     scratch = tmp_path_factory.mktemp('scratch')
     before = {name: os.path.getmtime(os.path.join(COMMITTED, name))
-              for name in os.listdir(COMMITTED) if name.endswith('.json')}
-    done = subprocess.run([os.path.join(ROOT, 'scripts', 'experiments.sh'), '--quick'],
-                          capture_output=True, text=True, timeout=600,
-                          env=dict(os.environ, TMPDIR=str(scratch)))
-    assert done.returncode == 0, done.stderr
+              for name in os.listdir(COMMITTED)}
+    done = subprocess.run([os.path.join(ROOT, 'scripts', 'results.sh'), '--quick', '--only',
+                           *STUDIES], capture_output=True, text=True, timeout=900,
+                          stdin=subprocess.DEVNULL, env=dict(os.environ, TMPDIR=str(scratch)))
+    assert done.returncode == 0, done.stdout + done.stderr
     return scratch, done.stdout, before
 
 
 @pytest.fixture(scope='module')
 def results(quick_run):
     scratch, _, _ = quick_run
-    folders = list(scratch.glob('experiments-quick.*'))
+    folders = list(scratch.glob('results-quick.*'))
     assert len(folders) == 1
     return folders[0]
+
+
+def work(results, stage):
+    """A stage's work folder, where a study's own Markdown, CSV and figure stay."""
+    return results / '.work' / stage
 
 
 def test_ablation_of_the_robust_law(results):
@@ -57,7 +64,8 @@ def test_ablation_of_the_robust_law(results):
             (scenario, 'off', 'lag_0.1s', 'no_lead')]
         assert followers[(scenario, 'on', 'lag_0.1s', 'shipped')] < 0.9 * followers[
             (scenario, 'on', 'lag_0.1s', 'no_bandwidth_floor')]
-    assert '| circle | on | radius_-20% |' in (results / 'ablation.md').read_text()
+    table = (work(results, 'ablation') / 'ablation.md').read_text()
+    assert '| circle | on | radius_-20% |' in table
 
 
 def test_controller_study_tables(results):
@@ -77,9 +85,11 @@ def test_controller_study_tables(results):
         mismatch = by[(scenario, 'off', 'radius_-20%', 'pid', 'estimate')]['leader_rms_m_mean']
         nominal = by[(scenario, 'off', 'nominal', 'pid', 'estimate')]['leader_rms_m_mean']
         assert mismatch > nominal
-    text = (results / 'controllers.md').read_text()
+    text = (work(results, 'controllers') / 'controllers.md').read_text()
     assert '| off | nominal | ga_kf_rbfnn | estimate |' in text
-    assert (results / 'controllers.csv').read_text().count('\n') == 37
+    assert (work(results, 'controllers') / 'controllers.csv').read_text().count('\n') == 37
+    assert data['provenance']['quick'] is True
+    assert data['provenance']['regenerate'] == 'scripts/results.sh --quick --only controllers'
 
 
 def test_optimizer_study_is_a_fair_comparison(results):
@@ -94,7 +104,8 @@ def test_optimizer_study_is_a_fair_comparison(results):
             assert all(b <= a for a, b in zip(run['curve'], run['curve'][1:]))
             assert run['curve'][-1] == run['best_fitness']
             assert run['daisy'] > 0.0 and run['validation'] > 0.0
-    assert 'levy_minus_fixed' in data and '| cmaes |' in (results / 'optimizers.md').read_text()
+    assert 'levy_minus_fixed' in data
+    assert '| cmaes |' in (work(results, 'optimizers') / 'optimizers.md').read_text()
     assert os.path.getsize(results / 'optimizers.png') > 10_000
 
 
@@ -118,13 +129,14 @@ def test_consensus_study_covers_every_cell(results):
 
 def test_quick_mode_without_out_leaves_the_committed_results_alone(quick_run, results):
     _, stdout, before = quick_run
-    assert f'experiments: writing to {results}' in stdout
-    assert {name: os.path.getmtime(os.path.join(COMMITTED, name)) for name in before} == before
-    assert (results / 'controllers.json').exists()
+    assert f'[results] writing to {results}' in stdout
+    assert {name: os.path.getmtime(os.path.join(COMMITTED, name))
+            for name in os.listdir(COMMITTED)} == before
+    assert sorted(p.name for p in results.glob('*.json')) == sorted(f'{s}.json' for s in STUDIES)
 
 
 def test_delay_study_shows_the_chain_accumulating_delay(results):
-    with open(results / 'delay_study.json', encoding='utf-8') as stream:
+    with open(results / 'delay.json', encoding='utf-8') as stream:
         rows = json.load(stream)['rows']
     cell = {(r['topology'], r['robots'], r['delay_ms'], r['predict']): r['max_rms_m']
             for r in rows}

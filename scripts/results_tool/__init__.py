@@ -1,0 +1,1 @@
+"""``scripts/results.sh``: every result the pages quote, written and rendered by one command."""
