@@ -116,14 +116,13 @@ def leader_robot_last(rows):
 
 #: CPU of a node by executable, relative to a robot's, and how it grows with the formation:
 #: ``(fixed, per robot)``. From the callbacks' thread CPU time at 25 robots in two containers
-#: with the robots of a container stepped as one batch (2026-12-21, `scripts/bench/
-#: callback_cpu.py`, docs/results/callback_cpu_25_batched.json; per period, in the container
-#: that kept its rate): a robot 620 us (its share of the batched tick, its reference and gains
+#: with the robots of a container stepped as one batch (`scripts/bench/callback_cpu.py`,
+#: per period, in the container that kept its rate): a robot 620 us (its share of the batched tick, its reference and gains
 #: messages), a follower's logic 530 (the broadcasts through the shared hub, its timer), the
 #: tuner 640 per robot (its tick 10.3 ms, every robot's reference and command), the monitor
-#: 100 per robot, the trajectory 240. (The costs of 2026-12-17, robots one by one: follower
-#: 0.48, tuner 0.41 per robot, monitor 0.10, trajectory 0.29; with the batch they put the
-#: tuner's container at about 58 % of the load, which ran its timers at 15 Hz.)
+#: 100 per robot, the trajectory 240. (The costs with the robots stepped one by one, follower
+#: 0.48, tuner 0.41 per robot, monitor 0.10, trajectory 0.29, put the tuner's container at
+#: about 58 % of the load with the batch, which ran its timers at 15 Hz.)
 NODE_COST = {'robot': (1.0, 0.0), 'base_sim': (0.7, 0.0), 'formation_follower': (0.85, 0.0),
              'tuner': (0.0, 1.03), 'formation_monitor': (0.0, 0.165),
              'leader_trajectory': (0.39, 0.0)}
