@@ -14,13 +14,15 @@ so the hop never leaves it; ``scripts/bench/latency.py`` cannot show that, as it
 is the bench's own process. The JSON has every run's p50/p99 (ms, all followers' hops
 pooled, and each follower's in ``per_follower``: in one container the followers take the
 leader's broadcast one after the other) and, per repeat, each container layout's p50 and p99
-over the one-process-per-node run's.
+over the one-process-per-node run's, with their min, median and max over the repeats
+(``ratios_over_repeats``).
 """
 
 import argparse
 import json
 import os
 import shutil
+import statistics
 import subprocess
 import sys
 
@@ -68,8 +70,13 @@ def main():
                   runs['processes'][f'{q}_ms'] for name, _ in layouts[1:] for q in ('p50', 'p99')}
         repeats.append({'runs': runs, **ratios})
         print(json.dumps(repeats[-1]), flush=True)
+    over_repeats = {key: {'min': min(r[key] for r in repeats),
+                          'median': statistics.median(r[key] for r in repeats),
+                          'max': max(r[key] for r in repeats)}
+                    for key in repeats[0] if key != 'runs'}
     emit_json({'scenario': args.scenario, 'duration_s': args.duration, 'noise': 'on',
-               'machine': {'cpus': os.cpu_count()}, 'repeats': repeats}, args.json)
+               'machine': {'cpus': os.cpu_count()}, 'repeats': repeats,
+               'ratios_over_repeats': over_repeats}, args.json)
     return 0
 
 
