@@ -13,8 +13,9 @@ Write every committed result, then render the pages from them.
 
 Each stage answers one question and writes <out>/<stage>.json with a provenance block
 (commit, date, command, machine and its loop time). Full mode writes docs/results/ (the
-committed results, about two and a half hours on 2 cores); --quick runs every stage short
-into a scratch folder (printed) and never into docs/results/. --render writes
+committed results; hours on two cores); --quick runs every stage short into a scratch
+folder (printed) and never into docs/results/. A stage that needs root is skipped with a
+message without it. --render writes
 docs/RESULTS.md and README.md's results table from the files; --render --check only
 compares and exits 1 if the pages differ from what the files give."""
 

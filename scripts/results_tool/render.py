@@ -88,24 +88,44 @@ def section_lines(section, data, name):
     except (KeyError, IndexError, TypeError, ValueError) as error:
         raise Missing(f'docs/results/{name}.json: {section.title}: cannot read {error!r}') \
             from None
+    failed = [key for key, value in data.items() if key == 'exit_code' or
+              isinstance(value, dict) and 'exit_code' in value]
+    if failed:
+        lines += ['**Its command exited non-zero** (it wrote its result, which the verdict '
+                  'reads; the stage log in its work folder says why).', '']
     lines += body
     if claims:
         lines += ['**Verdict.** ' + ' '.join(c.sentence() for c in claims), '']
     return lines, claims
 
 
+def _totals(blocks):
+    """One paragraph: how many stages have a file, their commits, dates and total time."""
+    if not blocks:
+        return 'No stage has written its file yet.\n'
+    commits = sorted({b['commit'][:10] for b in blocks})
+    dates = sorted(b['date'][:10] for b in blocks)
+    minutes = sum(b.get('elapsed_s', 0) for b in blocks) / 60
+    when = dates[0] if dates[0] == dates[-1] else f'{dates[0]} to {dates[-1]}'
+    return (f"{len(blocks)} of {len(SECTIONS)} stages have their file, written by commit"
+            f"{'s' if len(commits) > 1 else ''} {', '.join(f'`{c}`' for c in commits)} on "
+            f'{when}; their stages took {minutes:.0f} min in all.\n')
+
+
 def render(folder):
     """(RESULTS.md text, README table lines) from the result files in ``folder``."""
-    sections_by_group, claims = {}, []
+    sections_by_group, claims, found_blocks = {}, [], []
     for section in SECTIONS:
         data = load(folder, section.name)
+        if data is not None:
+            found_blocks.append(data['provenance'])
         lines, found = section_lines(section, data, section.name)
         for claim in found:
             claim.link = anchor(section.title)
             claim.file = section.name
         claims += found
         sections_by_group.setdefault(section.group, []).extend(lines)
-    page = [INTRO, '## Claims and targets', '',
+    page = [INTRO, _totals(found_blocks), '## Claims and targets', '',
             '| claim or target | verdict | now | file |', '|---|---|---|---|']
     for claim in claims:
         page.append(f'| {claim.text} | {claim.verdict_cell()} | {claim.figure} | '

@@ -56,21 +56,20 @@ def run_command(command, quick, work, index, log):
     completed = subprocess.run(argv, cwd=ROOT, stdin=subprocess.DEVNULL, text=True,
                                stdout=subprocess.PIPE, stderr=log)
     log.write(completed.stdout)
-    if completed.returncode != 0:
-        # A run that failed a check still wrote its judgement: keep it (the page says "missed").
-        reads = command.reads.replace('{json}', json_path)
-        path = os.path.join(work, reads)
-        if command.reads == '-' or not os.path.exists(path):
-            raise StageFailed(f'`{shown}` exited {completed.returncode} '
-                              f'(log: {shown_path(log.name)})')
-    if command.reads == '-':
+    path = None if command.reads == '-' else \
+        os.path.join(work, command.reads.replace('{json}', json_path))
+    if completed.returncode != 0 and (path is None or not os.path.exists(path)):
+        raise StageFailed(f'`{shown}` exited {completed.returncode} '
+                          f'(log: {shown_path(log.name)})')
+    if path is None:
         return shown, _read_json(completed.stdout, f'the output of `{shown}`')
-    path = os.path.join(work, command.reads.replace('{json}', json_path))
     if not os.path.exists(path):
         raise StageFailed(f'`{shown}` wrote no {shown_path(path)}')
     with open(path, encoding='utf-8') as stream:
         result = _read_json(stream.read(), path)
     if completed.returncode != 0:
+        # A run that failed one of its own checks still wrote its judgement: keep it, with
+        # the exit code (its section then says what failed).
         result = {'exit_code': completed.returncode, **result}
     return shown, result
 

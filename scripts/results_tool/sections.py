@@ -29,7 +29,7 @@ class Claim:
         return f'**{self.verdict}**'
 
     def sentence(self):
-        return f'{self.text[0].upper()}{self.text[1:]}: **{self.verdict}** ({self.figure}).'
+        return f'{self.text[0].upper()}{self.text[1:]}: **{self.verdict}**, {self.figure}.'
 
     def missing(self):
         return Claim(self.text, 'not measured', '—', self.glance)
@@ -37,6 +37,14 @@ class Claim:
 
 def met(ok):
     return 'met' if ok else 'missed'
+
+
+def against(value, limit, fmt='{:.2f}', unit=''):
+    """``value`` with its unit; over ``limit``, also by how much (a missed target's gap)."""
+    text = fmt.format(value) + unit
+    if value > limit:
+        text += f' (target ≤ {fmt.format(limit)}{unit}: {fmt.format(value - limit)} over)'
+    return text
 
 
 def supported(ok):
@@ -234,7 +242,7 @@ def consensus(data):
               'supported' if pid_wins == total else 'partly supported' if pid_wins > total / 2
               else 'not supported', f'below the best consensus in {pid_wins} of {total} cells',
               glance='broadcast vs first-order consensus (delay, loss, noise)'),
-        Claim('the same with the tuner', 'supported' if tuner_wins == total else
+        Claim('the same, the broadcast with the tuner', 'supported' if tuner_wins == total else
               'partly supported' if tuner_wins > total / 2 else 'not supported',
               f'below the best consensus in {tuner_wins} of {total} cells'),
         Claim('the tuner at or below the fixed-gain broadcast in every noise-free cell '
@@ -392,7 +400,8 @@ def circle_wear_ros(data):
     body += table(('tuner',) + tuple(f'{w} s' for w in names), rows)
     ratio = data['leader_32_40_ratio']
     return body, [Claim('after wheel wear the adapting leader at most 30 % of the fixed one, '
-                        '32-40 s (issue 12)', met(ratio <= 0.30), f'{100 * ratio:.1f} %',
+                        '32-40 s (issue 12)', met(ratio <= 0.30),
+                        against(100 * ratio, 30, '{:.1f}', ' %'),
                         glance='ROS, wheel wear mid-run: adapting / fixed leader RMS')]
 
 
@@ -409,8 +418,10 @@ def base_comparison(data):
     body = [f"The circle, {data['duration_s']:g} s, tuner on; leader / follower RMS (mm):", '']
     body += table(('noise', 'seed', 'built-in plant', 'external base', 'ratio'), rows)
     ok = max(ratios) <= 1.5 and max(missed) <= 0.02
+    within = sum(r <= 1.5 for r in ratios)
     return body, [Claim('an external base within 1.5× of the built-in plant, missed ticks ≤ 2 % '
-                        '(issue 16)', met(ok), f'ratios {span(ratios, "{:.2f}")}, missed ≤ '
+                        '(issue 16)', met(ok), f'{within} of {len(ratios)} ratios within 1.5×, '
+                        f"the largest {against(max(ratios), 1.5, unit='×')}; missed ticks ≤ "
                         f'{100 * max(missed):.2f} %',
                         glance='external base (cmd_vel/odom) vs built-in plant')]
 
@@ -425,7 +436,7 @@ def leader_kill(data):
                   'speed before (m/s)'), rows)
     worst = max(f['below_0.03_m_s_after_kill_s'] for f in data['followers'].values())
     return body, [Claim('followers below 0.03 m/s within 0.5 s of the leader robot\'s death '
-                        '(issue 14)', met(worst <= 0.5), f'{worst:.3f} s',
+                        '(issue 14)', met(worst <= 0.5), against(worst, 0.5, '{:.3f}', ' s'),
                         glance='leader killed: followers stop within')]
 
 
@@ -436,7 +447,7 @@ def recorder_kill(data):
             f"{missed} robot ticks missed while the formation ran on.", '']
     loss = data['loss_window_s']
     return body, [Claim('a killed recorder loses at most 1 s of data', met(loss <= 1.0),
-                        f'{loss:.2f} s lost')]
+                        against(loss, 1.0, unit=' s') + ' lost')]
 
 
 def start_stall(data):
@@ -452,7 +463,7 @@ def start_stall(data):
     body += table(('transport', 'robot', 'largest gap'), rows)
     udp = max(g['gap_s'] for gaps in data['udp']['robots'].values() for g in gaps)
     return body, [Claim('no robot loop stalls (gap ≤ 0.1 s) when processes start and die, UDP',
-                        met(udp <= 0.1), f'largest gap {udp:.3f} s')]
+                        met(udp <= 0.1), 'largest gap ' + against(udp, 0.1, '{:.3f}', ' s'))]
 
 
 def lossy_network(data):
@@ -469,7 +480,7 @@ def lossy_network(data):
              '']
     ratio = data['ratio_lossy_over_nominal']
     return body, [Claim('20 % loss + 100 ms delay at most doubles the followers\' error '
-                        '(issue 14)', met(ratio <= 2.0), f'{ratio:.1f}×',
+                        '(issue 14)', met(ratio <= 2.0), against(ratio, 2.0, '{:.1f}', '×'),
                         glance='lossy, late broadcast: follower error, lossy / nominal')]
 
 
@@ -575,9 +586,9 @@ def bench_ga(data):
           and data['scenario_set_paper_budget_wall_s'] < t['scenario_set_paper_budget_wall_s'])
     return body, [
         Claim('the GA at the paper budget within 20 s (one run) and 60 s (training set)',
-              met(ok), f"{data['paper_budget_wall_s']:.1f} s / "
-              f"{data['scenario_set_paper_budget_wall_s']:.1f} s",
-              glance='GA at the paper budget (150 × 40), training set'),
+              met(ok), ' / '.join(against(data[k], t[k], '{:.1f}', ' s') for k in
+                                  ('paper_budget_wall_s', 'scenario_set_paper_budget_wall_s')),
+              glance='GA at the paper budget (150 × 40): one run / the training set'),
         Claim('compiled fitness kernel ≥ 30× the per-individual loop',
               met(data['vectorized_vs_loop_speedup'] >= t['vectorized_vs_loop_speedup']),
               f"{data['vectorized_vs_loop_speedup']:.0f}×"),
@@ -647,9 +658,9 @@ def bench_latency(data):
     body += table(('path', 'p50 (ms)', 'p99 (ms)'), rows)
     target = data['target_hop_vs_floor']
     worst = max(data['hop_vs_floor_p50'], data['hop_vs_floor_p99'])
+    p50, p99 = (against(data[f'hop_vs_floor_{q}'], target, unit='×') for q in ('p50', 'p99'))
     return body, [Claim(f'the broadcast hop within {target:g}× the rclpy floor, p50 and p99',
-                        met(worst <= target), f"{data['hop_vs_floor_p50']:.2f}× / "
-                        f"{data['hop_vs_floor_p99']:.2f}×")]
+                        met(worst <= target), f'p50 {p50}, p99 {p99}')]
 
 
 def bench_formation_hop(data):
@@ -708,12 +719,13 @@ def bench_scale(data):
         missed = big['missed_tick_percent']['max']
         claims.append(Claim('25 robots in two containers: ≤ 5 % missed ticks, followers within 2× '
                             'the 3-robot RMS (issue 15)', met(missed <= 5 and ratio <= 2),
-                            f'{missed:.2f} % missed, {ratio:.2f}×',
+                            f"{against(missed, 5.0, unit=' %')} missed, followers "
+                            f"{against(ratio, 2.0, unit='×')}",
                             glance='25 robots at 50 Hz on two cores: missed ticks'))
     if huge:
         missed = huge['missed_tick_percent']['max']
         claims.append(Claim('50 robots: ≤ 5 % missed ticks (issue 15, stretch)', met(missed <= 5),
-                            f'{missed:.1f} % missed'))
+                            against(missed, 5.0, '{:.1f}', ' %') + ' missed'))
     return body, claims
 
 
