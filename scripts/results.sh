@@ -5,7 +5,7 @@
 # --help says more.
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
-"$ROOT/scripts/setup.sh" >/dev/null
+"$ROOT/scripts/setup.sh" >&2   # its progress on stderr: stdout is the results tool's
 # shellcheck disable=SC1091
 source "$ROOT/scripts/env.sh"
 cd "$ROOT"
