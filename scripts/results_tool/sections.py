@@ -811,7 +811,9 @@ SECTIONS = (
     _s('optimizers_default', 'offline', 'Optimiser study, training fitness',
        'The same comparison on the fitness `optimize` trains the shipped artifact with.',
        'The scheduled law on the noisy five-member scenario set, 30 s, fresh noise every batch; '
-       'every best chromosome re-scored on one common draw.', optimizers_default),
+       'every best chromosome re-scored on one common draw.', optimizers_default,
+       [Claim("the paper's GA within 5 % of the best optimiser's median, the fitness optimize "
+              'trains with (issue 13)', '', '')]),
     _s('demo', 'ros', 'The demo',
        'What does `scripts/demo.sh` show: three robots on the paper circle, every node its own '
        'process, the tuner adapting and the recorder on?',
