@@ -32,8 +32,11 @@ def machine_loop_ms():
 def git_state(root=ROOT):
     """The checkout's commit and whether its tree differs from it (untracked files aside)."""
     def git(*args):
-        return subprocess.run(['git', '-C', root, *args], capture_output=True, text=True,
-                              check=True).stdout.strip()
+        done = subprocess.run(['git', '-C', root, *args], capture_output=True, text=True)
+        if done.returncode != 0:
+            raise ProvenanceError(f'provenance needs the git checkout of the project: '
+                                  f'`git {" ".join(args)}` failed: {done.stderr.strip()}')
+        return done.stdout.strip()
     commit = git('rev-parse', 'HEAD')
     dirty = bool(git('status', '--porcelain', '--untracked-files=no'))
     return commit, dirty

@@ -156,7 +156,7 @@ def run_stages(stages, quick, out, work_root, say=print):
             continue
         try:
             elapsed = run_stage(stage, quick, out, work_root)
-        except StageFailed as error:
+        except (StageFailed, provenance.ProvenanceError) as error:
             failed.append(stage.name)
             say(f'[results]   FAILED: {error}')
             continue
